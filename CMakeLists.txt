@@ -1,0 +1,95 @@
+cmake_minimum_required(VERSION 3.25)
+project(otdf VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Cross-domain offline RL with optimal-transport data filtering (header-only)")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(OTDF_IS_TOP_LEVEL ${PROJECT_IS_TOP_LEVEL})
+option(OTDF_BUILD_TESTS      "Build the doctest suite"                  ${OTDF_IS_TOP_LEVEL})
+option(OTDF_BUILD_EXAMPLES   "Build the otdf program and examples"      ${OTDF_IS_TOP_LEVEL})
+option(OTDF_BUILD_BENCHMARKS "Build build/bin/otdf_bench"               ${OTDF_IS_TOP_LEVEL})
+option(OTDF_NATIVE  "Compile programs and benchmarks with -march=native" ON)
+if(DEFINED ENV{CI})
+  set(_otdf_werror_default ON)
+else()
+  set(_otdf_werror_default OFF)
+endif()
+option(OTDF_WERROR "Treat warnings as errors in project targets" ${_otdf_werror_default})
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(xtensor REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+
+# ---- core: header-only, Eigen + xtensor + OpenMP ---------------------------------------
+add_library(otdf INTERFACE)
+add_library(otdf::otdf ALIAS otdf)
+target_include_directories(otdf INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(otdf INTERFACE cxx_std_20)
+target_link_libraries(otdf INTERFACE Eigen3::Eigen xtensor OpenMP::OpenMP_CXX)
+set_target_properties(otdf PROPERTIES EXPORT_NAME otdf)
+
+# ---- component: HDF5 (D4RL datasets) ---------------------------------------------------
+find_package(HDF5 COMPONENTS C)
+if(HDF5_FOUND)
+  add_library(otdf_hdf5 INTERFACE)
+  add_library(otdf::hdf5 ALIAS otdf_hdf5)
+  target_link_libraries(otdf_hdf5 INTERFACE otdf hdf5::hdf5)
+  set_target_properties(otdf_hdf5 PROPERTIES EXPORT_NAME hdf5)
+  list(APPEND OTDF_COMPONENT_TARGETS otdf_hdf5)
+endif()
+
+# ---- component: MuJoCo (environments) --------------------------------------------------
+find_package(mujoco QUIET)
+if(mujoco_FOUND)
+  add_library(otdf_mujoco INTERFACE)
+  add_library(otdf::mujoco ALIAS otdf_mujoco)
+  target_link_libraries(otdf_mujoco INTERFACE otdf mujoco::mujoco)
+  set_target_properties(otdf_mujoco PROPERTIES EXPORT_NAME mujoco)
+  list(APPEND OTDF_COMPONENT_TARGETS otdf_mujoco)
+endif()
+
+# ---- project-internal build settings (never exported) ----------------------------------
+add_library(otdf_build_flags INTERFACE)
+target_compile_options(otdf_build_flags INTERFACE -Wall -Wextra $<$<BOOL:${OTDF_WERROR}>:-Werror>)
+if(OTDF_NATIVE)
+  target_compile_options(otdf_build_flags INTERFACE -march=native)
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+if(OTDF_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(OTDF_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+if(OTDF_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# ---- install + package config ----------------------------------------------------------
+install(DIRECTORY include/otdf DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# Core and each component get their own export file, so a consumer only needs the system
+# libraries of the components it asks for: find_package(otdf REQUIRED COMPONENTS hdf5 mujoco).
+install(TARGETS otdf EXPORT otdfTargets)
+install(EXPORT otdfTargets NAMESPACE otdf:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/otdf)
+foreach(_t IN LISTS OTDF_COMPONENT_TARGETS)
+  string(REPLACE "otdf_" "" _c ${_t})
+  install(TARGETS ${_t} EXPORT otdf-${_c}Targets)
+  install(EXPORT otdf-${_c}Targets NAMESPACE otdf:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/otdf)
+endforeach()
+configure_package_config_file(cmake/otdfConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/otdfConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/otdf)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/otdfConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/otdfConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/otdfConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/otdf)

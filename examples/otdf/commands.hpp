@@ -1,0 +1,21 @@
+#pragma once
+// The `otdf` program: one file per subcommand, each adding itself to the CLI11 app and
+// returning the function that runs it once the command line is parsed.
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace otdf::cli {
+
+using Runner = std::function<int()>;
+
+struct Command {
+  CLI::App* app;
+  Runner run;
+};
+
+Command add_score_command(CLI::App& parent);
+#ifdef OTDF_HAVE_MUJOCO
+Command add_replay_command(CLI::App& parent);
+#endif
+
+}  // namespace otdf::cli

@@ -1,0 +1,39 @@
+// otdf: cross-domain offline RL with optimal-transport data filtering.
+// Exit status: 0 success, 2 usage error (bad flag or value), 1 runtime error.
+#include <cstdio>
+#include <exception>
+#include <vector>
+
+#include "commands.hpp"
+#include "otdf/core/error.hpp"
+#include "otdf/version.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"otdf " + std::string(otdf::version_string) +
+               ": cross-domain offline RL with optimal-transport data filtering (OTDF)"};
+  app.set_version_flag("--version", std::string(otdf::version_string));
+  app.require_subcommand(1);
+
+  std::vector<otdf::cli::Command> commands;
+  commands.push_back(otdf::cli::add_score_command(app));
+#ifdef OTDF_HAVE_MUJOCO
+  commands.push_back(otdf::cli::add_replay_command(app));
+#endif
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  try {
+    for (auto& c : commands)
+      if (c.app->parsed()) return c.run();
+  } catch (const otdf::InvalidArgument& e) {
+    std::fprintf(stderr, "otdf: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "otdf: error: %s\n", e.what());
+    return 1;
+  }
+  return 2;
+}

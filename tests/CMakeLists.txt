@@ -1,0 +1,51 @@
+# Every tests/<layer>/test_*.cpp becomes one doctest executable registered with CTest.
+# The layer folder decides which component it links: data/cli need HDF5, env needs MuJoCo.
+find_package(doctest REQUIRED)
+
+add_library(otdf_doctest_main OBJECT doctest_main.cpp)
+target_link_libraries(otdf_doctest_main PUBLIC doctest::doctest otdf otdf_build_flags)
+
+set(OTDF_SOURCE_DIR ${PROJECT_SOURCE_DIR})
+get_filename_component(OTDF_SHARED_DEFAULT ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
+
+function(otdf_add_test_dir dir)
+  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/test_*.cpp)
+  foreach(src IN LISTS _srcs)
+    get_filename_component(name ${src} NAME_WE)
+    set(exe ${dir}_${name})
+    add_executable(${exe} ${src} $<TARGET_OBJECTS:otdf_doctest_main>)
+    target_link_libraries(${exe} PRIVATE doctest::doctest otdf otdf_build_flags ${ARGN})
+    target_compile_definitions(${exe} PRIVATE
+      OTDF_SOURCE_DIR="${OTDF_SOURCE_DIR}" OTDF_SHARED_DEFAULT="${OTDF_SHARED_DEFAULT}"
+      OTDF_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    add_test(NAME ${exe} COMMAND ${exe})
+    set_tests_properties(${exe} PROPERTIES TIMEOUT 900)
+  endforeach()
+endfunction()
+
+otdf_add_test_dir(core)
+otdf_add_test_dir(ot)
+otdf_add_test_dir(nn)
+otdf_add_test_dir(behavior)
+otdf_add_test_dir(rl)
+if(TARGET otdf_hdf5)
+  otdf_add_test_dir(data otdf_hdf5)
+  otdf_add_test_dir(algo otdf_hdf5)
+endif()
+if(TARGET otdf_mujoco AND TARGET otdf_hdf5)
+  otdf_add_test_dir(env otdf_mujoco otdf_hdf5)
+endif()
+
+# Command-line and packaging tests are shell/python drivers in tests/cli and tests/consumer.
+file(GLOB _cli CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
+foreach(script IN LISTS _cli)
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME cli_${name} COMMAND bash ${script})
+  set_tests_properties(cli_${name} PROPERTIES TIMEOUT 900 ENVIRONMENT
+    "OTDF_BIN=${CMAKE_BINARY_DIR}/bin;OTDF_SOURCE_DIR=${OTDF_SOURCE_DIR};OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};OTDF_BINARY_DIR=${CMAKE_BINARY_DIR}")
+endforeach()
+
+add_test(NAME consumer_find_package
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/consumer-test)
+set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)

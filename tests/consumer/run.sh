@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Installs otdf into a scratch prefix and builds a tiny consumer with find_package(otdf).
+set -euo pipefail
+src=$1
+work=$2
+rm -rf "$work"
+mkdir -p "$work"
+cmake -S "$src" -B "$work/build" -DOTDF_BUILD_TESTS=OFF -DOTDF_BUILD_EXAMPLES=OFF \
+      -DOTDF_BUILD_BENCHMARKS=OFF -DCMAKE_INSTALL_PREFIX="$work/prefix" > "$work/configure.log"
+cmake --install "$work/build" > "$work/install.log"
+test -f "$work/prefix/include/otdf/otdf.hpp"
+cmake -S "$src/tests/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PATH="$work/prefix" > "$work/consumer.log"
+cmake --build "$work/consumer" -j2 >> "$work/consumer.log"
+"$work/consumer/consumer" | grep -q "^otdf 0.1.0"
+echo "consumer project built and ran against the installed otdf"
