@@ -1,0 +1,302 @@
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+
+#include "otdf/core/random.hpp"
+#include "otdf/data/hdf5.hpp"
+
+namespace fs = std::filesystem;
+using otdf::data::TransitionDataset;
+
+namespace {
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / "otdf_test_hdf5";
+  fs::create_directories(dir);
+  return dir / name;
+}
+
+TransitionDataset random_dataset(std::size_t n, std::size_t od, std::size_t ad, std::uint64_t seed) {
+  otdf::Rng rng(seed);
+  TransitionDataset d;
+  d.observations = xt::empty<float>({n, od});
+  d.next_observations = xt::empty<float>({n, od});
+  d.actions = xt::empty<float>({n, ad});
+  d.rewards = xt::empty<float>({n});
+  d.terminals = xt::zeros<float>({n});
+  d.timeouts = xt::xtensor<float, 1>(xt::zeros<float>({n}));
+  for (auto& v : d.observations) v = static_cast<float>(rng.normal());
+  for (auto& v : d.next_observations) v = static_cast<float>(rng.normal());
+  for (auto& v : d.actions) v = static_cast<float>(rng.uniform(-1, 1));
+  for (auto& v : d.rewards) v = static_cast<float>(rng.normal());
+  for (std::size_t i = 0; i < n; i += 7) d.terminals(i) = 1.0f;
+  for (std::size_t i = 5; i < n; i += 11) (*d.timeouts)(i) = 1.0f;
+  return d;
+}
+
+// Writes a file with the given arrays, deliberately bypassing save_d4rl's checks.
+struct RawFile {
+  otdf::h5::File f;
+  explicit RawFile(const fs::path& p) : f(p, otdf::h5::File::Mode::create) {}
+  void matrix(const std::string& key, std::size_t n, std::size_t d, float fill = 0.5f) {
+    std::vector<float> v(n * d, fill);
+    f.write(key, v.data(), {n, d});
+  }
+  void column(const std::string& key, std::size_t n, float fill = 0.0f) {
+    std::vector<float> v(n, fill);
+    f.write(key, v.data(), {n, 1});
+  }
+};
+
+void write_valid(const fs::path& p, std::size_t n, bool with_next = true) {
+  RawFile r(p);
+  r.matrix("observations", n, 3);
+  r.matrix("actions", n, 2);
+  if (with_next) r.matrix("next_observations", n, 3);
+  r.column("rewards", n);
+  r.column("terminals", n);
+}
+
+std::string load_error(const fs::path& p) {
+  try {
+    (void)otdf::data::load_d4rl(p);
+  } catch (const otdf::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("save_d4rl / load_d4rl round trip keeps arrays, flags, extras and attributes") {
+  auto d = random_dataset(257, 5, 3, 1);
+  otdf::data::ExtraArray qpos;
+  qpos.kind = otdf::data::ExtraArray::Kind::float64;
+  qpos.shape = {257, 2};
+  for (std::size_t i = 0; i < 514; ++i) qpos.numbers.push_back(0.25 * static_cast<double>(i));
+  d.extras["infos/qpos"] = qpos;
+  otdf::data::ExtraArray alg;
+  alg.kind = otdf::data::ExtraArray::Kind::string;
+  alg.text = "SAC";
+  d.extras["metadata/algorithm"] = alg;
+  otdf::data::ExtraArray env;
+  env.kind = otdf::data::ExtraArray::Kind::string;
+  env.text = "halfcheetah";
+  d.root_attributes["env"] = env;
+
+  const auto path = scratch("roundtrip.hdf5");
+  otdf::data::save_d4rl(d, path);
+  const auto e = otdf::data::load_d4rl(path);
+  REQUIRE(e.size() == 257);
+  CHECK(e.observations == d.observations);
+  CHECK(e.next_observations == d.next_observations);
+  CHECK(e.actions == d.actions);
+  CHECK(e.rewards == d.rewards);
+  CHECK(e.terminals == d.terminals);
+  REQUIRE(e.timeouts.has_value());
+  CHECK(*e.timeouts == *d.timeouts);
+  REQUIRE(e.extras.count("infos/qpos"));
+  CHECK(e.extras.at("infos/qpos").numbers == qpos.numbers);
+  CHECK(e.extras.at("infos/qpos").shape == qpos.shape);
+  CHECK(e.extras.at("metadata/algorithm").text == "SAC");
+  CHECK(e.root_attributes.at("env").text == "halfcheetah");
+  // terminals are written as h5py's bool enum, the D4RL convention
+  otdf::h5::File f(path, otdf::h5::File::Mode::read);
+  CHECK(f.type_class("terminals") == H5T_ENUM);
+}
+
+TEST_CASE("terminals stored as float64 (N,1), int and bool enum all load as 0/1") {
+  const auto p1 = scratch("term_float.hdf5");
+  {
+    RawFile r(p1);
+    r.matrix("observations", 4, 3);
+    r.matrix("actions", 4, 2);
+    r.matrix("next_observations", 4, 3);
+    r.column("rewards", 4);
+    std::vector<double> t = {0, 1, 0, 1};
+    r.f.write("terminals", t.data(), {4, 1});
+  }
+  CHECK(otdf::data::load_d4rl(p1).terminals(1) == 1.0f);
+  const auto p2 = scratch("term_int.hdf5");
+  {
+    RawFile r(p2);
+    r.matrix("observations", 4, 3);
+    r.matrix("actions", 4, 2);
+    r.matrix("next_observations", 4, 3);
+    r.column("rewards", 4);
+    std::vector<std::int32_t> t = {0, 0, 1, 0};
+    r.f.write("terminals", t.data(), {4});
+  }
+  CHECK(otdf::data::load_d4rl(p2).terminals(2) == 1.0f);
+}
+
+TEST_CASE("bad files are errors that name the file, the key and the row") {
+  SUBCASE("missing key") {
+    const auto p = scratch("missing.hdf5");
+    {
+      RawFile r(p);
+      r.matrix("observations", 4, 3);
+      r.column("rewards", 4);
+      r.column("terminals", 4);
+    }
+    const auto msg = load_error(p);
+    CHECK(msg.find("missing dataset 'actions'") != std::string::npos);
+    CHECK(msg.find("missing.hdf5") != std::string::npos);
+  }
+  SUBCASE("shape mismatch") {
+    const auto p = scratch("shape.hdf5");
+    {
+      RawFile r(p);
+      r.matrix("observations", 4, 3);
+      r.matrix("actions", 5, 2);
+      r.matrix("next_observations", 4, 3);
+      r.column("rewards", 4);
+      r.column("terminals", 4);
+    }
+    CHECK(load_error(p).find("'actions' has 5 rows") != std::string::npos);
+  }
+  SUBCASE("next_observations dims differ") {
+    const auto p = scratch("next.hdf5");
+    {
+      RawFile r(p);
+      r.matrix("observations", 4, 3);
+      r.matrix("actions", 4, 2);
+      r.matrix("next_observations", 4, 2);
+      r.column("rewards", 4);
+      r.column("terminals", 4);
+    }
+    CHECK(load_error(p).find("next_observations") != std::string::npos);
+  }
+  SUBCASE("empty") {
+    const auto p = scratch("empty.hdf5");
+    write_valid(p, 0);
+    CHECK(load_error(p).find("empty") != std::string::npos);
+  }
+  SUBCASE("NaN names key and first bad row") {
+    const auto p = scratch("nan.hdf5");
+    {
+      RawFile r(p);
+      std::vector<float> obs(6 * 3, 0.1f);
+      obs[4 * 3 + 1] = std::numeric_limits<float>::quiet_NaN();
+      obs[5 * 3 + 1] = std::numeric_limits<float>::infinity();
+      r.f.write("observations", obs.data(), {6, 3});
+      r.matrix("actions", 6, 2);
+      r.matrix("next_observations", 6, 3);
+      r.column("rewards", 6);
+      r.column("terminals", 6);
+    }
+    const auto msg = load_error(p);
+    CHECK(msg.find("'observations'") != std::string::npos);
+    CHECK(msg.find("row 4") != std::string::npos);
+  }
+  SUBCASE("Inf in rewards") {
+    const auto p = scratch("inf.hdf5");
+    {
+      RawFile r(p);
+      r.matrix("observations", 3, 3);
+      r.matrix("actions", 3, 2);
+      r.matrix("next_observations", 3, 3);
+      std::vector<float> rew = {0, 0, std::numeric_limits<float>::infinity()};
+      r.f.write("rewards", rew.data(), {3});
+      r.column("terminals", 3);
+    }
+    const auto msg = load_error(p);
+    CHECK(msg.find("'rewards'") != std::string::npos);
+    CHECK(msg.find("row 2") != std::string::npos);
+  }
+  SUBCASE("terminals not 0/1") {
+    const auto p = scratch("flags.hdf5");
+    {
+      RawFile r(p);
+      r.matrix("observations", 3, 3);
+      r.matrix("actions", 3, 2);
+      r.matrix("next_observations", 3, 3);
+      r.column("rewards", 3);
+      r.column("terminals", 3, 0.5f);
+    }
+    CHECK(load_error(p).find("'terminals' must hold 0/1") != std::string::npos);
+  }
+  SUBCASE("3-D observations") {
+    const auto p = scratch("rank.hdf5");
+    {
+      RawFile r(p);
+      std::vector<float> v(8, 0.f);
+      r.f.write("observations", v.data(), {2, 2, 2});
+      r.matrix("actions", 2, 2);
+      r.column("rewards", 2);
+      r.column("terminals", 2);
+    }
+    CHECK(load_error(p).find("must be 2-D") != std::string::npos);
+  }
+  SUBCASE("not an HDF5 file / missing file") {
+    const auto p = scratch("garbage.hdf5");
+    { std::ofstream(p) << "not hdf5"; }
+    CHECK(load_error(p).find("not an HDF5 file") != std::string::npos);
+    CHECK(load_error(scratch("does-not-exist.hdf5")).find("no such file") != std::string::npos);
+  }
+}
+
+TEST_CASE("raw file without next_observations converts like d4rl.qlearning_dataset") {
+  // 2 episodes: steps 0..2 end by timeout at row 2, then 3 rows ending with a terminal at row 5.
+  const auto p = scratch("raw.hdf5");
+  {
+    RawFile r(p);
+    std::vector<float> obs(7 * 2);
+    for (std::size_t i = 0; i < 7; ++i) obs[2 * i] = static_cast<float>(i), obs[2 * i + 1] = -static_cast<float>(i);
+    r.f.write("observations", obs.data(), {7, 2});
+    r.matrix("actions", 7, 1);
+    std::vector<float> rew = {0, 1, 2, 3, 4, 5, 6};
+    r.f.write("rewards", rew.data(), {7});
+    std::vector<float> term = {0, 0, 0, 0, 0, 1, 0};
+    r.f.write("terminals", term.data(), {7});
+    std::vector<float> to = {0, 0, 1, 0, 0, 0, 0};
+    r.f.write("timeouts", to.data(), {7});
+  }
+  const auto d = otdf::data::load_d4rl(p);
+  // i = 0..5, timeout row 2 dropped, last row dropped: rows 0,1,3,4,5
+  REQUIRE(d.size() == 5);
+  const float expect_rows[] = {0, 1, 3, 4, 5};
+  for (std::size_t k = 0; k < 5; ++k) {
+    CHECK(d.observations(k, 0) == expect_rows[k]);
+    CHECK(d.next_observations(k, 0) == expect_rows[k] + 1);
+    CHECK(d.rewards(k) == expect_rows[k]);
+  }
+  CHECK(d.terminals(4) == 1.0f);  // terminal transitions are kept
+}
+
+TEST_CASE("without timeouts the qlearning conversion drops every max_episode_steps-th row") {
+  const auto p = scratch("raw_noto.hdf5");
+  write_valid(p, 10, /*with_next=*/false);
+  otdf::data::LoadOptions opt;
+  opt.max_episode_steps = 4;
+  const auto d = otdf::data::load_d4rl(p, opt);
+  // rows 0..8 considered; rows 3 and 7 are episode ends -> 7 transitions
+  CHECK(d.size() == 7);
+}
+
+TEST_CASE("all 36 official OTDF target datasets load") {
+  const fs::path dir = fs::path(OTDF_SHARED_DEFAULT) / "data" / "otdf-target";
+  if (!fs::is_directory(dir)) {
+    MESSAGE("skipped: " << dir.string() << " is absent");
+    return;
+  }
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().extension() != ".hdf5") continue;
+    const auto d = otdf::data::load_d4rl(entry.path());
+    const std::string name = entry.path().filename().string();
+    const std::size_t od = name.rfind("halfcheetah", 0) == 0 || name.rfind("walker2d", 0) == 0 ? 17
+                           : name.rfind("hopper", 0) == 0                                     ? 11
+                                                                                                : 111;
+    CHECK_MESSAGE(d.obs_dim() == od, name);
+    CHECK_MESSAGE(d.size() >= 3000, name);
+    CHECK_MESSAGE(d.size() <= 5000, name);
+    CHECK_MESSAGE(d.extras.count("metadata/algorithm") == 1, name);
+    ++files;
+  }
+  CHECK(files == 36);
+}
