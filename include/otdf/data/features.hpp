@@ -1,0 +1,51 @@
+#pragma once
+// Transition features for optimal transport: rows x = [s, a, s'] (OTDF's order), in double.
+#include <Eigen/Core>
+#include <string>
+
+#include "otdf/core/error.hpp"
+#include "otdf/core/hash.hpp"
+#include "otdf/data/dataset.hpp"
+
+namespace otdf::data {
+
+// Where s' comes from. `stored`: the file's next_observations, every row. `shifted`: the
+// official OTDF target loader, s' = observations[i+1] with the last row dropped.
+enum class NextObs { stored, shifted };
+
+inline NextObs parse_next_obs(const std::string& s) {
+  if (s == "stored") return NextObs::stored;
+  if (s == "shifted") return NextObs::shifted;
+  throw InvalidArgument("--next-obs must be 'stored' or 'shifted', got '" + s + "'");
+}
+inline const char* to_string(NextObs m) { return m == NextObs::stored ? "stored" : "shifted"; }
+
+// Number of feature rows the dataset yields under `mode`.
+inline std::size_t feature_rows(const TransitionDataset& d, NextObs mode) {
+  return mode == NextObs::stored ? d.size() : (d.size() > 0 ? d.size() - 1 : 0);
+}
+
+// N x (2 obs_dim + act_dim) feature matrix [s, a, s'].
+inline RowMatrix<double> transition_features(const TransitionDataset& d, NextObs mode = NextObs::stored) {
+  const auto n = static_cast<Eigen::Index>(feature_rows(d, mode));
+  if (n == 0) throw DataError("cannot build transition features: the dataset has too few rows");
+  const auto od = static_cast<Eigen::Index>(d.obs_dim()), ad = static_cast<Eigen::Index>(d.act_dim());
+  RowMatrix<double> x(n, 2 * od + ad);
+  x.leftCols(od) = d.obs().topRows(n).cast<double>();
+  x.middleCols(od, ad) = d.act().topRows(n).cast<double>();
+  if (mode == NextObs::stored) x.rightCols(od) = d.next_obs().cast<double>();
+  else x.rightCols(od) = d.obs().bottomRows(n).cast<double>();
+  return x;
+}
+
+// Content hash of a feature matrix (shape + values); ties a score file to its data.
+inline std::string feature_hash(const RowMatrix<double>& x) {
+  Fnv1a64 h;
+  const auto rows = static_cast<std::int64_t>(x.rows()), cols = static_cast<std::int64_t>(x.cols());
+  h.update_value(rows);
+  h.update_value(cols);
+  h.update(x.data(), sizeof(double) * static_cast<std::size_t>(x.size()));
+  return h.hex();
+}
+
+}  // namespace otdf::data
