@@ -1,0 +1,48 @@
+#pragma once
+// Fixed-size row blocks: every blockwise computation in otdf::ot cuts the rows into blocks of
+// a size that depends only on the problem (never on the thread count), computes one result
+// per block, and combines block results in block order. That makes every result
+// independent of the number of threads and of the OpenMP schedule.
+#include <algorithm>
+
+#include <Eigen/Core>
+#include <omp.h>
+
+#include "otdf/core/error.hpp"
+#include "otdf/core/parallel.hpp"
+
+namespace otdf::ot::detail {
+
+using Index = Eigen::Index;
+using otdf::detail::require;
+
+// Rows per block: small enough that a block of a 5000-column double matrix stays in cache.
+inline constexpr Index kBlockRows = 64;
+
+inline Index block_count(Index n, Index block = kBlockRows) { return (n + block - 1) / block; }
+
+// fn(block_index, first_row, row_count) for every block, in parallel over blocks.
+template <class F>
+void for_each_block(Index n, int threads, F&& fn, Index block = kBlockRows) {
+  const Index nb = block_count(n, block);
+  const int t = static_cast<int>(std::min<Index>(resolve_threads(threads), std::max<Index>(nb, 1)));
+#pragma omp parallel for num_threads(t) schedule(static)
+  for (Index b = 0; b < nb; ++b) {
+    const Index r0 = b * block;
+    fn(b, r0, std::min(block, n - r0));
+  }
+}
+
+// fn(first_col, col_count) over fixed column chunks, in parallel (for per-column reductions).
+template <class F>
+void for_each_column_chunk(Index m, int threads, F&& fn, Index chunk = 512) {
+  const Index nc = block_count(m, chunk);
+  const int t = static_cast<int>(std::min<Index>(resolve_threads(threads), std::max<Index>(nc, 1)));
+#pragma omp parallel for num_threads(t) schedule(static)
+  for (Index c = 0; c < nc; ++c) {
+    const Index c0 = c * chunk;
+    fn(c0, std::min(chunk, m - c0));
+  }
+}
+
+}  // namespace otdf::ot::detail

@@ -1,0 +1,461 @@
+#pragma once
+// Sinkhorn for LinearProblem with ott-jax 0.4.5 semantics (see docs/ot.md):
+//   f = g = 0; each iteration updates g first, then f with the new g (Gauss–Seidel):
+//     g_j ← tau_b · (ε log b_j − ε LSE_i((f_i − C̃_ij)/ε))
+//     f_i ← tau_a · (ε log a_i − ε LSE_j((g_j − C̃_ij)/ε))
+//   the error is computed on the last iteration of each block of inner_iterations and on
+//   iteration max_iterations − 1; after each block the loop stops if error < threshold or the
+//   error is not finite. Balanced: error = ‖colsum(P) − b‖₁. Unbalanced: ott's gradient norm
+//   ‖rowsum(P) − a·e^{−f/ρ_a}‖₁ + ‖colsum(P) − b·e^{−g/ρ_b}‖₁ (ρ = ε·tau/(1 − tau); the
+//   e^{−h/ρ} factor is 1 for a side with tau = 1).
+//
+// Two paths behind one interface, both doing ONE sweep over the rows per iteration (the row
+// update of f and the column accumulation for the next g share it):
+//   kernel: K = exp(−C̃/ε) (stored when the geometry is dense and K fits the budget, else
+//           recomputed per block), scalings u = e^{f/ε}, v = e^{g/ε}; chosen automatically
+//           when no kernel entry can underflow or overflow.
+//   log:    stabilised log-sum-exp on C̃ blocks (two exp per entry and iteration).
+// Column sums are accumulated per fixed row block and combined in block order, so results do
+// not depend on the thread count.
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "otdf/core/error.hpp"
+#include "otdf/core/parallel.hpp"
+#include "otdf/ot/detail/blocks.hpp"
+#include "otdf/ot/geometry.hpp"
+#include "otdf/ot/problem.hpp"
+
+namespace otdf::ot {
+
+enum class SinkhornPath { automatic, kernel, log };
+
+inline const char* to_string(SinkhornPath p) {
+  switch (p) {
+    case SinkhornPath::kernel: return "kernel";
+    case SinkhornPath::log: return "log";
+    default: return "automatic";
+  }
+}
+
+struct SinkhornOptions {
+  double threshold = 1e-9;    // OTDF's value (ott's default is 1e-3)
+  int max_iterations = 100;   // OTDF's value (ott's default is 2000)
+  int inner_iterations = 10;  // ott's default
+  SinkhornPath path = SinkhornPath::automatic;
+  int threads = 0;  // 0 = all
+  // The kernel path stores K = exp(−C̃/ε) (n·m scalars) when the geometry is dense and K
+  // fits in this many bytes; otherwise it recomputes kernel blocks every iteration.
+  std::size_t kernel_memory_budget_bytes = std::size_t(2) << 30;
+};
+
+template <Geometry G>
+struct SinkhornOutput {
+  using Scalar = typename G::scalar_type;
+  using Vec = Vector<Scalar>;
+  using Matrix = RowMatrix<Scalar>;
+
+  Vec f, g;                             // dual potentials (lse form, as ott returns them)
+  int iterations = 0;                   // iterations run
+  double error = std::numeric_limits<double>::infinity();  // last computed error
+  std::vector<double> errors;           // every computed error, in order
+  std::vector<int> error_iterations;    // the (0-based) iteration of each entry of errors
+  bool converged = false;               // last error finite and < threshold
+  Scalar epsilon = 0;                   // ε used
+  SinkhornPath path = SinkhornPath::log;  // path actually used (kernel or log)
+  const G* geometry = nullptr;          // the solved geometry (must outlive this output)
+  int threads = 0;
+
+  // P_ij = exp((f_i + g_j − C̃_ij)/ε), dense n×m.
+  [[nodiscard]] Matrix plan() const {
+    Matrix p(geometry->n(), geometry->m());
+    for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const RowMap<Scalar>&) {
+      p.middleRows(r0, pb.rows()) = pb;
+    });
+    return p;
+  }
+  // Row sums of P (n).
+  [[nodiscard]] Vec row_marginal() const {
+    Vec r(geometry->n());
+    for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const RowMap<Scalar>&) {
+      r.segment(r0, pb.rows()) = pb.rowwise().sum();
+    });
+    return r;
+  }
+  // Column sums of P (m), combined over row blocks in block order.
+  [[nodiscard]] Vec col_marginal() const {
+    const Index m = geometry->m();
+    Matrix parts(detail::block_count(geometry->n()), m);
+    for_each_plan_block([&](Index b, Index, const RowMap<Scalar>& pb, const RowMap<Scalar>&) {
+      parts.row(b) = pb.colwise().sum();
+    });
+    return parts.colwise().sum().transpose();
+  }
+  // For every row i: Σ_j P_ij·D_ij with D = C (unscaled, the default: OTDF's score is
+  // −this) or D = C̃. O(n + m) extra memory (blockwise), any storage mode.
+  [[nodiscard]] Vec row_transport_cost(CostView view = CostView::unscaled) const {
+    Vec r(geometry->n());
+    const Scalar to_view = view == CostView::unscaled ? Scalar(1) / geometry->inv_scale() : Scalar(1);
+    for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const RowMap<Scalar>& cb) {
+      for (Index i = 0; i < pb.rows(); ++i) r[r0 + i] = pb.row(i).dot(cb.row(i)) * to_view;
+    });
+    return r;
+  }
+  // <P, D>, D = C̃ (default) or C.
+  [[nodiscard]] double transport_cost(CostView view = CostView::scaled) const {
+    return row_transport_cost(view).template cast<double>().sum();
+  }
+
+  // fn(block, first_row, P block, C̃ block) over fixed row blocks, in parallel.
+  template <class F>
+  void for_each_plan_block(F&& fn) const {
+    const Index m = geometry->m();
+    const Scalar inv_eps = Scalar(1) / epsilon;
+    const Matrix* stored = geometry->stored_cost();
+    detail::for_each_block(geometry->n(), threads, [&](Index b, Index r0, Index rows) {
+      Matrix cbuf, pbuf(rows, m);
+      const Scalar* cp = stored ? stored->data() + r0 * m : nullptr;
+      if (!cp) {
+        cbuf.resize(rows, m);
+        geometry->cost_rows(r0, as_map(cbuf), CostView::scaled);
+        cp = cbuf.data();
+      }
+      const RowMap<Scalar> cb(const_cast<Scalar*>(cp), rows, m, Eigen::OuterStride<>(m));
+      for (Index i = 0; i < rows; ++i)
+        pbuf.row(i).array() =
+            ((g.transpose().array() - cb.row(i).array() + f[r0 + i]) * inv_eps).exp();
+      fn(b, r0, as_map(pbuf), cb);
+    });
+  }
+};
+
+namespace detail {
+
+// Blocks of C̃: pointers into the stored matrix, or recomputed into a caller buffer.
+template <class G>
+class CostBlocks {
+ public:
+  using S = typename G::scalar_type;
+  explicit CostBlocks(const G& geom) : geom_(geom), stored_(geom.stored_cost()) {}
+  const S* get(Index r0, Index rows, RowMatrix<S>& buf) const {
+    if (stored_) return stored_->data() + r0 * geom_.m();
+    buf.resize(rows, geom_.m());
+    geom_.cost_rows(r0, as_map(buf), CostView::scaled);
+    return buf.data();
+  }
+  [[nodiscard]] bool stored() const { return stored_ != nullptr; }
+  [[nodiscard]] const G& geometry() const { return geom_; }
+
+ private:
+  const G& geom_;
+  const RowMatrix<S>* stored_;
+};
+
+// Blocks of K = exp(−C̃/ε): stored when possible, else recomputed per block.
+template <class G>
+class KernelBlocks {
+ public:
+  using S = typename G::scalar_type;
+  KernelBlocks(const G& geom, std::size_t budget, int threads) : costs_(geom), inv_eps_(S(1) / geom.epsilon()) {
+    const double bytes = static_cast<double>(geom.n()) * static_cast<double>(geom.m()) * sizeof(S);
+    if (!costs_.stored() || bytes > static_cast<double>(budget)) return;
+    kernel_.resize(geom.n(), geom.m());
+    const Index m = geom.m();
+    for_each_block(geom.n(), threads, [&](Index, Index r0, Index rows) {
+      const S* c = geom.stored_cost()->data() + r0 * m;
+      S* k = kernel_.data() + r0 * m;
+      Eigen::Map<Eigen::Array<S, Eigen::Dynamic, 1>>(k, rows * m) =
+          (Eigen::Map<const Eigen::Array<S, Eigen::Dynamic, 1>>(c, rows * m) * (-inv_eps_)).exp();
+    });
+  }
+  const S* get(Index r0, Index rows, RowMatrix<S>& buf) const {
+    const Index m = costs_.geometry().m();
+    if (kernel_.size()) return kernel_.data() + r0 * m;
+    const S* c = costs_.get(r0, rows, buf);
+    if (c != buf.data()) buf.resize(rows, m);
+    Eigen::Map<Eigen::Array<S, Eigen::Dynamic, 1>>(buf.data(), rows * m) =
+        (Eigen::Map<const Eigen::Array<S, Eigen::Dynamic, 1>>(c, rows * m) * (-inv_eps_)).exp();
+    return buf.data();
+  }
+
+ private:
+  CostBlocks<G> costs_;
+  S inv_eps_;
+  RowMatrix<S> kernel_;
+};
+
+// True when every K_ij = exp(−C̃_ij/ε) is a normal number with room to spare (so u, v and
+// the products u_i K_ij v_j stay representable) and no entry overflows.
+template <class S>
+bool kernel_is_safe(double max_cost, double min_cost, double epsilon) {
+  const double lo = std::log(static_cast<double>(std::numeric_limits<S>::min())) -
+                    std::log(static_cast<double>(std::numeric_limits<S>::epsilon()));
+  const double hi = 0.5 * std::log(static_cast<double>(std::numeric_limits<S>::max()));
+  return -max_cost / epsilon >= lo && -min_cost / epsilon <= hi;
+}
+
+// State of one path. step() runs one Sinkhorn iteration from the current g: it computes f,
+// the marginals of the plan (f, g) and the next g.
+template <class G>
+struct SweepBase {
+  using S = typename G::scalar_type;
+  using Vec = Vector<S>;
+  SweepBase(const LinearProblem<G>& p, int t)
+      : prob(p), geom(p.geometry()), n(geom.n()), m(geom.m()), nb(block_count(n)), threads(t),
+        eps(geom.epsilon()), tau_a(static_cast<S>(p.tau_a())), tau_b(static_cast<S>(p.tau_b())),
+        rowmarg(n), colmarg(m) {}
+  const LinearProblem<G>& prob;
+  const G& geom;
+  Index n, m, nb;
+  int threads;
+  S eps, tau_a, tau_b;
+  Vec rowmarg, colmarg;  // marginals of the plan after the last step
+};
+
+template <class G>
+struct KernelSweep : SweepBase<G> {
+  using typename SweepBase<G>::S;
+  using typename SweepBase<G>::Vec;
+  using SweepBase<G>::n, SweepBase<G>::m, SweepBase<G>::nb, SweepBase<G>::threads, SweepBase<G>::prob;
+  using SweepBase<G>::tau_a, SweepBase<G>::tau_b, SweepBase<G>::eps, SweepBase<G>::rowmarg, SweepBase<G>::colmarg;
+
+  KernelSweep(const LinearProblem<G>& p, int t, std::size_t budget)
+      : SweepBase<G>(p, t), kernel(p.geometry(), budget, t), u(Vec::Ones(n)), v(m), v_next(m), s(n), parts(nb, m) {}
+
+  KernelBlocks<G> kernel;
+  Vec u, v, v_next, s;
+  RowMatrix<S> parts;
+  bool healthy = true;
+
+  // One pass over K: optionally u_i = (a_i / (K v)_i)^tau_a, then parts(b) = Σ_{i∈b} u_i K_i.
+  void sweep(bool update_rows) {
+    const auto& a = prob.a();
+    for_each_block(n, threads, [&](Index b, Index r0, Index rows) {
+      RowMatrix<S> buf;
+      const S* kb = kernel.get(r0, rows, buf);
+      auto acc = parts.row(b);
+      acc.setZero();
+      for (Index i = 0; i < rows; ++i) {
+        const Eigen::Map<const RowVector<S>> k(kb + i * m, m);
+        if (update_rows) {
+          const S si = k.dot(v);
+          s[r0 + i] = si;
+          const S ui = a[r0 + i] / si;
+          u[r0 + i] = tau_a == S(1) ? ui : std::pow(ui, tau_a);
+        }
+        acc.noalias() += u[r0 + i] * k;
+      }
+    });
+  }
+  // v = (b / Σ_b parts(b))^tau_b; also the column marginal v_cur ⊙ (Kᵀu).
+  void next_v(bool marginals) {
+    const auto& bw = prob.b();
+    for_each_column_chunk(m, threads, [&](Index c0, Index cols) {
+      for (Index j = c0; j < c0 + cols; ++j) {
+        S sum = 0;
+        for (Index b = 0; b < nb; ++b) sum += parts(b, j);
+        if (marginals) colmarg[j] = v[j] * sum;
+        const S vj = bw[j] / sum;
+        v_next[j] = tau_b == S(1) ? vj : std::pow(vj, tau_b);
+      }
+    });
+  }
+  void init() {
+    sweep(false);
+    next_v(false);
+    v.swap(v_next);
+    healthy = v.allFinite() && v.minCoeff() > S(0);
+  }
+  void step() {
+    sweep(true);
+    next_v(true);
+    rowmarg = u.cwiseProduct(s);
+    healthy = healthy && u.allFinite() && v_next.allFinite() && s.minCoeff() > S(0) && v_next.minCoeff() > S(0);
+  }
+  void advance() { v.swap(v_next); }
+  [[nodiscard]] Vec f() const { return eps * u.array().log().matrix(); }
+  [[nodiscard]] Vec g() const { return eps * v.array().log().matrix(); }
+};
+
+template <class G>
+struct LogSweep : SweepBase<G> {
+  using typename SweepBase<G>::S;
+  using typename SweepBase<G>::Vec;
+  using SweepBase<G>::n, SweepBase<G>::m, SweepBase<G>::nb, SweepBase<G>::threads, SweepBase<G>::prob;
+  using SweepBase<G>::tau_a, SweepBase<G>::tau_b, SweepBase<G>::eps, SweepBase<G>::rowmarg, SweepBase<G>::colmarg;
+
+  LogSweep(const LinearProblem<G>& p, int t)
+      : SweepBase<G>(p, t), costs(p.geometry()), fv(Vec::Zero(n)), gv(m), g_next(m), lse(n),
+        log_a(p.a().array().log()), log_b(p.b().array().log()), pmax(nb, m), psum(nb, m) {}
+
+  CostBlocks<G> costs;
+  Vec fv, gv, g_next, lse;
+  Vec log_a, log_b;
+  RowMatrix<S> pmax, psum;  // per-block column max and shifted sums of (f_i − C̃_ij)/ε
+
+  void sweep(bool update_rows) {
+    const S inv_eps = S(1) / eps;
+    for_each_block(n, threads, [&](Index b, Index r0, Index rows) {
+      RowMatrix<S> buf;
+      const S* cb = costs.get(r0, rows, buf);
+      auto mx = pmax.row(b);
+      auto sm = psum.row(b);
+      mx.setConstant(-std::numeric_limits<S>::infinity());
+      Eigen::Array<S, 1, Eigen::Dynamic> t(m);
+      for (Index i = 0; i < rows; ++i) {
+        const Eigen::Map<const RowVector<S>> c(cb + i * m, m);
+        if (update_rows) {
+          t = (gv.transpose().array() - c.array()) * inv_eps;
+          const S tmax = t.maxCoeff();
+          const S l = tmax + std::log((t - tmax).exp().sum());
+          lse[r0 + i] = l;
+          fv[r0 + i] = tau_a * (eps * log_a[r0 + i] - eps * l);
+        }
+        mx = mx.cwiseMax(((fv[r0 + i] - c.array()) * inv_eps).matrix());
+      }
+      sm.setZero();
+      for (Index i = 0; i < rows; ++i) {
+        const Eigen::Map<const RowVector<S>> c(cb + i * m, m);
+        sm.array() += ((fv[r0 + i] - c.array()) * inv_eps - mx.array()).exp();
+      }
+    });
+  }
+  // L_j = LSE_i((f_i − C̃_ij)/ε) merged over blocks in order; g = tau_b (ε log b − ε L).
+  void next_g(bool marginals) {
+    const S inv_eps = S(1) / eps;
+    for_each_column_chunk(m, threads, [&](Index c0, Index cols) {
+      for (Index j = c0; j < c0 + cols; ++j) {
+        S big = -std::numeric_limits<S>::infinity();
+        for (Index b = 0; b < nb; ++b) big = std::max(big, pmax(b, j));
+        S sum = 0;
+        for (Index b = 0; b < nb; ++b) sum += psum(b, j) * std::exp(pmax(b, j) - big);
+        const S l = big + std::log(sum);
+        if (marginals) colmarg[j] = std::exp(l + gv[j] * inv_eps);
+        g_next[j] = tau_b * (eps * log_b[j] - eps * l);
+      }
+    });
+  }
+  void init() {
+    sweep(false);
+    next_g(false);
+    gv.swap(g_next);
+  }
+  void step() {
+    sweep(true);
+    next_g(true);
+    rowmarg = (fv.array() / eps + lse.array()).exp().matrix();
+  }
+  void advance() { gv.swap(g_next); }
+  [[nodiscard]] bool healthy_state() const { return true; }
+  [[nodiscard]] Vec f() const { return fv; }
+  [[nodiscard]] Vec g() const { return gv; }
+};
+
+template <class S>
+double l1_gap(const Vector<S>& marg, const Vector<S>& w, const Vector<S>& pot, double tau, double eps) {
+  double e = 0;
+  const double rho = tau < 1.0 ? eps * tau / (1.0 - tau) : 0.0;
+  for (Index i = 0; i < marg.size(); ++i) {
+    const double target = tau < 1.0 ? double(w[i]) * std::exp(-double(pot[i]) / rho) : double(w[i]);
+    e += std::abs(double(marg[i]) - target);
+  }
+  return e;
+}
+
+// ott's fixed-point loop around one path. Returns false when the kernel path became unhealthy.
+template <class G, class Sweep>
+bool run_sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& opt, Sweep& sw, SinkhornOutput<G>& out,
+                  bool stop_when_unhealthy) {
+  const double eps = static_cast<double>(sw.eps);
+  sw.init();
+  int it = 0;
+  double block_err = 0;
+  while (it < opt.max_iterations) {
+    for (int k = 0; k < opt.inner_iterations; ++k, ++it) {
+      if (it > 0) sw.advance();
+      sw.step();
+      if constexpr (requires { sw.healthy; }) {
+        if (stop_when_unhealthy && !sw.healthy) return false;
+      }
+      if (k == opt.inner_iterations - 1 || it == opt.max_iterations - 1) {
+        double err;
+        if (prob.is_balanced()) {
+          err = l1_gap(sw.colmarg, prob.b(), sw.colmarg, 1.0, eps);
+        } else {
+          const auto f = sw.f();
+          const auto g = sw.g();
+          err = l1_gap(sw.rowmarg, prob.a(), f, prob.tau_a(), eps) + l1_gap(sw.colmarg, prob.b(), g, prob.tau_b(), eps);
+        }
+        out.errors.push_back(err);
+        out.error_iterations.push_back(it);
+        block_err = err;
+      }
+    }
+    if (!std::isfinite(block_err) || block_err < opt.threshold) break;
+  }
+  out.iterations = it;
+  out.error = out.errors.empty() ? std::numeric_limits<double>::infinity() : out.errors.back();
+  out.converged = std::isfinite(out.error) && out.error < opt.threshold;
+  out.f = sw.f();
+  out.g = sw.g();
+  return true;
+}
+
+}  // namespace detail
+
+// Solve `prob` with Sinkhorn. The output references prob's geometry.
+template <Geometry G>
+SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& opt = {}) {
+  detail::require(opt.max_iterations >= 1, "sinkhorn: max_iterations must be >= 1, got " +
+                                               std::to_string(opt.max_iterations));
+  detail::require(opt.inner_iterations >= 1, "sinkhorn: inner_iterations must be >= 1, got " +
+                                                 std::to_string(opt.inner_iterations));
+  detail::require(!std::isnan(opt.threshold), "sinkhorn: threshold is NaN");
+  detail::require(opt.threads >= 0, "sinkhorn: threads must be >= 0");
+  using S = typename G::scalar_type;
+  const G& geom = prob.geometry();
+  const int threads = resolve_threads(opt.threads);
+  ThreadScope scope(threads);
+
+  SinkhornOutput<G> out;
+  out.geometry = &geom;
+  out.threads = threads;
+  out.epsilon = geom.epsilon();
+
+  bool use_kernel = opt.path == SinkhornPath::kernel;
+  if (opt.path == SinkhornPath::automatic)
+    use_kernel = detail::kernel_is_safe<S>(geom.max_scaled_cost(), geom.min_scaled_cost(), geom.epsilon());
+  if (use_kernel) {
+    detail::KernelSweep<G> sw(prob, threads, opt.kernel_memory_budget_bytes);
+    out.path = SinkhornPath::kernel;
+    if (detail::run_sinkhorn(prob, opt, sw, out, opt.path == SinkhornPath::automatic)) return out;
+    out = SinkhornOutput<G>{};  // automatic: the kernel path lost precision, redo in log form
+    out.geometry = &geom;
+    out.threads = threads;
+    out.epsilon = geom.epsilon();
+  }
+  detail::LogSweep<G> sw(prob, threads);
+  out.path = SinkhornPath::log;
+  detail::run_sinkhorn(prob, opt, sw, out, false);
+  return out;
+}
+
+// ott-style solver object: Sinkhorn(options)(problem).
+class Sinkhorn {
+ public:
+  explicit Sinkhorn(SinkhornOptions options = {}) : opt_(options) {}
+  template <Geometry G>
+  SinkhornOutput<G> operator()(const LinearProblem<G>& prob) const {
+    return sinkhorn(prob, opt_);
+  }
+  [[nodiscard]] const SinkhornOptions& options() const { return opt_; }
+
+ private:
+  SinkhornOptions opt_;
+};
+
+}  // namespace otdf::ot
