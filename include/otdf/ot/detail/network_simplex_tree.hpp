@@ -1,0 +1,358 @@
+#pragma once
+// Primal network simplex on the implicit complete bipartite graph of a dense cost matrix.
+//
+// Graph: source nodes 0..n-1 (supply a_i > 0), sink nodes n..n+m-1 (demand b_j > 0) and an
+// artificial root n+m. Real arc (i, j) goes i -> n+j, id i*m + j, cost C(i, j) read from the
+// matrix; no per-arc array is stored. Artificial arcs i -> root (cost 0) and root -> n+j
+// (cost ART) form the strongly feasible starting tree, as in LEMON's NetworkSimplex.
+//
+// Spanning tree: the augmented threaded index (parent, preorder thread, reverse thread,
+// depth) plus, per node u, the flow and potential of the tree arc joining u to parent[u].
+// Because real arcs always run source -> sink, the direction of that arc is implied by the
+// node type (a source node points up, a sink node is pointed at), and the arc itself is
+// implied by the pair (u, parent[u]). Memory is O(n + m) beyond the cost matrix.
+//
+// Potentials follow LEMON's sign convention: reduced cost rc(i, j) = C_ij + pi_i - pi_{n+j},
+// zero on tree arcs, pi_root = 0. Optimality: rc >= 0 on every real arc.
+// GCC 12 reports false -Wmaybe-uninitialized inside its AVX-512 intrinsics (GCC PR 105593)
+// when Eigen reductions are inlined with -march=native; the report is located where Eigen
+// (and <immintrin.h>) is first included, so it is silenced exactly there.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+#include <Eigen/Core>
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace otdf::ot::detail {
+
+class BipartiteNetworkSimplex {
+ public:
+  enum class Result { optimal, max_iterations };
+
+  // `cost` points at an n x m row-major matrix with row stride `stride` (in doubles); it must
+  // outlive the solver. a (n) and b (m) must be positive with equal sums.
+  BipartiteNetworkSimplex(const double* cost, std::ptrdiff_t stride, int n, int m,
+                          const double* a, const double* b)
+      : cost_(cost), stride_(stride), n_(n), m_(m), root_(n + m),
+        arcs_(static_cast<std::int64_t>(n) * m) {
+    art_cost_ = (max_abs_cost() + 1.0) * static_cast<double>(n + m);
+    init_tree(a, b);
+    init_search();
+  }
+
+  // Runs to optimality; max_pivots = 0 means no cap.
+  Result run(std::int64_t max_pivots) {
+    auto capped = [&] { return max_pivots > 0 && pivots_ >= max_pivots; };
+    for (const auto& [i, j] : initial_candidates()) {
+      if (capped()) return Result::max_iterations;
+      const double rc = reduced_cost(i, j);
+      if (rc < -tolerance(i, j) && !is_tree_arc(i, j)) pivot(i, j, rc);
+    }
+    int i = 0, j = 0;
+    double rc = 0.0;
+    while (find_entering_arc(i, j, rc)) {
+      if (capped()) return Result::max_iterations;
+      pivot(i, j, rc);
+    }
+    return Result::optimal;
+  }
+
+  [[nodiscard]] std::int64_t pivots() const { return pivots_; }
+  [[nodiscard]] int root() const { return root_; }
+  [[nodiscard]] int parent(int u) const { return parent_[u]; }
+  [[nodiscard]] double potential(int u) const { return pi_[u]; }
+  // Flow of the tree arc joining u to parent[u] (its direction is implied by u's type).
+  [[nodiscard]] double tree_flow(int u) const { return flow_[u]; }
+
+  // Recomputes the flows of all tree arcs from the node supplies (the tree determines them
+  // uniquely) and the potentials from the tree arc costs. This removes the rounding drift of
+  // many incremental updates, so plan marginals and complementary slackness hold to a few
+  // ulps. supply: a_i for sources, -b_j for sinks.
+  void refresh_from_tree(const double* a, const double* b) {
+    std::vector<double> subtree(static_cast<std::size_t>(root_) + 1, 0.0);
+    for (int i = 0; i < n_; ++i) subtree[i] = a[i];
+    for (int j = 0; j < m_; ++j) subtree[n_ + j] = -b[j];
+    for (int u = rev_thread_[root_]; u != root_; u = rev_thread_[u]) {  // children first
+      subtree[parent_[u]] += subtree[u];
+      flow_[u] = is_source(u) ? subtree[u] : -subtree[u];
+    }
+    pi_[root_] = 0.0;
+    for (int u = thread_[root_]; u != root_; u = thread_[u]) {  // parents first
+      pi_[u] = is_source(u) ? pi_[parent_[u]] - pred_cost(u) : pi_[parent_[u]] + pred_cost(u);
+    }
+  }
+
+ private:
+  [[nodiscard]] bool is_source(int u) const { return u < n_; }
+  [[nodiscard]] double c(int i, int j) const { return cost_[i * stride_ + j]; }
+  [[nodiscard]] double reduced_cost(int i, int j) const {
+    return c(i, j) + pi_[i] - pi_[n_ + j];
+  }
+  // POT's rule: a reduced cost counts as negative only below -10 eps max(|pi_s|, |pi_t|, |c|).
+  [[nodiscard]] double tolerance(int i, int j) const {
+    return kEps * std::max({std::abs(pi_[i]), std::abs(pi_[n_ + j]), std::abs(c(i, j))});
+  }
+  [[nodiscard]] bool is_tree_arc(int i, int j) const {
+    return parent_[i] == n_ + j || parent_[n_ + j] == i;
+  }
+  // Cost of the tree arc joining u to parent[u].
+  [[nodiscard]] double pred_cost(int u) const {
+    const int p = parent_[u];
+    if (p == root_) return is_source(u) ? 0.0 : art_cost_;
+    return is_source(u) ? c(u, p - n_) : c(p, u - n_);
+  }
+
+  [[nodiscard]] double max_abs_cost() const {
+    double mx = 0.0;
+    for (int i = 0; i < n_; ++i)
+      for (int j = 0; j < m_; ++j) mx = std::max(mx, std::abs(c(i, j)));
+    return mx;
+  }
+
+  void init_tree(const double* a, const double* b) {
+    const auto nodes = static_cast<std::size_t>(root_) + 1;
+    parent_.assign(nodes, root_);
+    thread_.resize(nodes);
+    rev_thread_.resize(nodes);
+    depth_.assign(nodes, 1);
+    flow_.resize(nodes);
+    pi_.resize(nodes);
+    for (int u = 0; u <= root_; ++u) {
+      thread_[u] = u == root_ ? 0 : u + 1;
+      rev_thread_[u] = u == 0 ? root_ : u - 1;
+    }
+    parent_[root_] = -1;
+    depth_[root_] = 0;
+    flow_[root_] = 0.0;
+    pi_[root_] = 0.0;
+    for (int i = 0; i < n_; ++i) {
+      flow_[i] = a[i];
+      pi_[i] = 0.0;  // arc i -> root of cost 0
+    }
+    for (int j = 0; j < m_; ++j) {
+      flow_[n_ + j] = b[j];
+      pi_[n_ + j] = art_cost_;  // arc root -> n+j of cost ART
+    }
+    stem_.reserve(nodes);
+  }
+
+  // ---- Block search pivot rule -------------------------------------------------------------
+  // Arcs are scanned in a mixed order (flat index r, r+S, r+2S, ... for r = 0, 1, ...) so a
+  // block samples the whole matrix instead of one or two rows, as POT's arc mixing does.
+  void init_search() {
+    block_ = std::max<std::int64_t>(static_cast<std::int64_t>(std::sqrt(static_cast<double>(arcs_))), 10);
+    mix_ = std::min(block_, arcs_);
+    mix_di_ = static_cast<int>(mix_ / m_);
+    mix_dj_ = static_cast<int>(mix_ % m_);
+    set_position(0);
+  }
+  void set_position(std::int64_t residue) {
+    residue_ = residue;
+    flat_ = residue;
+    cur_i_ = static_cast<int>(residue / m_);
+    cur_j_ = static_cast<int>(residue % m_);
+  }
+  void advance() {
+    flat_ += mix_;
+    cur_i_ += mix_di_;
+    cur_j_ += mix_dj_;
+    if (cur_j_ >= m_) {
+      cur_j_ -= m_;
+      ++cur_i_;
+    }
+    if (flat_ >= arcs_) set_position(residue_ + 1 == mix_ ? 0 : residue_ + 1);
+  }
+
+  // Scans blocks from where the last search stopped; returns the most negative admissible
+  // reduced cost of the first block that has one, false if a whole sweep finds none.
+  bool find_entering_arc(int& in_i, int& in_j, double& in_rc) {
+    const double* pis = pi_.data();
+    const double* pit = pi_.data() + n_;
+    double best = 0.0;
+    bool found = false;
+    std::int64_t left_in_block = block_;
+    for (std::int64_t k = 0; k < arcs_; ++k) {
+      const int i = cur_i_, j = cur_j_;
+      const double cij = c(i, j);
+      const double rc = cij + pis[i] - pit[j];
+      if (rc < best) {
+        const double tol = kEps * std::max({std::abs(pis[i]), std::abs(pit[j]), std::abs(cij)});
+        if (rc < -tol && !is_tree_arc(i, j)) {
+          best = rc;
+          in_i = i;
+          in_j = j;
+          found = true;
+        }
+      }
+      advance();
+      if (--left_in_block == 0) {
+        if (found) break;
+        left_in_block = block_;
+      }
+    }
+    in_rc = best;
+    return found;
+  }
+
+  // LEMON's heuristic start: for every sink the cheapest incoming arc.
+  [[nodiscard]] std::vector<std::pair<int, int>> initial_candidates() const {
+    std::vector<double> best(static_cast<std::size_t>(m_), std::numeric_limits<double>::infinity());
+    std::vector<int> arg(static_cast<std::size_t>(m_), 0);
+    for (int i = 0; i < n_; ++i) {
+      const double* row = cost_ + i * stride_;
+      for (int j = 0; j < m_; ++j) {
+        if (row[j] < best[j]) {
+          best[j] = row[j];
+          arg[j] = i;
+        }
+      }
+    }
+    std::vector<std::pair<int, int>> arcs(static_cast<std::size_t>(m_));
+    for (int j = 0; j < m_; ++j) arcs[j] = {arg[j], j};
+    return arcs;
+  }
+
+  // ---- One pivot ---------------------------------------------------------------------------
+  void pivot(int i, int j, double rc) {
+    ++pivots_;
+    const int s = i, t = n_ + j;
+    const int join = join_node(s, t);
+
+    // Leaving arc: the blocking arc met last when the cycle is traversed from the join in the
+    // direction of the entering arc (strict < on the source side, <= on the sink side). This
+    // tie rule keeps the tree strongly feasible, which prevents cycling on degenerate pivots.
+    double delta = std::numeric_limits<double>::infinity();
+    int u_out = -1;
+    bool out_on_source_side = true;
+    for (int u = s; u != join; u = parent_[u]) {
+      if (is_source(u) && flow_[u] < delta) {  // arc u -> parent loses flow
+        delta = flow_[u];
+        u_out = u;
+      }
+    }
+    for (int u = t; u != join; u = parent_[u]) {
+      if (!is_source(u) && flow_[u] <= delta) {  // arc parent -> u loses flow
+        delta = flow_[u];
+        u_out = u;
+        out_on_source_side = false;
+      }
+    }
+    // A cycle always has a blocking arc: sinks have no outgoing real arcs.
+
+    if (delta > 0.0) {
+      for (int u = s; u != join; u = parent_[u]) flow_[u] += is_source(u) ? -delta : delta;
+      for (int u = t; u != join; u = parent_[u]) flow_[u] += is_source(u) ? delta : -delta;
+    }
+
+    // The subtree below the leaving arc is re-hung at the entering arc.
+    const int u_in = out_on_source_side ? s : t;
+    const int v_in = out_on_source_side ? t : s;
+    const double sigma = out_on_source_side ? -rc : rc;  // makes rc(entering) zero
+    rehang(u_in, v_in, u_out, delta, sigma);
+  }
+
+  [[nodiscard]] int join_node(int u, int v) const {
+    while (u != v) {
+      if (depth_[u] > depth_[v]) {
+        u = parent_[u];
+      } else if (depth_[v] > depth_[u]) {
+        v = parent_[v];
+      } else {
+        u = parent_[u];
+        v = parent_[v];
+      }
+    }
+    return u;
+  }
+
+  // Removes tree arc (u_out, parent[u_out]), adds arc (u_in, v_in) with flow `delta`, where
+  // u_in lies in the subtree T of u_out. T is re-rooted at u_in: the stem u_in = s_0, s_1, ...,
+  // s_k = u_out reverses. In the new preorder, T is the concatenation of segments
+  //   seg_i = old subtree(s_i) minus old subtree(s_{i-1}),
+  // each a contiguous run of the old thread with one hole, so one walk over T relinks the
+  // thread, shifts depths (uniformly per segment) and shifts potentials by sigma (uniformly).
+  void rehang(int u_in, int v_in, int u_out, double delta, double sigma) {
+    stem_.clear();
+    for (int u = u_in;; u = parent_[u]) {
+      stem_.push_back(u);
+      if (u == u_out) break;
+    }
+    const int before_t = rev_thread_[u_out];
+    const int old_next_of_v_in = thread_[v_in];
+    const int new_depth_u_in = depth_[v_in] + 1;
+
+    int tail = v_in;             // last node of the new thread built so far
+    int hole_end = -1;           // last node (old order) of old subtree(s_{i-1})
+    int hole_after = -1;         // old thread successor of hole_end
+    const int k = static_cast<int>(stem_.size()) - 1;
+    for (int i = 0; i <= k; ++i) {
+      const int si = stem_[i];
+      const int old_depth = depth_[si];
+      const int shift = new_depth_u_in + i - old_depth;
+      const int hole_root = i > 0 ? stem_[i - 1] : -1;
+      int end = si;
+      int x = si;
+      while (true) {
+        const int next = thread_[x];  // read before thread_[x] is rewritten below
+        thread_[tail] = x;
+        rev_thread_[x] = tail;
+        tail = x;
+        depth_[x] += shift;
+        pi_[x] += sigma;
+        end = x;
+        x = next;
+        if (x == hole_root) {  // skip the already placed block old subtree(s_{i-1})
+          end = hole_end;
+          x = hole_after;
+        }
+        if (depth_[x] <= old_depth) break;  // x is outside old subtree(s_i); not yet visited
+      }
+      hole_end = end;
+      hole_after = x;
+    }
+    const int after_t = hole_after;  // old successor of T in the thread
+    if (before_t == v_in) {
+      thread_[tail] = after_t;
+      rev_thread_[after_t] = tail;
+    } else {
+      thread_[before_t] = after_t;
+      rev_thread_[after_t] = before_t;
+      thread_[tail] = old_next_of_v_in;
+      rev_thread_[old_next_of_v_in] = tail;
+    }
+
+    // The arc between s_i and s_{i+1} becomes the parent arc of s_{i+1}: move its flow.
+    for (int i = k; i >= 1; --i) {
+      flow_[stem_[i]] = flow_[stem_[i - 1]];
+      parent_[stem_[i]] = stem_[i - 1];
+    }
+    flow_[u_in] = delta;
+    parent_[u_in] = v_in;
+  }
+
+  static constexpr double kEps = 10.0 * std::numeric_limits<double>::epsilon();
+
+  const double* cost_;
+  std::ptrdiff_t stride_;
+  int n_, m_, root_;
+  std::int64_t arcs_;
+  double art_cost_ = 0.0;
+
+  std::vector<int> parent_, thread_, rev_thread_, depth_;
+  std::vector<double> flow_, pi_;
+  std::vector<int> stem_;
+
+  std::int64_t block_ = 0, mix_ = 0, residue_ = 0, flat_ = 0;
+  int mix_di_ = 0, mix_dj_ = 0, cur_i_ = 0, cur_j_ = 0;
+  std::int64_t pivots_ = 0;
+};
+
+}  // namespace otdf::ot::detail
