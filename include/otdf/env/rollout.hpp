@@ -1,0 +1,98 @@
+#pragma once
+// Policy evaluation: N episodes stepped side by side, the policy evaluated as ONE batch per
+// step (all N rows, finished episodes included, so the batch never changes shape and the
+// results do not depend on when episodes end), environments stepped in parallel.
+#include <Eigen/Core>
+#include <cmath>
+#include <concepts>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "otdf/core/error.hpp"
+#include "otdf/core/parallel.hpp"
+#include "otdf/core/random.hpp"
+#include "otdf/env/gym_env.hpp"
+#include "otdf/env/scores.hpp"
+
+namespace otdf::env {
+
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Maps a (batch, obs_dim) row-major batch of observations to (batch, act_dim) actions
+// (the deterministic action).
+template <class P>
+concept BatchPolicy = requires(P& p, const RowMatrixXd& obs) {
+  { p(obs) } -> std::convertible_to<RowMatrixXd>;
+};
+
+struct EvalResult {
+  std::vector<double> returns;     // per episode
+  std::vector<double> normalized;  // per episode, percent (empty when no normalizer)
+  std::vector<int> lengths;        // steps per episode
+  double mean_return = 0, std_return = 0, mean_normalized = 0;
+};
+
+// Runs `episodes` episodes of `prototype` copies; episode i resets with rng.fork(i).
+template <Environment E, BatchPolicy P>
+EvalResult evaluate_episodes(const E& prototype, P&& policy, int episodes, const Rng& rng, int threads = 0) {
+  otdf::detail::require(episodes > 0, "evaluate: episodes must be positive, got " + std::to_string(episodes));
+  const auto n = static_cast<std::size_t>(episodes);
+  std::vector<E> envs(n, prototype);
+  std::vector<Rng> rngs;
+  rngs.reserve(n);
+  RowMatrixXd obs(episodes, prototype.obs_dim());
+  for (std::size_t i = 0; i < n; ++i) {
+    rngs.push_back(rng.fork(i));
+    obs.row(static_cast<Eigen::Index>(i)) = envs[i].reset(rngs[i]).transpose();
+  }
+  EvalResult res;
+  res.returns.assign(n, 0.0);
+  res.lengths.assign(n, 0);
+  std::vector<char> active(n, 1);
+  std::size_t remaining = n;
+  const int nt = resolve_threads(threads);
+  RowMatrixXd act;
+  while (remaining > 0) {
+    act = policy(obs);
+    if (act.rows() != obs.rows() || act.cols() != prototype.act_dim())
+      throw InvalidArgument("evaluate: the policy returned a " + std::to_string(act.rows()) + "x" +
+                            std::to_string(act.cols()) + " batch, expected " + std::to_string(obs.rows()) + "x" +
+                            std::to_string(prototype.act_dim()));
+#pragma omp parallel for num_threads(nt) schedule(static)
+    for (int i = 0; i < episodes; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      if (!active[k]) continue;
+      const Eigen::VectorXd a = act.row(i).transpose();
+      const StepResult r = envs[k].step(a);
+      res.returns[k] += r.reward;
+      ++res.lengths[k];
+      obs.row(i) = r.obs.transpose();
+      if (r.done()) active[k] = 0;
+    }
+    remaining = 0;
+    for (char a : active) remaining += a ? 1 : 0;
+  }
+  double s = 0, s2 = 0;
+  for (double r : res.returns) s += r;
+  res.mean_return = s / static_cast<double>(n);
+  for (double r : res.returns) s2 += (r - res.mean_return) * (r - res.mean_return);
+  res.std_return = std::sqrt(s2 / static_cast<double>(n));
+  return res;
+}
+
+// Evaluation of a Gym robot with D4RL / OTDF normalized scores for `domain`.
+template <BatchPolicy P>
+EvalResult evaluate(const GymEnv& prototype, P&& policy, Domain domain, int episodes, const Rng& rng,
+                    int threads = 0) {
+  EvalResult res = evaluate_episodes(prototype, std::forward<P>(policy), episodes, rng, threads);
+  double s = 0;
+  for (double r : res.returns) {
+    res.normalized.push_back(normalized_score(prototype.robot(), domain, r));
+    s += res.normalized.back();
+  }
+  res.mean_normalized = s / static_cast<double>(res.normalized.size());
+  return res;
+}
+
+}  // namespace otdf::env
