@@ -49,3 +49,12 @@ endforeach()
 add_test(NAME consumer_find_package
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/consumer-test)
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
+
+# ---- LEMON (test-only): independent network simplex for the exact-OT cross-check ---------
+# Only ot_test_exact_lemon links it; without LEMON the test compiles and skips itself.
+find_package(lemon QUIET CONFIG)
+if(TARGET ot_test_exact_lemon AND lemon_FOUND)
+  target_include_directories(ot_test_exact_lemon SYSTEM PRIVATE ${LEMON_INCLUDE_DIRS})
+  target_link_libraries(ot_test_exact_lemon PRIVATE ${LEMON_LIBRARIES})
+  target_compile_definitions(ot_test_exact_lemon PRIVATE OTDF_HAVE_LEMON=1)
+endif()
