@@ -1,0 +1,74 @@
+#pragma once
+// Fully connected layer y = x W^T + b with PyTorch's nn.Linear layout (W is out x in) and
+// PyTorch's default initialization, so runs are comparable with the official code.
+#include <cmath>
+
+#include "otdf/core/error.hpp"
+#include "otdf/core/random.hpp"
+#include "otdf/nn/parameter.hpp"
+#include "otdf/nn/tensor.hpp"
+
+namespace otdf::nn {
+
+template <class T = float>
+class Linear {
+ public:
+  Linear() = default;
+
+  // kaiming_uniform(a = sqrt(5)) on the weight equals U(-1/sqrt(in), 1/sqrt(in)); the bias
+  // uses the same bound. Drawn weight first (row-major), then bias, as PyTorch does.
+  Linear(Eigen::Index in, Eigen::Index out, Rng& rng)
+      : weight_(out, in), bias_(out), weight_grad_(Matrix<T>::Zero(out, in)), bias_grad_(RowVector<T>::Zero(out)) {
+    detail::require(in > 0 && out > 0, "Linear: sizes must be positive");
+    const double bound = 1.0 / std::sqrt(static_cast<double>(in));
+    for (Eigen::Index i = 0; i < weight_.size(); ++i) weight_.data()[i] = static_cast<T>(rng.uniform(-bound, bound));
+    for (Eigen::Index i = 0; i < bias_.size(); ++i) bias_[i] = static_cast<T>(rng.uniform(-bound, bound));
+  }
+
+  [[nodiscard]] Eigen::Index in_features() const { return weight_.cols(); }
+  [[nodiscard]] Eigen::Index out_features() const { return weight_.rows(); }
+
+  Matrix<T>& weight() { return weight_; }
+  [[nodiscard]] const Matrix<T>& weight() const { return weight_; }
+  RowVector<T>& bias() { return bias_; }
+  [[nodiscard]] const RowVector<T>& bias() const { return bias_; }
+  Matrix<T>& weight_grad() { return weight_grad_; }
+  [[nodiscard]] const Matrix<T>& weight_grad() const { return weight_grad_; }
+  RowVector<T>& bias_grad() { return bias_grad_; }
+  [[nodiscard]] const RowVector<T>& bias_grad() const { return bias_grad_; }
+
+  // y <- x W^T (the bias is added by the caller, fused with the activation).
+  template <class Y>
+  void matmul(const ConstMatrixRef<T>& x, Y& y) const {
+    y.noalias() = x * weight_.transpose();
+  }
+  // y <- x W^T + b.
+  void forward(const ConstMatrixRef<T>& x, Matrix<T>& y) const {
+    ensure_shape(y, x.rows(), out_features());
+    matmul(x, y);
+    y.rowwise() += bias_;
+  }
+  // Accumulate dL/dW += dy^T x and dL/db += sum_rows dy (dy = dL/d(pre-activation)).
+  void accumulate_grad(const ConstMatrixRef<T>& dy, const ConstMatrixRef<T>& x) {
+    weight_grad_.noalias() += dy.transpose() * x;
+    bias_grad_.noalias() += dy.colwise().sum();
+  }
+  // dx <- dy W.
+  template <class DX>
+  void input_grad(const ConstMatrixRef<T>& dy, DX& dx) const {
+    dx.noalias() = dy * weight_;
+  }
+
+  ParameterList<T> parameters() {
+    return {{"weight", weight_.data(), weight_grad_.data(), weight_.rows(), weight_.cols()},
+            {"bias", bias_.data(), bias_grad_.data(), 1, bias_.cols()}};
+  }
+
+ private:
+  Matrix<T> weight_;
+  RowVector<T> bias_;
+  Matrix<T> weight_grad_;
+  RowVector<T> bias_grad_;
+};
+
+}  // namespace otdf::nn
