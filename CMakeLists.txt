@@ -57,7 +57,10 @@ endif()
 
 # ---- project-internal build settings (never exported) ----------------------------------
 add_library(otdf_build_flags INTERFACE)
-target_compile_options(otdf_build_flags INTERFACE -Wall -Wextra $<$<BOOL:${OTDF_WERROR}>:-Werror>)
+target_compile_options(otdf_build_flags INTERFACE -Wall -Wextra $<$<BOOL:${OTDF_WERROR}>:-Werror>
+  # GCC 12 reports false maybe-uninitialized warnings inside its own AVX-512 intrinsics
+  # when Eigen's vectorized kernels are inlined with -march=native.
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 if(OTDF_NATIVE)
   target_compile_options(otdf_build_flags INTERFACE -march=native)
 endif()
