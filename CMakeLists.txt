@@ -58,9 +58,9 @@ endif()
 # ---- project-internal build settings (never exported) ----------------------------------
 add_library(otdf_build_flags INTERFACE)
 target_compile_options(otdf_build_flags INTERFACE -Wall -Wextra $<$<BOOL:${OTDF_WERROR}>:-Werror>
-  # GCC 12 reports false maybe-uninitialized warnings inside its own AVX-512 intrinsics
-  # when Eigen's vectorized kernels are inlined with -march=native.
-  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+  # GCC 12 reports false (maybe-)uninitialized warnings inside its own AVX-512 intrinsics
+  # (_mm512_undefined_*, GCC bug 105593, fixed in 13) when Eigen's kernels are inlined.
+  $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized -Wno-uninitialized>)
 if(OTDF_NATIVE)
   target_compile_options(otdf_build_flags INTERFACE -march=native)
 endif()
