@@ -94,7 +94,7 @@ class BipartiteNetworkSimplex {
   [[nodiscard]] bool is_source(int u) const { return u < n_; }
   [[nodiscard]] double c(int i, int j) const { return cost_[i * stride_ + j]; }
   [[nodiscard]] double reduced_cost(int i, int j) const {
-    return c(i, j) + pi_[i] - pi_[n_ + j];
+    return (c(i, j) - pi_[n_ + j]) + pi_[i];  // same rounding as the block search
   }
   // POT's rule: a reduced cost counts as negative only below -10 eps max(|pi_s|, |pi_t|, |c|).
   [[nodiscard]] double tolerance(int i, int j) const {
@@ -145,61 +145,67 @@ class BipartiteNetworkSimplex {
   }
 
   // ---- Block search pivot rule -------------------------------------------------------------
-  // Arcs are scanned in a mixed order (flat index r, r+S, r+2S, ... for r = 0, 1, ...) so a
-  // block samples the whole matrix instead of one or two rows, as POT's arc mixing does.
+  // Arcs are scanned in row-major order, so the search streams through the cost matrix.
+  // (POT's arc mixing visits arcs with a stride of sqrt(#arcs); on an implicit graph that
+  // makes nearly every cost read a cache and TLB miss, and on the benchmark input it even
+  // needs more pivots than the plain order.)
   void init_search() {
     block_ = std::max<std::int64_t>(static_cast<std::int64_t>(std::sqrt(static_cast<double>(arcs_))), 10);
-    mix_ = std::min(block_, arcs_);
-    mix_di_ = static_cast<int>(mix_ / m_);
-    mix_dj_ = static_cast<int>(mix_ % m_);
-    set_position(0);
-  }
-  void set_position(std::int64_t residue) {
-    residue_ = residue;
-    flat_ = residue;
-    cur_i_ = static_cast<int>(residue / m_);
-    cur_j_ = static_cast<int>(residue % m_);
-  }
-  void advance() {
-    flat_ += mix_;
-    cur_i_ += mix_di_;
-    cur_j_ += mix_dj_;
-    if (cur_j_ >= m_) {
-      cur_j_ -= m_;
-      ++cur_i_;
-    }
-    if (flat_ >= arcs_) set_position(residue_ + 1 == mix_ ? 0 : residue_ + 1);
+    cur_i_ = 0;
+    cur_j_ = 0;
   }
 
   // Scans blocks from where the last search stopped; returns the most negative admissible
   // reduced cost of the first block that has one, false if a whole sweep finds none.
   bool find_entering_arc(int& in_i, int& in_j, double& in_rc) {
-    const double* pis = pi_.data();
-    const double* pit = pi_.data() + n_;
-    double best = 0.0;
-    bool found = false;
+    Candidate best;
     std::int64_t left_in_block = block_;
-    for (std::int64_t k = 0; k < arcs_; ++k) {
-      const int i = cur_i_, j = cur_j_;
-      const double cij = c(i, j);
-      const double rc = cij + pis[i] - pit[j];
-      if (rc < best) {
-        const double tol = kEps * std::max({std::abs(pis[i]), std::abs(pit[j]), std::abs(cij)});
-        if (rc < -tol && !is_tree_arc(i, j)) {
-          best = rc;
-          in_i = i;
-          in_j = j;
-          found = true;
-        }
+    int i = cur_i_, j = cur_j_;
+    for (std::int64_t scanned = 0; scanned < arcs_;) {
+      const int len = static_cast<int>(std::min({static_cast<std::int64_t>(m_ - j), left_in_block, arcs_ - scanned}));
+      scan_row_segment(i, j, len, best);
+      scanned += len;
+      left_in_block -= len;
+      j += len;
+      if (j == m_) {
+        j = 0;
+        i = i + 1 == n_ ? 0 : i + 1;
       }
-      advance();
-      if (--left_in_block == 0) {
-        if (found) break;
+      if (left_in_block == 0) {
+        if (best.found) break;
         left_in_block = block_;
       }
     }
-    in_rc = best;
-    return found;
+    cur_i_ = i;
+    cur_j_ = j;
+    in_i = best.i;
+    in_j = best.j;
+    in_rc = best.rc;
+    return best.found;
+  }
+
+  struct Candidate {
+    double rc = 0.0;
+    int i = 0, j = 0;
+    bool found = false;
+  };
+
+  // Arcs (i, j0 .. j0+len-1). A vectorised minimum first rules out segments without a better
+  // candidate (most of them once the solution is nearly optimal).
+  void scan_row_segment(int i, int j0, int len, Candidate& best) const {
+    const double* row = cost_ + i * stride_ + j0;
+    const double* pit = pi_.data() + n_ + j0;
+    const double pis = pi_[i];
+    using Seg = Eigen::Map<const Eigen::ArrayXd>;
+    if ((Seg(row, len) - Seg(pit, len)).minCoeff() + pis >= best.rc) return;
+    for (int k = 0; k < len; ++k) {
+      const double rc = (row[k] - pit[k]) + pis;
+      if (rc < best.rc) {
+        const int j = j0 + k;
+        const double tol = kEps * std::max({std::abs(pis), std::abs(pit[k]), std::abs(row[k])});
+        if (rc < -tol && !is_tree_arc(i, j)) best = {rc, i, j, true};
+      }
+    }
   }
 
   // LEMON's heuristic start: for every sink the cheapest incoming arc.
@@ -350,8 +356,8 @@ class BipartiteNetworkSimplex {
   std::vector<double> flow_, pi_;
   std::vector<int> stem_;
 
-  std::int64_t block_ = 0, mix_ = 0, residue_ = 0, flat_ = 0;
-  int mix_di_ = 0, mix_dj_ = 0, cur_i_ = 0, cur_j_ = 0;
+  std::int64_t block_ = 0;
+  int cur_i_ = 0, cur_j_ = 0;  // where the next block search starts
   std::int64_t pivots_ = 0;
 };
 
