@@ -111,7 +111,7 @@ const char* reference_file(Robot r, const std::string& shift) {
 
 TEST_CASE("builder: every robot compiles with the Gym layout") {
   for (Robot r : all_robots) {
-    CAPTURE(robot_name(r));
+    CAPTURE(std::string(robot_name(r)));
     const auto m = model(r);
     const auto& spec = robot_spec(r);
     CHECK(m->nu == spec.act_dim);
@@ -137,8 +137,8 @@ TEST_CASE("builder: exact-inertia output equals Gym's and OTDF's assets compiled
   }
   for (Robot r : all_robots)
     for (const char* shift : {"none", "morph", "gravity"}) {
-      CAPTURE(robot_name(r));
-      CAPTURE(shift);
+      CAPTURE(std::string(robot_name(r)));
+      CAPTURE(std::string(shift));
       char err[1000] = {0};
       const std::string path = (dir / reference_file(r, shift)).string();
       mjModel* ref = mj_loadXML(path.c_str(), nullptr, err, sizeof err);
@@ -179,8 +179,8 @@ TEST_CASE("legacy inertia: the masses of mujoco.md §3.1 and §4b") {
 TEST_CASE("legacy inertia: recomputing with the exact rule reproduces MuJoCo's compiler") {
   for (Robot r : all_robots)
     for (const char* shift : {"none", "morph"}) {
-      CAPTURE(robot_name(r));
-      CAPTURE(shift);
+      CAPTURE(std::string(robot_name(r)));
+      CAPTURE(std::string(shift));
       const auto compiled = compile_mjcf(to_mjcf(robot_description(r, {named_shift(r, shift)})));
       mjModel* m = mj_copyModel(nullptr, compiled.get());
       recompute_body_inertia(m, Inertia::exact);
@@ -229,7 +229,7 @@ TEST_CASE("shifts: kinematic changes exactly the official joint ranges") {
 
 TEST_CASE("shifts: gravity halves g and nothing else; morph leaves joints, actuators and options alone") {
   for (Robot r : all_robots) {
-    CAPTURE(robot_name(r));
+    CAPTURE(std::string(robot_name(r)));
     const auto base = model(r);
     const auto grav = model(r, "gravity");
     CHECK(join(differing(grav.get(), base.get())) == "gravity");

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <concepts>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,17 @@ struct StepResult {
   double reward;
   bool terminal;  // the MDP ended (unhealthy state)
   bool timeout;   // the time limit was reached without a terminal state
+
+  StepResult(Eigen::Map<const Eigen::VectorXd> o, double r, bool term, bool tout)
+      : obs(o), reward(r), terminal(term), timeout(tout) {}
+  StepResult(const StepResult&) = default;
+  StepResult& operator=(const StepResult& o) {
+    new (&obs) Eigen::Map<const Eigen::VectorXd>(o.obs.data(), o.obs.size());  // re-seat the view (Eigen idiom)
+    reward = o.reward;
+    terminal = o.terminal;
+    timeout = o.timeout;
+    return *this;
+  }
   [[nodiscard]] bool done() const { return terminal || timeout; }
 };
 
