@@ -22,6 +22,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "otdf/core/error.hpp"
@@ -33,6 +34,9 @@
 namespace otdf::ot {
 
 enum class SinkhornPath { automatic, kernel, log };
+// Storage type of the kernel matrix on the kernel path: the compute type, or float (half the
+// memory and memory traffic; K then carries float rounding, ~6e-8 relative per entry).
+enum class KernelPrecision { scalar, single };
 
 inline const char* to_string(SinkhornPath p) {
   switch (p) {
@@ -51,6 +55,7 @@ struct SinkhornOptions {
   // The kernel path stores K = exp(−C̃/ε) (n·m scalars) when the geometry is dense and K
   // fits in this many bytes; otherwise it recomputes kernel blocks every iteration.
   std::size_t kernel_memory_budget_bytes = std::size_t(2) << 30;
+  KernelPrecision kernel_precision = KernelPrecision::scalar;
 };
 
 template <Geometry G>
@@ -155,37 +160,47 @@ class CostBlocks {
   const RowMatrix<S>* stored_;
 };
 
-// Blocks of K = exp(−C̃/ε): stored when possible, else recomputed per block.
-template <class G>
+// Blocks of K = exp(−C̃/ε) in storage type KS (the compute type, or float to halve memory
+// and bandwidth): materialised once when n·m·sizeof(KS) fits the budget, else recomputed
+// from C̃ blocks on every call.
+template <class G, class KS>
 class KernelBlocks {
  public:
   using S = typename G::scalar_type;
   KernelBlocks(const G& geom, std::size_t budget, int threads) : costs_(geom), inv_eps_(S(1) / geom.epsilon()) {
-    const double bytes = static_cast<double>(geom.n()) * static_cast<double>(geom.m()) * sizeof(S);
-    if (!costs_.stored() || bytes > static_cast<double>(budget)) return;
-    kernel_.resize(geom.n(), geom.m());
+    const double bytes = static_cast<double>(geom.n()) * static_cast<double>(geom.m()) * sizeof(KS);
+    if (bytes > static_cast<double>(budget)) return;
+    kernel_.resize(static_cast<std::size_t>(geom.n() * geom.m()));
     const Index m = geom.m();
     for_each_block(geom.n(), threads, [&](Index, Index r0, Index rows) {
-      const S* c = geom.stored_cost()->data() + r0 * m;
-      S* k = kernel_.data() + r0 * m;
-      Eigen::Map<Eigen::Array<S, Eigen::Dynamic, 1>>(k, rows * m) =
-          (Eigen::Map<const Eigen::Array<S, Eigen::Dynamic, 1>>(c, rows * m) * (-inv_eps_)).exp();
+      RowMatrix<S> buf;
+      fill(costs_.get(r0, rows, buf), rows * m, kernel_.data() + r0 * m);
     });
   }
-  const S* get(Index r0, Index rows, RowMatrix<S>& buf) const {
+  [[nodiscard]] bool stored() const { return !kernel_.empty(); }
+  // Rows r0 .. r0 + rows − 1 of K; cbuf / kbuf are caller scratch buffers.
+  const KS* get(Index r0, Index rows, RowMatrix<S>& cbuf, std::vector<KS>& kbuf) const {
     const Index m = costs_.geometry().m();
-    if (kernel_.size()) return kernel_.data() + r0 * m;
-    const S* c = costs_.get(r0, rows, buf);
-    if (c != buf.data()) buf.resize(rows, m);
-    Eigen::Map<Eigen::Array<S, Eigen::Dynamic, 1>>(buf.data(), rows * m) =
-        (Eigen::Map<const Eigen::Array<S, Eigen::Dynamic, 1>>(c, rows * m) * (-inv_eps_)).exp();
-    return buf.data();
+    if (stored()) return kernel_.data() + r0 * m;
+    kbuf.resize(static_cast<std::size_t>(rows * m));
+    fill(costs_.get(r0, rows, cbuf), rows * m, kbuf.data());
+    return kbuf.data();
   }
 
  private:
+  void fill(const S* c, Index count, KS* k) const {
+    using A = Eigen::Array<S, Eigen::Dynamic, 1>;
+    const Eigen::Map<const A> ca(c, count);
+    Eigen::Map<Eigen::Array<KS, Eigen::Dynamic, 1>> ka(k, count);
+    if constexpr (std::is_same_v<KS, S>)
+      ka = (ca * (-inv_eps_)).exp();
+    else
+      ka = (ca * (-inv_eps_)).exp().template cast<KS>();
+  }
+
   CostBlocks<G> costs_;
   S inv_eps_;
-  RowMatrix<S> kernel_;
+  std::vector<KS> kernel_;
 };
 
 // True when every K_ij = exp(−C̃_ij/ε) is a normal number with room to spare (so u, v and
@@ -216,7 +231,7 @@ struct SweepBase {
   Vec rowmarg, colmarg;  // marginals of the plan after the last step
 };
 
-template <class G>
+template <class G, class KS>
 struct KernelSweep : SweepBase<G> {
   using typename SweepBase<G>::S;
   using typename SweepBase<G>::Vec;
@@ -226,28 +241,36 @@ struct KernelSweep : SweepBase<G> {
   KernelSweep(const LinearProblem<G>& p, int t, std::size_t budget)
       : SweepBase<G>(p, t), kernel(p.geometry(), budget, t), u(Vec::Ones(n)), v(m), v_next(m), s(n), parts(nb, m) {}
 
-  KernelBlocks<G> kernel;
+  KernelBlocks<G, KS> kernel;
   Vec u, v, v_next, s;
   RowMatrix<S> parts;
   bool healthy = true;
 
   // One pass over K: optionally u_i = (a_i / (K v)_i)^tau_a, then parts(b) = Σ_{i∈b} u_i K_i.
+  // Plain loops with `omp simd` reductions: the summation order is fixed by the code, not by
+  // the thread count, and mixed storage (float K, double v) vectorises.
   void sweep(bool update_rows) {
     const auto& a = prob.a();
+    const S* vp = v.data();
     for_each_block(n, threads, [&](Index b, Index r0, Index rows) {
-      RowMatrix<S> buf;
-      const S* kb = kernel.get(r0, rows, buf);
-      auto acc = parts.row(b);
-      acc.setZero();
+      RowMatrix<S> cbuf;
+      std::vector<KS> kbuf;
+      const KS* kb = kernel.get(r0, rows, cbuf, kbuf);
+      S* acc = parts.row(b).data();
+      std::fill(acc, acc + m, S(0));
       for (Index i = 0; i < rows; ++i) {
-        const Eigen::Map<const RowVector<S>> k(kb + i * m, m);
+        const KS* k = kb + i * m;
         if (update_rows) {
-          const S si = k.dot(v);
+          S si = 0;
+#pragma omp simd reduction(+ : si)
+          for (Index j = 0; j < m; ++j) si += static_cast<S>(k[j]) * vp[j];
           s[r0 + i] = si;
           const S ui = a[r0 + i] / si;
           u[r0 + i] = tau_a == S(1) ? ui : std::pow(ui, tau_a);
         }
-        acc.noalias() += u[r0 + i] * k;
+        const S ui = u[r0 + i];
+#pragma omp simd
+        for (Index j = 0; j < m; ++j) acc[j] += ui * static_cast<S>(k[j]);
       }
     });
   }
@@ -430,9 +453,17 @@ SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& 
   if (opt.path == SinkhornPath::automatic)
     use_kernel = detail::kernel_is_safe<S>(geom.max_scaled_cost(), geom.min_scaled_cost(), geom.epsilon());
   if (use_kernel) {
-    detail::KernelSweep<G> sw(prob, threads, opt.kernel_memory_budget_bytes);
+    const bool fallback = opt.path == SinkhornPath::automatic;
+    bool ok;
     out.path = SinkhornPath::kernel;
-    if (detail::run_sinkhorn(prob, opt, sw, out, opt.path == SinkhornPath::automatic)) return out;
+    if (opt.kernel_precision == KernelPrecision::single && !std::is_same_v<S, float>) {
+      detail::KernelSweep<G, float> sw(prob, threads, opt.kernel_memory_budget_bytes);
+      ok = detail::run_sinkhorn(prob, opt, sw, out, fallback);
+    } else {
+      detail::KernelSweep<G, S> sw(prob, threads, opt.kernel_memory_budget_bytes);
+      ok = detail::run_sinkhorn(prob, opt, sw, out, fallback);
+    }
+    if (ok) return out;
     out = SinkhornOutput<G>{};  // automatic: the kernel path lost precision, redo in log form
     out.geometry = &geom;
     out.threads = threads;

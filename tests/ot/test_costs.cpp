@@ -1,0 +1,234 @@
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "otdf/core/random.hpp"
+#include "otdf/ot/geometry.hpp"
+
+using namespace otdf::ot;
+using Mat = RowMatrix<double>;
+
+namespace {
+
+Mat gaussian(Index rows, Index cols, otdf::Rng& rng) {
+  Mat x(rows, cols);
+  for (Index i = 0; i < x.size(); ++i) x.data()[i] = rng.normal();
+  return x;
+}
+
+// Independent per-pair formulas, written out with plain loops.
+double cosine_ref(const Mat& x, Index i, const Mat& y, Index j) {
+  double dot = 0, nx = 0, ny = 0;
+  for (Index k = 0; k < x.cols(); ++k) {
+    dot += x(i, k) * y(j, k);
+    nx += x(i, k) * x(i, k);
+    ny += y(j, k) * y(j, k);
+  }
+  return 1.0 - dot / (std::sqrt(nx) * std::sqrt(ny) + 1e-8);
+}
+double sqeuclid_ref(const Mat& x, Index i, const Mat& y, Index j) {
+  double s = 0;
+  for (Index k = 0; k < x.cols(); ++k) s += (x(i, k) - y(j, k)) * (x(i, k) - y(j, k));
+  return s;
+}
+
+// A user-defined cost with only the per-pair form (L1 distance).
+struct Manhattan {
+  template <class S>
+  S operator()(const ConstRowRef<S>& x, const ConstRowRef<S>& y) const {
+    return (x - y).cwiseAbs().sum();
+  }
+};
+
+// A user-defined cost with the block form too (a shifted squared Euclidean).
+struct ShiftedSq {
+  double shift = 0.5;
+  template <class S>
+  S operator()(const ConstRowRef<S>& x, const ConstRowRef<S>& y) const {
+    return (x - y).squaredNorm() + static_cast<S>(shift);
+  }
+  template <class S>
+  Vector<S> row_stats(const ConstRowMap<S>& x, std::string_view c, Index o) const {
+    return SqEuclidean{}.row_stats<S>(x, c, o);
+  }
+  template <class S>
+  void block(const ConstRowMap<S>& xb, const Vector<S>& sx, const ConstRowMap<S>& y, const Vector<S>& sy,
+             RowMap<S> out) const {
+    SqEuclidean{}.block<S>(xb, sx, y, sy, out);
+    out.array() += static_cast<S>(shift);
+  }
+};
+
+std::string error_of(auto&& fn) {
+  try {
+    fn();
+  } catch (const otdf::Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+}  // namespace
+
+static_assert(BlockCostFunction<Cosine, double> && BlockCostFunction<Cosine, float>);
+static_assert(BlockCostFunction<SqEuclidean, double> && BlockCostFunction<Euclidean, double>);
+static_assert(CostFunction<Manhattan, double> && !BlockCostFunction<Manhattan, double>);
+static_assert(BlockCostFunction<ShiftedSq, double>);
+static_assert(!CostFunction<int, double>);
+
+TEST_CASE("costs: GEMM block forms equal the per-pair formulas") {
+  otdf::Rng rng(3);
+  const Mat x = gaussian(150, 7, rng), y = gaussian(90, 7, rng);
+  GeometryOptions none{.scale = CostScale::none()};
+  const PointCloud<Cosine> gc(x, y, none);
+  const PointCloud<SqEuclidean> gs(x, y, none);
+  const PointCloud<Euclidean> ge(x, y, none);
+  const Mat cc = cost_matrix(gc), cs = cost_matrix(gs), ce = cost_matrix(ge);
+  double worst_c = 0, worst_s = 0, worst_e = 0;
+  for (Index i = 0; i < x.rows(); ++i)
+    for (Index j = 0; j < y.rows(); ++j) {
+      worst_c = std::max(worst_c, std::abs(cc(i, j) - cosine_ref(x, i, y, j)));
+      worst_s = std::max(worst_s, std::abs(cs(i, j) - sqeuclid_ref(x, i, y, j)));
+      worst_e = std::max(worst_e, std::abs(ce(i, j) - std::sqrt(sqeuclid_ref(x, i, y, j))));
+    }
+  CHECK(worst_c < 1e-14);
+  CHECK(worst_s < 1e-12);
+  CHECK(worst_e < 1e-12);
+  // Per-pair operator of the policies agrees too.
+  CHECK(Cosine{}(ConstRowRef<double>(x.row(4)), ConstRowRef<double>(y.row(9))) ==
+        doctest::Approx(cosine_ref(x, 4, y, 9)).epsilon(1e-14));
+}
+
+TEST_CASE("costs: cosine has ott's ridge and range [0, 2]") {
+  Mat x(2, 2), y(2, 2);
+  x << 1, 0, 0, 1;
+  y << 1, 0, -1, 0;
+  const PointCloud<Cosine> g(x, y, {.scale = CostScale::none()});
+  const Mat c = cost_matrix(g);
+  CHECK(c(0, 0) == doctest::Approx(1.0 - 1.0 / (1.0 + 1e-8)).epsilon(1e-15));
+  CHECK(c(0, 0) > 0.0);  // the ridge makes identical directions cost ≈ 1e-8, not 0
+  CHECK(c(0, 1) == doctest::Approx(1.0 + 1.0 / (1.0 + 1e-8)));
+  CHECK(c(1, 0) == doctest::Approx(1.0));
+}
+
+TEST_CASE("costs: a user-defined per-pair cost plugs in; a user block cost uses its block form") {
+  otdf::Rng rng(5);
+  const Mat x = gaussian(70, 3, rng), y = gaussian(40, 3, rng);
+  const PointCloud<Manhattan> g(x, y, {.scale = CostScale::none()});
+  const Mat c = cost_matrix(g);
+  for (Index i = 0; i < x.rows(); i += 7)
+    for (Index j = 0; j < y.rows(); j += 5) {
+      double s = 0;
+      for (Index k = 0; k < 3; ++k) s += std::abs(x(i, k) - y(j, k));
+      CHECK(c(i, j) == doctest::Approx(s).epsilon(1e-14));
+    }
+  const PointCloud<ShiftedSq> h(x, y, {.scale = CostScale::none()}, ShiftedSq{2.0});
+  CHECK(cost_matrix(h)(3, 4) == doctest::Approx(sqeuclid_ref(x, 3, y, 4) + 2.0).epsilon(1e-12));
+}
+
+TEST_CASE("geometry: scalings and epsilon follow ott (scaled C̃ = C·inv_scale, ε = 0.05·mean C̃)") {
+  otdf::Rng rng(11);
+  const Mat x = gaussian(100, 4, rng), y = gaussian(67, 4, rng);
+  const Mat c = cost_matrix(PointCloud<SqEuclidean>(x, y, {.scale = CostScale::none()}));
+  std::vector<double> all(c.data(), c.data() + c.size());
+  std::sort(all.begin(), all.end());
+  const double median = 0.5 * (all[all.size() / 2 - 1] + all[all.size() / 2]);  // even count
+  REQUIRE(all.size() % 2 == 0);
+  const double mx = c.maxCoeff(), mean = c.mean();
+
+  struct Case {
+    CostScale scale;
+    double expected_inv;
+  };
+  for (const Case& k : {Case{CostScale::max_cost(), 1 / mx}, Case{CostScale::mean(), 1 / mean},
+                        Case{CostScale::median(), 1 / median}, Case{CostScale::constant(4.0), 0.25},
+                        Case{CostScale::none(), 1.0}}) {
+    const PointCloud<SqEuclidean> g(x, y, {.scale = k.scale, .storage = Storage::dense});
+    CHECK(g.inv_scale() == doctest::Approx(k.expected_inv).epsilon(1e-13));
+    const Mat cs = cost_matrix(g);
+    CHECK((cs - c * k.expected_inv).cwiseAbs().maxCoeff() < 1e-12 * std::max(1.0, mx * k.expected_inv));
+    CHECK(g.epsilon() == doctest::Approx(0.05 * cs.mean()).epsilon(1e-12));
+    CHECK(g.max_scaled_cost() == doctest::Approx(cs.maxCoeff()).epsilon(1e-14));
+    // Unscaled view gives C back.
+    CHECK((cost_matrix(g, CostView::unscaled) - c).cwiseAbs().maxCoeff() < 1e-11 * mx);
+  }
+  const PointCloud<SqEuclidean> rel(x, y, {.epsilon = Epsilon::relative(0.2)});
+  CHECK(rel.epsilon() == doctest::Approx(0.2 * (c / mx).mean()).epsilon(1e-12));
+  const PointCloud<SqEuclidean> abs(x, y, {.epsilon = Epsilon::absolute(0.01)});
+  CHECK(abs.epsilon() == 0.01);
+}
+
+TEST_CASE("geometry: online mode gives the same statistics and blocks as dense mode") {
+  otdf::Rng rng(2);
+  const Mat x = gaussian(200, 6, rng), y = gaussian(130, 6, rng);
+  for (const auto scale : {CostScale::max_cost(), CostScale::mean(), CostScale::none()}) {
+    const PointCloud<> d(x, y, {.scale = scale, .storage = Storage::dense});
+    const PointCloud<> o(x, y, {.scale = scale, .storage = Storage::online});
+    CHECK(!d.online());
+    CHECK(o.online());
+    CHECK(o.stored_cost() == nullptr);
+    CHECK(d.epsilon() == o.epsilon());
+    CHECK(d.inv_scale() == o.inv_scale());
+    CHECK((cost_matrix(d) - cost_matrix(o)).cwiseAbs().maxCoeff() == 0.0);
+  }
+  // automatic storage falls back to online when the matrix does not fit the budget
+  const PointCloud<> tight(x, y, {.memory_budget_bytes = 1000});
+  CHECK(tight.online());
+  CHECK(!PointCloud<>(x, y).online());
+  CHECK_THROWS_AS(PointCloud<>(x, y, {.scale = CostScale::median(), .storage = Storage::online}),
+                  otdf::InvalidArgument);
+}
+
+TEST_CASE("geometry: statistics do not depend on the thread count") {
+  otdf::Rng rng(8);
+  const Mat x = gaussian(700, 5, rng), y = gaussian(90, 5, rng);
+  const PointCloud<> one(x, y, {.storage = Storage::online, .threads = 1});
+  const PointCloud<> two(x, y, {.storage = Storage::online, .threads = 2});
+  CHECK(one.epsilon() == two.epsilon());
+  CHECK(one.inv_scale() == two.inv_scale());
+}
+
+TEST_CASE("geometry: bad input is rejected with a precise message") {
+  otdf::Rng rng(4);
+  Mat x = gaussian(30, 3, rng), y = gaussian(20, 3, rng);
+  x.row(17).setZero();
+  auto msg = error_of([&] { PointCloud<> g(x, y); });
+  CHECK(msg.find("source row 17 has zero norm") != std::string::npos);
+  CHECK_THROWS_AS(PointCloud<>(x, y), otdf::DataError);
+  x.row(17).setOnes();
+  y.row(4).setZero();
+  msg = error_of([&] { PointCloud<> g(x, y, {.target_row_offset = 100}); });
+  CHECK(msg.find("target row 104 has zero norm") != std::string::npos);
+  // Zero rows are fine for Euclidean costs.
+  CHECK_NOTHROW(PointCloud<SqEuclidean>(x, y));
+  y.row(4).setOnes();
+
+  x(1, 2) = std::nan("");
+  msg = error_of([&] { PointCloud<> g(x, y); });
+  CHECK(msg.find("source row 1, column 2 is not finite") != std::string::npos);
+  CHECK_THROWS_AS(PointCloud<>(x, y), otdf::DataError);
+  x(1, 2) = 0.5;
+
+  const Mat wrong = gaussian(20, 4, rng);
+  CHECK_THROWS_AS(PointCloud<>(x, wrong), otdf::InvalidArgument);
+  CHECK_THROWS_AS(PointCloud<>(x, y, {.epsilon = Epsilon::absolute(0.0)}), otdf::InvalidArgument);
+  CHECK_THROWS_AS(PointCloud<>(x, y, {.epsilon = Epsilon::absolute(-1.0)}), otdf::InvalidArgument);
+  CHECK_THROWS_AS(PointCloud<>(x, y, {.epsilon = Epsilon::relative(std::nan(""))}), otdf::InvalidArgument);
+  CHECK_THROWS_AS(PointCloud<>(x, y, {.scale = CostScale::constant(0.0)}), otdf::InvalidArgument);
+  // All-zero cost cannot be scaled by its maximum.
+  const Mat same_x = Mat::Ones(5, 3), same_y = Mat::Ones(4, 3);
+  CHECK_THROWS_AS(PointCloud<SqEuclidean>(same_x, same_y), otdf::DataError);
+}
+
+TEST_CASE("geometry: float scalar works and is close to double") {
+  otdf::Rng rng(6);
+  const Mat x = gaussian(80, 5, rng), y = gaussian(50, 5, rng);
+  const RowMatrix<float> xf = x.cast<float>(), yf = y.cast<float>();
+  const PointCloud<Cosine, float> gf(xf, yf);
+  const PointCloud<Cosine, double> gd(x, y);
+  CHECK(gf.epsilon() == doctest::Approx(gd.epsilon()).epsilon(1e-5));
+  CHECK((cost_matrix(gf).cast<double>() - cost_matrix(gd)).cwiseAbs().maxCoeff() < 1e-5);
+}
