@@ -147,6 +147,7 @@ inline void validate_exact_inputs(const ExactCostRef& cost, const ExactWeightsRe
     throw InvalidArgument("solve_exact: total masses differ: sum(a) = " + describe_number(sa) +
                           ", sum(b) = " + describe_number(sb));
   }
+  if (cost.allFinite()) return;  // vectorised; the loop below only locates the culprit
   for (Eigen::Index i = 0; i < cost.rows(); ++i) {
     for (Eigen::Index j = 0; j < cost.cols(); ++j) {
       if (!std::isfinite(cost(i, j))) {

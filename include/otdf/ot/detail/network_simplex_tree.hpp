@@ -4,7 +4,9 @@
 // Graph: source nodes 0..n-1 (supply a_i > 0), sink nodes n..n+m-1 (demand b_j > 0) and an
 // artificial root n+m. Real arc (i, j) goes i -> n+j, id i*m + j, cost C(i, j) read from the
 // matrix; no per-arc array is stored. Artificial arcs i -> root (cost 0) and root -> n+j
-// (cost ART) form the strongly feasible starting tree, as in LEMON's NetworkSimplex.
+// (cost ART = (max|C| + 1)(n + m)) form the strongly feasible starting tree, as in LEMON's
+// NetworkSimplex and POT's ot.emd; LEMON's heuristic initial pivots follow, then block
+// search pivots until no reduced cost is below -10 eps max(|pi_s|, |pi_t|, |c|).
 //
 // Spanning tree: the augmented threaded index (parent, preorder thread, reverse thread,
 // depth) plus, per node u, the flow and potential of the tree arc joining u to parent[u].
@@ -14,6 +16,7 @@
 //
 // Potentials follow LEMON's sign convention: reduced cost rc(i, j) = C_ij + pi_i - pi_{n+j},
 // zero on tree arcs, pi_root = 0. Optimality: rc >= 0 on every real arc.
+
 // GCC 12 reports false -Wmaybe-uninitialized inside its AVX-512 intrinsics (GCC PR 105593)
 // when Eigen reductions are inlined with -march=native; the report is located where Eigen
 // (and <immintrin.h>) is first included, so it is silenced exactly there.
@@ -111,10 +114,9 @@ class BipartiteNetworkSimplex {
   }
 
   [[nodiscard]] double max_abs_cost() const {
-    double mx = 0.0;
-    for (int i = 0; i < n_; ++i)
-      for (int j = 0; j < m_; ++j) mx = std::max(mx, std::abs(c(i, j)));
-    return mx;
+    using View = Eigen::Map<const Eigen::Array<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>, 0,
+                            Eigen::OuterStride<>>;
+    return View(cost_, n_, m_, Eigen::OuterStride<>(stride_)).abs().maxCoeff();
   }
 
   void init_tree(const double* a, const double* b) {
