@@ -1,0 +1,42 @@
+#pragma once
+// What a behavior model must provide to serve as the OTDF policy constraint log beta_hat(a|s):
+// pre-training on a (target) dataset and a per-sample log-likelihood with its exact gradient
+// with respect to the action (the policy's sampled action is differentiated through it).
+#include <concepts>
+
+#include "otdf/core/random.hpp"
+#include "otdf/nn/tensor.hpp"
+
+namespace otdf::behavior {
+
+using nn::ConstMatrixRef;
+using nn::Matrix;
+using nn::Vector;
+
+// Pre-training schedule (OTDF: 10^4 steps, Adam 1e-3, batch 128, uniform with replacement).
+struct FitConfig {
+  long long steps = 10000;
+  Eigen::Index batch = 128;
+  double lr = 1e-3;
+  bool progress = false;  // progress bar on stderr
+};
+
+struct FitResult {
+  double final_loss = 0;  // mean training loss over the last min(100, steps) steps
+  long long steps = 0;
+};
+
+// fit(states, actions, rng, cfg): train on the rows of (states, actions).
+// log_prob(states, actions, rng, d_actions): per-row log-likelihood (B); when d_actions is
+// not null it receives d log_prob_i / d a_i (B x A). Stochastic estimators draw from rng.
+template <class M>
+concept BehaviorModel = requires(M m, const M cm, ConstMatrixRef<typename M::Scalar> x, Rng& rng,
+                                 Matrix<typename M::Scalar>* grad, FitConfig cfg) {
+  typename M::Scalar;
+  { cm.state_dim() } -> std::convertible_to<Eigen::Index>;
+  { cm.action_dim() } -> std::convertible_to<Eigen::Index>;
+  { m.fit(x, x, rng, cfg) } -> std::same_as<FitResult>;
+  { m.log_prob(x, x, rng, grad) } -> std::convertible_to<const Vector<typename M::Scalar>&>;
+};
+
+}  // namespace otdf::behavior
