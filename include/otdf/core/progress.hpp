@@ -26,7 +26,7 @@ class Progress {
 
   void finish(const std::string& extra = {}) {
     if (!enabled_) return;
-    print(total_, extra, Clock::now());
+    if (tty_ || last_printed_ != total_) print(total_, extra, Clock::now());
     if (tty_) std::fputc('\n', stderr);
   }
 
@@ -39,6 +39,7 @@ class Progress {
   }
 
   void print(long long done, const std::string& extra, Clock::time_point now) {
+    last_printed_ = done;
     const double el = seconds(start_, now);
     const double rate = el > 0 ? static_cast<double>(done) / el : 0.0;
     const double eta = rate > 0 ? static_cast<double>(total_ - done) / rate : 0.0;
@@ -62,6 +63,7 @@ class Progress {
   bool enabled_;
   bool tty_;
   double interval_;
+  long long last_printed_ = -1;
   Clock::time_point start_, last_;
 };
 

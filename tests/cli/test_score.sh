@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# `otdf score` contract: defaults reproduce the official scoring (checked against an
+# independent numpy + POT implementation), exit codes, error messages, no partial output.
+set -uo pipefail
+bin=${OTDF_BIN:?}/otdf
+src_dir=${OTDF_SOURCE_DIR:?}
+py=/usr/bin/python3
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail=0
+check() {  # check NAME CONDITION...
+  local name=$1; shift
+  if "$@"; then echo "ok   - $name"; else echo "FAIL - $name"; fail=1; fi
+}
+expect_exit() {  # expect_exit CODE NAME CMD...
+  local code=$1 name=$2; shift 2
+  "$@" > "$work/out.txt" 2> "$work/err.txt"
+  local rc=$?
+  if [ "$rc" = "$code" ]; then echo "ok   - $name (exit $rc)"; else echo "FAIL - $name: exit $rc, expected $code"; cat "$work/err.txt"; fail=1; fi
+}
+
+$py "$src_dir/tests/cli/make_toy_data.py" "$work/src.hdf5" 2300 1
+$py "$src_dir/tests/cli/make_toy_data.py" "$work/tar.hdf5" 400 2
+
+# 1. defaults == official semantics (chunks of 1000 -> 3 chunks, the last one smaller)
+expect_exit 0 "score runs" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/scores.hdf5" --chunk 1000
+$py "$src_dir/tests/cli/reference_scores.py" "$work/src.hdf5" "$work/tar.hdf5" 1000 "$work/ref.npy" 2> /dev/null
+check "scores match the numpy+POT reference to 1e-10 relative" $py - "$work/scores.hdf5" "$work/ref.npy" <<'PY'
+import sys, h5py, numpy as np
+f = h5py.File(sys.argv[1], "r"); ref = np.load(sys.argv[2]); c = f["cost"][()]
+assert c.dtype == np.float64 and c.shape == ref.shape, (c.dtype, c.shape, ref.shape)
+assert np.max(np.abs(c - ref) / np.abs(ref)) < 1e-10, np.max(np.abs(c - ref) / np.abs(ref))
+assert f.attrs["source_rows"] == 2300 and f.attrs["target_rows"] == 400
+assert list(f["chunks/rows"][()]) == [1000, 1000, 300]
+assert list(f["chunks/iterations"][()]) == [100, 100, 100]
+for key in ["cost_fn", "solver", "scale", "epsilon", "max_iterations", "threshold", "tau_a", "tau_b", "chunk",
+            "next_obs", "source_hash", "target_hash", "otdf_version"]:
+    assert key in f.attrs, key
+PY
+
+# 2. every solver and cost runs; exact and unbalanced produce finite scores
+for solver in exact unbalanced; do
+  expect_exit 0 "--solver $solver" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_$solver.hdf5" --solver $solver --chunk 1200 --quiet
+done
+for cost in sqeuclidean euclidean; do
+  expect_exit 0 "--cost $cost" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_$cost.hdf5" --cost $cost --quiet
+done
+expect_exit 0 "--rule uotdf" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_uotdf.hdf5" --rule uotdf --quiet
+check "uotdf scores average 1" $py -c "import h5py,numpy as np; c=h5py.File('$work/s_uotdf.hdf5')['cost'][()]; assert abs(c.mean()-1)<1e-9 and np.all(np.isfinite(c))"
+expect_exit 0 "--next-obs shifted drops the last row" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_shift.hdf5" --next-obs shifted --quiet
+check "shifted has N-1 rows" $py -c "import h5py; assert h5py.File('$work/s_shift.hdf5')['cost'].shape == (2299,)"
+
+# 3. usage errors exit 2, runtime errors exit 1, nothing written
+expect_exit 2 "unknown flag" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5" --bogus
+expect_exit 2 "bad --cost value" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5" --cost manhattan
+expect_exit 2 "missing --out" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5"
+expect_exit 2 "negative epsilon" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5" --epsilon -1
+expect_exit 2 "tau below 1 with the balanced solver" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5" --tau-a 0.5
+expect_exit 2 "bad --scale" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5" --scale huge
+$py "$src_dir/tests/cli/make_toy_data.py" "$work/nan.hdf5" 50 3 nan
+expect_exit 1 "NaN in the source" "$bin" score --source "$work/nan.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5"
+check "NaN error names key and row" grep -q "'observations'.*row 3" "$work/err.txt"
+$py "$src_dir/tests/cli/make_toy_data.py" "$work/nokey.hdf5" 50 3 nokey
+expect_exit 1 "missing key" "$bin" score --source "$work/nokey.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5"
+check "missing key named" grep -q "missing dataset 'actions'" "$work/err.txt"
+$py "$src_dir/tests/cli/make_toy_data.py" "$work/dims.hdf5" 50 3 dims
+expect_exit 1 "dims mismatch" "$bin" score --source "$work/dims.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5"
+check "no partial output file" test ! -e "$work/bad.hdf5"
+check "no temp files left" bash -c "! ls '$work' | grep -q tmp"
+expect_exit 0 "otdf --help" "$bin" --help
+expect_exit 0 "otdf score --help" "$bin" score --help
+check "help documents every flag" bash -c "for f in --source --target --out --cost --solver --scale --epsilon --relative-epsilon --max-iterations --threshold --tau-a --tau-b --chunk --threads --next-obs --rule; do grep -q -- \"\$f\" '$work/out.txt' || exit 1; done"
+exit $fail

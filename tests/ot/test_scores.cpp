@@ -1,0 +1,183 @@
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "otdf/core/random.hpp"
+#include "otdf/ot/scores.hpp"
+
+using namespace otdf::ot;
+using Mat = RowMatrix<double>;
+
+namespace {
+
+Mat gaussian(Index n, Index d, std::uint64_t seed, double shift = 0.0) {
+  otdf::Rng rng(seed);
+  Mat x(n, d);
+  for (Index i = 0; i < n; ++i)
+    for (Index k = 0; k < d; ++k) x(i, k) = rng.normal() + shift;
+  return x;
+}
+
+// Independent reference: dense double loops, log-domain Sinkhorn with g first.
+Eigen::VectorXd reference_otdf_scores(const Mat& xs, const Mat& xt, int iterations) {
+  const Index n = xs.rows(), m = xt.rows();
+  Mat c(n, m);
+  for (Index i = 0; i < n; ++i)
+    for (Index j = 0; j < m; ++j)
+      c(i, j) = 1.0 - xs.row(i).dot(xt.row(j)) / (xs.row(i).norm() * xt.row(j).norm() + 1e-8);
+  const double cmax = c.maxCoeff();
+  const Mat ct = c / cmax;
+  const double eps = 0.05 * ct.mean();
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(n), g = Eigen::VectorXd::Zero(m);
+  auto lse = [](const Eigen::VectorXd& v) {
+    const double mx = v.maxCoeff();
+    return mx + std::log((v.array() - mx).exp().sum());
+  };
+  for (int it = 0; it < iterations; ++it) {
+    for (Index j = 0; j < m; ++j) g[j] = eps * std::log(1.0 / m) - eps * lse((f - ct.col(j)) / eps);
+    for (Index i = 0; i < n; ++i)
+      f[i] = eps * std::log(1.0 / n) - eps * lse((g - ct.row(i).transpose()) / eps);
+  }
+  Eigen::VectorXd s(n);
+  for (Index i = 0; i < n; ++i) {
+    double acc = 0;
+    for (Index j = 0; j < m; ++j) acc += std::exp((f[i] + g[j] - ct(i, j)) / eps) * c(i, j);
+    s[i] = -acc;
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("official-default scores equal an independent dense log-domain reference") {
+  const Mat xs = gaussian(60, 5, 1), xt = gaussian(25, 5, 2, 0.3);
+  ScoreOptions opt;
+  opt.chunk = 0;
+  const auto r = deviation_scores(xs, xt, opt);
+  const auto ref = reference_otdf_scores(xs, xt, 100);
+  REQUIRE(r.chunks.size() == 1);
+  CHECK(r.chunks[0].iterations == 100);
+  CHECK((r.score - ref).cwiseAbs().maxCoeff() < 1e-12 * ref.cwiseAbs().maxCoeff());
+  // Higher = closer: scores are negative expected costs, and rows sum P to 1/n.
+  CHECK(r.score.maxCoeff() < 0);
+}
+
+TEST_CASE("chunked scores equal per-chunk direct solves; ceil(N / chunk) chunks, never empty") {
+  const Mat xs = gaussian(250, 6, 3), xt = gaussian(40, 6, 4);
+  ScoreOptions opt;
+  opt.chunk = 100;
+  const auto r = deviation_scores(xs, xt, opt);
+  REQUIRE(r.chunks.size() == 3);
+  CHECK(r.chunks[2].rows == 50);
+  for (const auto& ch : r.chunks) {
+    const Mat part = xs.middleRows(ch.begin, ch.rows);
+    ScoreOptions one = opt;
+    one.chunk = 0;
+    const auto direct = deviation_scores(part, xt, one);
+    CHECK((r.score.segment(ch.begin, ch.rows) - direct.score).cwiseAbs().maxCoeff() == 0.0);
+    CHECK(ch.epsilon == doctest::Approx(direct.chunks[0].epsilon));
+  }
+  // An exact multiple gives no empty trailing chunk.
+  opt.chunk = 125;
+  CHECK(deviation_scores(xs, xt, opt).chunks.size() == 2);
+  // The scale differs per chunk size (score = -(1/n_chunk) E[C]): the global solve is not the
+  // concatenation of chunk solves.
+  opt.chunk = 0;
+  CHECK((deviation_scores(xs, xt, opt).score - r.score).cwiseAbs().maxCoeff() > 1e-6);
+}
+
+TEST_CASE("scores rank transitions from the target distribution above shifted ones") {
+  // Half of the source matches the target's distribution, half is shifted away.
+  Mat xs(200, 4);
+  xs.topRows(100) = gaussian(100, 4, 5, 2.0);
+  xs.bottomRows(100) = gaussian(100, 4, 6, -2.0);
+  const Mat xt = gaussian(80, 4, 7, 2.0);
+  for (auto solver : {SolverKind::sinkhorn, SolverKind::exact}) {
+    ScoreOptions opt;
+    opt.solver = solver;
+    opt.cost = CostKind::sqeuclidean;
+    const auto r = deviation_scores(xs, xt, opt);
+    CHECK(r.score.head(100).minCoeff() > r.score.tail(100).maxCoeff());
+  }
+}
+
+TEST_CASE("exact solver scores: -sum_j P_ij C_ij with the exact plan") {
+  const Mat xs = gaussian(12, 3, 8), xt = gaussian(12, 3, 9);
+  ScoreOptions opt;
+  opt.solver = SolverKind::exact;
+  opt.cost = CostKind::sqeuclidean;
+  opt.scale = CostScale::none();
+  const auto r = deviation_scores(xs, xt, opt);
+  // Uniform equal-size problem: the plan is a permutation with mass 1/n; the total equals
+  // minus the optimal assignment cost / n found by the solver independently of scoring.
+  Mat c(12, 12);
+  for (Index i = 0; i < 12; ++i)
+    for (Index j = 0; j < 12; ++j) c(i, j) = (xs.row(i) - xt.row(j)).squaredNorm();
+  const auto out = solve_exact(c, Eigen::VectorXd::Constant(12, 1.0 / 12), Eigen::VectorXd::Constant(12, 1.0 / 12));
+  CHECK(-r.score.sum() == doctest::Approx(out.cost).epsilon(1e-12));
+}
+
+TEST_CASE("UOTDF rule: z-scored masked features, row marginal normalized to mean 1") {
+  const Mat xs = gaussian(90, 8, 10), xt = gaussian(30, 8, 11, 0.5);
+  auto opt = ScoreOptions::uotdf_defaults();
+  opt.chunk = 0;
+  const auto r = deviation_scores(xs, xt, opt);
+  CHECK(r.score.mean() == doctest::Approx(1.0));
+  // Independent recomputation of the preprocessing, then the same solve on it.
+  Mat all(120, 8);
+  all << xs, xt;
+  const Eigen::RowVectorXd mean = all.colwise().mean();
+  const Eigen::RowVectorXd sd = ((all.rowwise() - mean).array().square().colwise().mean()).sqrt();
+  Mat zs = ((xs.rowwise() - mean).array().rowwise() / (sd.array() + 1e-6)).leftCols(4);
+  Mat zt = ((xt.rowwise() - mean).array().rowwise() / (sd.array() + 1e-6)).leftCols(4);
+  GeometryOptions g;
+  g.epsilon = Epsilon::absolute(0.01);
+  const PointCloud<Euclidean> geom(zs, zt, g);
+  const LinearProblem<PointCloud<Euclidean>> prob(geom, {}, {}, 0.05 / 0.06, 0.5 / 0.51);
+  SinkhornOptions so;
+  so.threshold = 1e-5;
+  const auto out = sinkhorn(prob, so);
+  Eigen::VectorXd marg = out.row_marginal();
+  marg /= marg.mean();
+  CHECK((marg - r.score).cwiseAbs().maxCoeff() < 1e-12);
+  // Explicit mask width
+  opt.mask_dims = 13;  // wider than the features: all 8 kept
+  CHECK(deviation_scores(xs, xt, opt).score.size() == 90);
+}
+
+TEST_CASE("bad options and data are errors naming the parameter") {
+  const Mat xs = gaussian(10, 3, 12), xt = gaussian(10, 3, 13);
+  ScoreOptions opt;
+  opt.tau_a = 0.5;  // balanced solver
+  CHECK_THROWS_AS(deviation_scores(xs, xt, opt), otdf::InvalidArgument);
+  opt = ScoreOptions{};
+  opt.rule = ScoreRule::uotdf;  // with the balanced solver
+  CHECK_THROWS_WITH_AS(deviation_scores(xs, xt, opt), doctest::Contains("--solver unbalanced"), otdf::InvalidArgument);
+  opt = ScoreOptions{};
+  opt.max_iterations = 0;
+  CHECK_THROWS_WITH_AS(deviation_scores(xs, xt, opt), doctest::Contains("--max-iterations"), otdf::InvalidArgument);
+  opt = ScoreOptions{};
+  opt.chunk = -1;
+  CHECK_THROWS_AS(deviation_scores(xs, xt, opt), otdf::InvalidArgument);
+  opt = ScoreOptions{};
+  const Mat narrow = gaussian(10, 2, 14);
+  CHECK_THROWS_AS(deviation_scores(xs, narrow, opt), otdf::DataError);
+  Mat zero = xs;
+  zero.row(7).setZero();
+  CHECK_THROWS_WITH_AS(deviation_scores(zero, xt, opt), doctest::Contains("row 7"), otdf::DataError);
+  opt.chunk = 5;  // the row number is the row of the whole source, not of the chunk
+  CHECK_THROWS_WITH_AS(deviation_scores(zero, xt, opt), doctest::Contains("row 7"), otdf::DataError);
+  CHECK_THROWS_AS(parse_scale("big"), otdf::InvalidArgument);
+  CHECK(parse_scale("2.5").kind == CostScale::Kind::constant);
+}
+
+TEST_CASE("scores are identical for 1 and 2 threads") {
+  const Mat xs = gaussian(300, 10, 15), xt = gaussian(200, 10, 16);
+  ScoreOptions opt;
+  opt.threads = 1;
+  const auto a = deviation_scores(xs, xt, opt);
+  opt.threads = 2;
+  const auto b = deviation_scores(xs, xt, opt);
+  CHECK(((a.score - b.score).cwiseAbs().array() <= 1e-12 * a.score.cwiseAbs().array()).all());
+}
