@@ -1,0 +1,39 @@
+// OTDF scoring through the same entry point `otdf score` uses (otdf::ot::deviation_scores):
+// 100000 Gaussian source rows in 10 chunks of 10000, each solved against 5000 target rows,
+// d = 40, cosine cost, max_cost scaling, default epsilon, exactly 100 Sinkhorn iterations.
+#include <benchmark/benchmark.h>
+
+#include "otdf/core/random.hpp"
+#include "otdf/ot/scores.hpp"
+
+namespace {
+
+otdf::ot::RowMatrix<double> gaussian_features(Eigen::Index n, Eigen::Index d, std::uint64_t seed) {
+  otdf::Rng rng(seed);
+  otdf::ot::RowMatrix<double> x(n, d);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = rng.normal();
+  return x;
+}
+
+void BM_score_chunked(benchmark::State& state) {
+  const auto xs = gaussian_features(state.range(0), 40, 1);
+  const auto xt = gaussian_features(state.range(1), 40, 2);
+  otdf::ot::ScoreOptions opt;  // official defaults: cosine, max_cost, 0.05 x mean, 100 its
+  opt.threshold = 0.0;         // never stop early: exactly 100 iterations per chunk
+  opt.chunk = 10000;
+  for (auto _ : state) {
+    auto r = otdf::ot::deviation_scores(xs, xt, opt);
+    benchmark::DoNotOptimize(r.score.data());
+  }
+  state.counters["source_rows_per_s"] =
+      benchmark::Counter(static_cast<double>(state.range(0)), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+}  // namespace
+
+BENCHMARK(BM_score_chunked)
+    ->Name("ot/score_chunked/100000x5000x40")
+    ->Args({100000, 5000})
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime()
+    ->Iterations(1);
