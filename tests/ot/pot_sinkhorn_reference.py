@@ -20,7 +20,8 @@ except ImportError as exc:  # pragma: no cover
 def main():
     src, dst = sys.argv[1], sys.argv[2]
     method = sys.argv[3] if len(sys.argv) > 3 else "sinkhorn_log"
-    vals = np.loadtxt(src, dtype=np.float64).ravel()
+    with open(src) as fh:
+        vals = np.array(fh.read().split(), dtype=np.float64)
     n, m, reg, iters = int(vals[0]), int(vals[1]), float(vals[2]), int(vals[3])
     a = vals[4:4 + n]
     b = vals[4 + n:4 + n + m]
