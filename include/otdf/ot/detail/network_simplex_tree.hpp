@@ -192,20 +192,24 @@ class BipartiteNetworkSimplex {
     bool found = false;
   };
 
-  // Arcs (i, j0 .. j0+len-1). A vectorised minimum first rules out segments without a better
-  // candidate (most of them once the solution is nearly optimal).
+  // Arcs (i, j0 .. j0+len-1), in chunks: a vectorised minimum first rules out chunks without
+  // a better candidate (most of them: the best value so far only improves a few times per
+  // block), so the scalar admissibility checks run on few chunks.
   void scan_row_segment(int i, int j0, int len, Candidate& best) const {
     const double* row = cost_ + i * stride_ + j0;
     const double* pit = pi_.data() + n_ + j0;
     const double pis = pi_[i];
     using Seg = Eigen::Map<const Eigen::ArrayXd>;
-    if ((Seg(row, len) - Seg(pit, len)).minCoeff() + pis >= best.rc) return;
-    for (int k = 0; k < len; ++k) {
-      const double rc = (row[k] - pit[k]) + pis;
-      if (rc < best.rc) {
-        const int j = j0 + k;
-        const double tol = kEps * std::max({std::abs(pis), std::abs(pit[k]), std::abs(row[k])});
-        if (rc < -tol && !is_tree_arc(i, j)) best = {rc, i, j, true};
+    for (int k0 = 0; k0 < len; k0 += kChunk) {
+      const int k1 = std::min(len, k0 + kChunk);
+      if ((Seg(row + k0, k1 - k0) - Seg(pit + k0, k1 - k0)).minCoeff() + pis >= best.rc) continue;
+      for (int k = k0; k < k1; ++k) {
+        const double rc = (row[k] - pit[k]) + pis;
+        if (rc < best.rc) {
+          const int j = j0 + k;
+          const double tol = kEps * std::max({std::abs(pis), std::abs(pit[k]), std::abs(row[k])});
+          if (rc < -tol && !is_tree_arc(i, j)) best = {rc, i, j, true};
+        }
       }
     }
   }
@@ -347,6 +351,7 @@ class BipartiteNetworkSimplex {
   }
 
   static constexpr double kEps = 10.0 * std::numeric_limits<double>::epsilon();
+  static constexpr int kChunk = 64;
 
   const double* cost_;
   std::ptrdiff_t stride_;
