@@ -98,6 +98,7 @@ inline ReplayReport replay(const GymEnv& prototype, const data::TransitionDatase
   rep.rows = static_cast<std::size_t>(n);
   std::vector<double> serr, rerr;
   const double dt = prototype.dt();
+  const bool needs_predecessor = prototype.spec().stale_xpos;
   for (std::ptrdiff_t i = 0; i < n; ++i) {
     const auto k = static_cast<std::size_t>(i);
     if (!exact[k]) {
@@ -108,8 +109,9 @@ inline ReplayReport replay(const GymEnv& prototype, const data::TransitionDatase
     serr.push_back(state_err[k]);
     rep.contact_dims_max = std::max(rep.contact_dims_max, contact[k]);
     if ((term[i] > 0.5f) != (pred_terminal[k] != 0)) ++rep.terminal_mismatches;
-    // "before" position: the previous contiguous row's lag, 0 at an episode start.
-    const bool contiguous = i > 0 && next.row(i - 1) == obs.row(i);
+    // Ant: the "before" position is the previous contiguous row's lag, 0 at an episode
+    // start; it is unknown when that row could not be restored. Other robots: always 0.
+    const bool contiguous = needs_predecessor && i > 0 && next.row(i - 1) == obs.row(i);
     if (contiguous && !exact[k - 1]) {
       ++rep.reward_skipped;
       continue;
