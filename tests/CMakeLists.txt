@@ -37,6 +37,13 @@ if(TARGET otdf_mujoco AND TARGET otdf_hdf5)
   otdf_add_test_dir(env otdf_mujoco otdf_hdf5)
 endif()
 
+# The run-configuration / log / summary writers (include/otdf/io) need yaml-cpp and nlohmann-json.
+if(TARGET algo_test_config)
+  find_package(yaml-cpp REQUIRED)
+  find_package(nlohmann_json REQUIRED)
+  target_link_libraries(algo_test_config PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+endif()
+
 # Command-line and packaging tests are shell/python drivers in tests/cli and tests/consumer.
 file(GLOB _cli CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
 foreach(script IN LISTS _cli)

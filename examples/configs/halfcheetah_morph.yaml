@@ -1,0 +1,23 @@
+# OTDF on halfcheetah with the morph shift: the values the official code actually runs with
+# (config/otdf/halfcheetah_morph.yaml + train_otdf.py argparse defaults + run.sh).
+# Use: otdf train --config examples/configs/halfcheetah_morph.yaml --source SRC.hdf5 --target TAR.hdf5 --out RUN
+robot: halfcheetah
+shift: morph
+algo: otdf
+backbone: iql
+batch_size: 128      # per domain: 128 source + 128 target transitions per step
+actor_lr: 3.0e-4
+critic_lr: 3.0e-4
+gamma: 0.99
+tau: 0.005
+lam: 0.7             # IQL expectile
+temp: 3.0            # IQL advantage inverse temperature
+hidden_sizes: 256
+max_step: 1.0e+6     # gradient steps (also the cosine actor-LR horizon)
+eval_freq: 10000
+eval_episodes: 10
+proportion: 0.8      # the argparse default overrides the yaml's dead 0.25
+reg_weight: 0.5       # official run.sh / argparse default
+weight: true         # run.sh passes --weight
+vae_steps: 10000     # CVAE pre-training on the target data, lr 1e-3
+vae_lr: 1.0e-3

@@ -1,0 +1,359 @@
+#pragma once
+// Training configuration of `otdf train`, read from and written to YAML (yaml-cpp) with the
+// official OTDF key names (config/otdf/*.yaml: gamma, tau, lam, temp, proportion, ...), plus
+// the keys that make a run self-describing (robot, shift, source, target, algo, ...).
+//
+// Loading rules: every key of the official YAML files that the official code reads but never
+// uses (alpha, update_interval, start_steps, ...) is accepted with a warning so those files
+// load unchanged; any other unknown key, a value of the wrong type and a value out of range
+// are InvalidArgument errors naming the key (and the file).
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "otdf/core/atomic_file.hpp"
+#include "otdf/core/error.hpp"
+
+namespace otdf::io {
+
+// Keys of the official config/otdf/*.yaml that the official code never reads (or overrides
+// from the environment / argparse): accepted with a warning.
+inline const std::vector<std::string>& official_unused_keys() {
+  static const std::vector<std::string> keys = {
+      "alpha", "temperature_opt", "update_interval", "expl_noise", "start_steps", "tar_env_interact_freq",
+      "save_freq", "eval_episode", "device", "env", "max_epochs_since_update_decay_interval", "state_dim",
+      "action_dim", "max_action", "metric", "tar_env_config"};
+  return keys;
+}
+
+struct TrainConfig {
+  // ---- what is trained on (ours) ----
+  std::string robot;            // halfcheetah | hopper | walker2d | ant   (--env)
+  std::string shift;            // kinematic | morph | gravity | none     (--shift)
+  std::string source, target;   // D4RL HDF5 files (absolute once resolved)
+  std::string scores;           // score file; empty = computed by `otdf train` into the run
+  std::string algo = "otdf";    // otdf | uotdf | iql | iql-star
+  std::string backbone = "iql"; // iql | td3bc | cql
+  std::uint64_t seed = 0;
+  std::string next_obs = "stored";  // s' of the transitions: stored | shifted (official loader)
+
+  // ---- official OTDF keys (values the official code actually runs with) ----
+  long long batch_size = 128;  // per domain: 128 source + 128 target
+  double actor_lr = 3e-4, critic_lr = 3e-4;
+  double gamma = 0.99, tau = 0.005;
+  double lam = 0.7;   // IQL expectile
+  double temp = 3.0;  // IQL advantage inverse temperature
+  long long hidden_sizes = 256;
+  long long max_step = 1000000;  // gradient steps of the run (= cosine LR horizon)
+  long long eval_freq = 10000;   // evaluate (and checkpoint) every this many steps
+  double proportion = 0.8;       // xi: kept fraction of each source batch (argparse default)
+  std::optional<double> reg_weight;  // unset = per task: 0.1 HalfCheetah kinematic, else 0.5
+  bool weight = true;            // exp(normalized score) weights on kept source samples
+
+  // ---- ours ----
+  long long eval_episodes = 10;
+  long long vae_steps = 10000;   // behavior-model pre-training steps on the target data
+  double vae_lr = 1e-3;
+  long long threads = 0;         // 0 = all; results are bit-identical for one thread count
+
+  bool operator==(const TrainConfig&) const = default;
+};
+
+namespace detail {
+
+[[noreturn]] inline void bad_key(const std::string& where, const std::string& key, const std::string& why) {
+  throw InvalidArgument(where + ": key '" + key + "' " + why);
+}
+
+inline double as_number(const YAML::Node& n, const std::string& where, const std::string& key) {
+  if (!n.IsScalar()) bad_key(where, key, "must be a number");
+  const std::string s = n.Scalar();
+  // yaml-cpp refuses "1e6" as an integer and PyYAML reads it as a string; accept both as numbers.
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(s, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != s.size()) bad_key(where, key, "must be a number, got '" + s + "'");
+  if (!std::isfinite(v)) bad_key(where, key, "must be finite, got '" + s + "'");
+  return v;
+}
+
+inline long long as_integer(const YAML::Node& n, const std::string& where, const std::string& key) {
+  const double v = as_number(n, where, key);
+  if (v != std::floor(v) || std::fabs(v) > 9.0e15)
+    bad_key(where, key, "must be an integer, got '" + n.Scalar() + "'");
+  return static_cast<long long>(v);
+}
+
+// Full 64-bit range for seeds (a double cannot hold every one).
+inline std::uint64_t as_unsigned(const YAML::Node& n, const std::string& where, const std::string& key) {
+  if (n.IsScalar()) {
+    const std::string& s = n.Scalar();
+    std::uint64_t v = 0;
+    const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (r.ec == std::errc() && r.ptr == s.data() + s.size() && !s.empty()) return v;
+  }
+  const long long v = as_integer(n, where, key);
+  if (v < 0) bad_key(where, key, "must be >= 0, got " + n.Scalar());
+  return static_cast<std::uint64_t>(v);
+}
+
+inline bool as_bool(const YAML::Node& n, const std::string& where, const std::string& key) {
+  if (!n.IsScalar()) bad_key(where, key, "must be true or false");
+  std::string s = n.Scalar();
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (s == "true" || s == "yes" || s == "on") return true;
+  if (s == "false" || s == "no" || s == "off") return false;
+  bad_key(where, key, "must be true or false, got '" + n.Scalar() + "'");
+}
+
+inline std::string as_string(const YAML::Node& n, const std::string& where, const std::string& key) {
+  if (!n.IsScalar()) bad_key(where, key, "must be a string");
+  return n.Scalar();
+}
+
+// The shortest text that reads back as the same double (so config.yaml shows 0.0003, and a
+// resumed run gets bit-identical hyper-parameters).
+inline std::string shortest(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+// One table drives loading, saving and the list of known keys, so they cannot disagree.
+struct KeySpec {
+  const char* name;
+  std::function<void(TrainConfig&, const YAML::Node&, const std::string&)> read;
+  std::function<void(const TrainConfig&, YAML::Emitter&)> write;  // emits the value only
+};
+
+template <class M>
+KeySpec number_key(const char* name, M TrainConfig::*m) {
+  return {name,
+          [m, name](TrainConfig& c, const YAML::Node& n, const std::string& w) {
+            if constexpr (std::is_same_v<M, double>) c.*m = as_number(n, w, name);
+            else if constexpr (std::is_same_v<M, std::uint64_t>) c.*m = as_unsigned(n, w, name);
+            else c.*m = as_integer(n, w, name);
+          },
+          [m](const TrainConfig& c, YAML::Emitter& e) {
+            if constexpr (std::is_same_v<M, double>) e << shortest(c.*m);
+            else e << c.*m;
+          }};
+}
+inline KeySpec string_key(const char* name, std::string TrainConfig::*m) {
+  return {name, [m, name](TrainConfig& c, const YAML::Node& n, const std::string& w) { c.*m = as_string(n, w, name); },
+          [m](const TrainConfig& c, YAML::Emitter& e) { e << YAML::DoubleQuoted << c.*m; }};
+}
+
+inline const std::vector<KeySpec>& key_specs() {
+  static const std::vector<KeySpec> specs = [] {
+    std::vector<KeySpec> s;
+    s.push_back(string_key("robot", &TrainConfig::robot));
+    s.push_back(string_key("shift", &TrainConfig::shift));
+    s.push_back(string_key("source", &TrainConfig::source));
+    s.push_back(string_key("target", &TrainConfig::target));
+    s.push_back(string_key("scores", &TrainConfig::scores));
+    s.push_back(string_key("algo", &TrainConfig::algo));
+    s.push_back(string_key("backbone", &TrainConfig::backbone));
+    s.push_back(number_key("seed", &TrainConfig::seed));
+    s.push_back(string_key("next_obs", &TrainConfig::next_obs));
+    s.push_back(number_key("batch_size", &TrainConfig::batch_size));
+    s.push_back(number_key("actor_lr", &TrainConfig::actor_lr));
+    s.push_back(number_key("critic_lr", &TrainConfig::critic_lr));
+    s.push_back(number_key("gamma", &TrainConfig::gamma));
+    s.push_back(number_key("tau", &TrainConfig::tau));
+    s.push_back(number_key("lam", &TrainConfig::lam));
+    s.push_back(number_key("temp", &TrainConfig::temp));
+    s.push_back(number_key("hidden_sizes", &TrainConfig::hidden_sizes));
+    s.push_back(number_key("max_step", &TrainConfig::max_step));
+    s.push_back(number_key("eval_freq", &TrainConfig::eval_freq));
+    s.push_back(number_key("proportion", &TrainConfig::proportion));
+    s.push_back({"reg_weight",
+                 [](TrainConfig& c, const YAML::Node& n, const std::string& w) {
+                   // null / "default" = the per-task default
+                   if (n.IsNull() || (n.IsScalar() && n.Scalar() == "default")) c.reg_weight.reset();
+                   else c.reg_weight = as_number(n, w, "reg_weight");
+                 },
+                 [](const TrainConfig& c, YAML::Emitter& e) {
+                   if (c.reg_weight) e << detail::shortest(*c.reg_weight);
+                   else e << YAML::Null;
+                 }});
+    s.push_back({"weight",
+                 [](TrainConfig& c, const YAML::Node& n, const std::string& w) { c.weight = as_bool(n, w, "weight"); },
+                 [](const TrainConfig& c, YAML::Emitter& e) { e << c.weight; }});
+    s.push_back(number_key("eval_episodes", &TrainConfig::eval_episodes));
+    s.push_back(number_key("vae_steps", &TrainConfig::vae_steps));
+    s.push_back(number_key("vae_lr", &TrainConfig::vae_lr));
+    s.push_back(number_key("threads", &TrainConfig::threads));
+    return s;
+  }();
+  return specs;
+}
+
+}  // namespace detail
+
+inline bool is_known_key(const std::string& key) {
+  for (const auto& s : detail::key_specs())
+    if (key == s.name) return true;
+  return false;
+}
+
+// Warnings for accepted-but-unused keys go here (stderr by default).
+using WarningSink = std::function<void(const std::string&)>;
+inline void warn_stderr(const std::string& m) { std::fprintf(stderr, "otdf: warning: %s\n", m.c_str()); }
+
+// Applies the keys of a parsed YAML mapping on top of `cfg`. `where` names the source in
+// messages (the file path).
+inline void apply_yaml(TrainConfig& cfg, const YAML::Node& root, const std::string& where,
+                       const WarningSink& warn = warn_stderr) {
+  if (root.IsNull()) return;  // empty file
+  if (!root.IsMap()) throw InvalidArgument(where + ": a config must be a YAML mapping of key: value");
+  const auto& unused = official_unused_keys();
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    bool done = false;
+    for (const auto& s : detail::key_specs())
+      if (key == s.name) {
+        s.read(cfg, kv.second, where);
+        done = true;
+        break;
+      }
+    if (done) continue;
+    if (std::find(unused.begin(), unused.end(), key) != unused.end()) {
+      if (warn) warn(where + ": key '" + key + "' is in the official OTDF config files but unused by the official code; ignored");
+      continue;
+    }
+    throw InvalidArgument(where + ": unknown key '" + key + "'");
+  }
+}
+
+inline TrainConfig parse_config(const std::string& text, const std::string& where = "config",
+                                TrainConfig base = {}, const WarningSink& warn = warn_stderr) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InvalidArgument(where + ": not valid YAML: " + e.what());
+  }
+  apply_yaml(base, root, where, warn);
+  return base;
+}
+
+inline TrainConfig load_config(const std::filesystem::path& path, TrainConfig base = {},
+                               const WarningSink& warn = warn_stderr) {
+  std::ifstream in(path);
+  if (!std::filesystem::is_regular_file(path) || !in)
+    throw InvalidArgument("config file '" + path.string() + "' does not exist or cannot be read");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_config(ss.str(), "config '" + path.string() + "'", std::move(base), warn);
+}
+
+// The official per-task reg_weight: 0.1 for HalfCheetah kinematic (official run.sh), else
+// the argparse default 0.5.
+inline double default_reg_weight(const std::string& robot, const std::string& shift) {
+  return robot == "halfcheetah" && shift == "kinematic" ? 0.1 : 0.5;
+}
+
+// Range checks; every message names the key. Paths are checked by the caller (it knows
+// which are needed for the algorithm).
+inline void validate(const TrainConfig& c) {
+  auto need = [](bool ok, const std::string& key, const std::string& why) {
+    if (!ok) throw InvalidArgument("config key '" + key + "' " + why);
+  };
+  auto one_of = [&](const std::string& key, const std::string& v, std::initializer_list<const char*> allowed) {
+    std::string list;
+    for (const char* a : allowed) {
+      if (v == a) return;
+      list += std::string(list.empty() ? "" : ", ") + a;
+    }
+    need(false, key, "must be one of " + list + ", got '" + v + "'");
+  };
+  one_of("robot", c.robot, {"halfcheetah", "hopper", "walker2d", "ant"});
+  one_of("shift", c.shift, {"kinematic", "morph", "gravity", "none"});
+  one_of("algo", c.algo, {"otdf", "uotdf", "iql", "iql-star"});
+  one_of("backbone", c.backbone, {"iql", "td3bc", "cql"});
+  one_of("next_obs", c.next_obs, {"stored", "shifted"});
+  need(c.batch_size >= 2 && c.batch_size <= 1000000, "batch_size", "must be in [2, 1e6], got " + std::to_string(c.batch_size));
+  need(c.actor_lr > 0 && c.actor_lr < 1, "actor_lr", "must be in (0, 1)");
+  need(c.critic_lr > 0 && c.critic_lr < 1, "critic_lr", "must be in (0, 1)");
+  need(c.gamma >= 0 && c.gamma < 1, "gamma", "must be in [0, 1)");
+  need(c.tau > 0 && c.tau <= 1, "tau", "must be in (0, 1]");
+  need(c.lam > 0 && c.lam < 1, "lam", "must be in (0, 1)");
+  need(c.temp >= 0, "temp", "must be >= 0");
+  need(c.hidden_sizes >= 1 && c.hidden_sizes <= 65536, "hidden_sizes", "must be in [1, 65536]");
+  need(c.max_step >= 1, "max_step", "must be >= 1 (the run's gradient steps)");
+  need(c.eval_freq >= 1, "eval_freq", "must be >= 1");
+  need(c.proportion > 0 && c.proportion <= 1, "proportion", "must be in (0, 1]");
+  if (c.reg_weight) need(*c.reg_weight >= 0, "reg_weight", "must be >= 0");
+  need(c.eval_episodes >= 1 && c.eval_episodes <= 100000, "eval_episodes", "must be in [1, 100000]");
+  need(c.vae_steps >= 0, "vae_steps", "must be >= 0");
+  need(c.vae_lr > 0 && c.vae_lr < 1, "vae_lr", "must be in (0, 1)");
+  need(c.threads >= 0 && c.threads <= 4096, "threads", "must be in [0, 4096] (0 = all)");
+}
+
+// Resolves the per-task defaults and the algorithm presets, so the written config states
+// the values the run actually uses: IQL* trains on source + target with no filter, no
+// weights and no constraint; IQL trains on the target data alone.
+inline TrainConfig resolve(TrainConfig c) {
+  if (!c.reg_weight) c.reg_weight = default_reg_weight(c.robot, c.shift);
+  if (c.algo == "iql-star" || c.algo == "iql") {
+    c.proportion = 1.0;
+    c.weight = false;
+    c.reg_weight = 0.0;
+    c.scores.clear();
+  }
+  if (c.algo == "iql") c.source.clear();
+  return c;
+}
+
+// Emits the config as YAML, one key per line in the table's order.
+inline std::string to_yaml(const TrainConfig& c) {
+  YAML::Emitter e;
+  e << YAML::Comment("otdf train configuration (fully resolved; official OTDF key names where they exist)");
+  e << YAML::BeginMap;
+  for (const auto& s : detail::key_specs()) {
+    e << YAML::Key << s.name << YAML::Value;
+    s.write(c, e);
+  }
+  e << YAML::EndMap;
+  return std::string(e.c_str()) + "\n";
+}
+
+inline void save_config(const TrainConfig& c, const std::filesystem::path& path) {
+  AtomicFile out(path);
+  {
+    std::ofstream f(out.temp_path());
+    f << to_yaml(c);
+    if (!f) throw IoError("cannot write '" + out.temp_path().string() + "'");
+  }
+  out.commit();
+}
+
+// Names of the keys whose values differ (for --resume consistency checks).
+inline std::vector<std::string> differing_keys(const TrainConfig& a, const TrainConfig& b) {
+  std::vector<std::string> out;
+  for (const auto& s : detail::key_specs()) {
+    YAML::Emitter ea, eb;
+    s.write(a, ea);
+    s.write(b, eb);
+    if (std::string(ea.c_str()) != std::string(eb.c_str())) out.emplace_back(s.name);
+  }
+  return out;
+}
+
+}  // namespace otdf::io

@@ -1,0 +1,274 @@
+// Training configuration (YAML), progress.csv log, summary.json and the SVG writer.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "otdf/io/config.hpp"
+#include "otdf/io/csv.hpp"
+#include "otdf/io/json.hpp"
+#include "otdf/io/svg.hpp"
+
+namespace fs = std::filesystem;
+using namespace otdf::io;
+
+namespace {
+
+fs::path temp_dir(const std::string& name) {
+  auto d = fs::temp_directory_path() / ("otdf_test_config_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string error_of(const std::string& yaml) {
+  try {
+    (void)parse_config(yaml, "cfg", {}, nullptr);
+  } catch (const otdf::InvalidArgument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TrainConfig valid_config() {
+  TrainConfig c;
+  c.robot = "halfcheetah";
+  c.shift = "kinematic";
+  return c;
+}
+
+// The key set of the official config/otdf/halfcheetah_kinematic.yaml (algorithms.md §2.7).
+const char* official_style_yaml = R"(
+env: 'halfcheetah'
+tar_env_config: {'bt_jnt_lower': 0.01}
+state_dim: 17
+action_dim: 6
+max_action: 1.0
+metric: 'cosine'
+device: 'cuda'
+alpha: 0.2
+temperature_opt: False
+update_interval: 2
+expl_noise: 0.2
+start_steps: 5000
+tar_env_interact_freq: 10
+save_freq: 50000
+eval_episode: 10
+max_epochs_since_update_decay_interval: 150000
+batch_size: 128
+actor_lr: 3e-4
+critic_lr: 3e-4
+gamma: 0.99
+tau: 0.005
+lam: 0.7
+temp: 3.0
+hidden_sizes: 256
+max_step: 1e6
+eval_freq: 10000
+proportion: 0.25
+)";
+
+}  // namespace
+
+TEST_CASE("official OTDF config files load; their unused keys only warn") {
+  std::vector<std::string> warnings;
+  const auto c = parse_config(official_style_yaml, "official.yaml", {},
+                              [&](const std::string& w) { warnings.push_back(w); });
+  CHECK(warnings.size() == 16);
+  bool named_alpha = false;
+  for (const auto& w : warnings) named_alpha |= w.find("'alpha'") != std::string::npos;
+  CHECK(named_alpha);
+  CHECK(c.batch_size == 128);
+  CHECK(c.max_step == 1000000);  // "1e6" read as an integer
+  CHECK(c.actor_lr == doctest::Approx(3e-4));
+  CHECK(c.proportion == 0.25);   // what the file says; the shipped configs state 0.8
+}
+
+TEST_CASE("unknown keys, wrong types and out-of-range values name the key") {
+  CHECK(error_of("gama: 0.99\n").find("unknown key 'gama'") != std::string::npos);
+  CHECK(error_of("batch_size: 12.5\n").find("'batch_size'") != std::string::npos);
+  CHECK(error_of("gamma: fast\n").find("'gamma'") != std::string::npos);
+  CHECK(error_of("weight: maybe\n").find("'weight'") != std::string::npos);
+  CHECK(error_of("seed: -3\n").find("'seed'") != std::string::npos);
+  CHECK(error_of("hidden_sizes: [256, 256]\n").find("'hidden_sizes'") != std::string::npos);
+  CHECK(error_of("- a\n- b\n").find("mapping") != std::string::npos);
+  CHECK(error_of("a: [1, 2\n").find("not valid YAML") != std::string::npos);
+
+  auto range_error = [](auto edit) {
+    TrainConfig c = valid_config();
+    edit(c);
+    try {
+      validate(c);
+    } catch (const otdf::InvalidArgument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK(range_error([](TrainConfig&) {}).empty());
+  CHECK(range_error([](TrainConfig& c) { c.proportion = 1.5; }).find("'proportion'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.proportion = 0; }).find("'proportion'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.gamma = 1.0; }).find("'gamma'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.reg_weight = -1; }).find("'reg_weight'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.batch_size = 1; }).find("'batch_size'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.eval_freq = 0; }).find("'eval_freq'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.robot = "cheetah"; }).find("'robot'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.shift = "wind"; }).find("'shift'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.algo = "bc"; }).find("'algo'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.backbone = "awac"; }).find("'backbone'") != std::string::npos);
+}
+
+TEST_CASE("a missing config file is an error naming it") {
+  try {
+    (void)load_config("/nonexistent/dir/cfg.yaml");
+    FAIL("no error");
+  } catch (const otdf::InvalidArgument& e) {
+    CHECK(std::string(e.what()).find("/nonexistent/dir/cfg.yaml") != std::string::npos);
+  }
+}
+
+TEST_CASE("the resolved config round-trips exactly through YAML") {
+  TrainConfig c = valid_config();
+  c.source = "/data/src, with comma.hdf5";
+  c.target = "/data/t: colon.hdf5";
+  c.seed = 18446744073709551615ULL;
+  c.actor_lr = 1.0 / 3.0;
+  c.tau = 0.1 + 0.2;  // not the shortest decimal of its neighbour
+  c.reg_weight = 0.1;
+  c.weight = false;
+  c.max_step = 123456789;
+  const auto text = to_yaml(c);
+  const auto back = parse_config(text, "roundtrip", {}, nullptr);
+  CHECK(back == c);
+  CHECK(differing_keys(back, c).empty());
+  CHECK(text.find("actor_lr: 0.3333333333333333") != std::string::npos);
+
+  TrainConfig d = c;
+  d.reg_weight.reset();
+  CHECK(parse_config(to_yaml(d), "roundtrip", {}, nullptr) == d);
+  d.gamma = 0.9;
+  const auto diff = differing_keys(d, c);
+  REQUIRE(diff.size() == 2);
+  CHECK(diff[0] == "gamma");
+  CHECK(diff[1] == "reg_weight");
+}
+
+TEST_CASE("per-task reg_weight and algorithm presets") {
+  TrainConfig c = valid_config();
+  CHECK(*resolve(c).reg_weight == 0.1);
+  c.shift = "morph";
+  CHECK(*resolve(c).reg_weight == 0.5);
+  c.robot = "hopper";
+  c.shift = "kinematic";
+  CHECK(*resolve(c).reg_weight == 0.5);
+  c.reg_weight = 0.3;
+  CHECK(*resolve(c).reg_weight == 0.3);  // explicit values win
+  c.algo = "iql-star";
+  c.scores = "s.hdf5";
+  const auto star = resolve(c);
+  CHECK(star.proportion == 1.0);
+  CHECK(!star.weight);
+  CHECK(*star.reg_weight == 0.0);
+  CHECK(star.scores.empty());
+  c.algo = "iql";
+  c.source = "src.hdf5";
+  CHECK(resolve(c).source.empty());
+}
+
+TEST_CASE("every shipped example config loads and validates with the official per-task values") {
+  const fs::path dir = fs::path(OTDF_SOURCE_DIR) / "examples" / "configs";
+  int n = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    const auto c = resolve(load_config(entry.path(), {}, [&](const std::string& w) { FAIL_CHECK(w); }));
+    CAPTURE(entry.path().string());
+    CHECK_NOTHROW(validate(c));
+    CHECK(entry.path().stem().string() == c.robot + "_" + c.shift);
+    CHECK(c.proportion == 0.8);
+    CHECK(*c.reg_weight == default_reg_weight(c.robot, c.shift));
+    CHECK(c.max_step == 1000000);
+    ++n;
+  }
+  CHECK(n == 12);
+}
+
+TEST_CASE("progress log: resume truncates after the checkpoint step and drops a torn line") {
+  const auto dir = temp_dir("csv");
+  const auto path = dir / "progress.csv";
+  const std::vector<std::string> header = {"step", "loss", "score"};
+  {
+    CsvLog log(path, header);
+    for (long long s : {0LL, 10LL, 20LL, 30LL}) log.append({format_number(s), format_number(0.1 * s), "nan"});
+  }
+  {  // a kill -9 in the middle of a write
+    std::ofstream f(path, std::ios::app);
+    f << "40,4.0";
+  }
+  const auto torn = read_csv(path);
+  CHECK(torn.rows.size() == 4);
+  {
+    CsvLog log(path, header, 20);
+    log.append({"30", format_number(3.0000000000000004), "1.5"});
+  }
+  const auto t = read_csv(path);
+  REQUIRE(t.rows.size() == 4);
+  CHECK(t.rows[2][0] == "20");
+  CHECK(t.rows[3][1] == "3.0000000000000004");
+  const auto steps = t.numbers("step");
+  CHECK(steps == std::vector<double>{0, 10, 20, 30});
+  CHECK(std::isnan(t.numbers("score")[0]));
+  CHECK_THROWS_AS((void)t.numbers("missing"), otdf::DataError);
+  CHECK_THROWS_AS(CsvLog(path, {"step", "other"}, 10), otdf::DataError);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("summary.json round trip keeps every field; NaN is null") {
+  const auto dir = temp_dir("json");
+  RunSummary s;
+  s.run_dir = "/runs/a";
+  s.algo = "otdf";
+  s.seed = 7;
+  s.steps = 500;
+  s.finished = true;
+  s.final_target_score = 41.25;
+  s.best_target_score = 43.5;
+  s.best_step = 400;
+  s.steps_per_second = 27.5;
+  s.source_hash = "0123456789abcdef";
+  write_summary(s, dir / "summary.json");
+  const auto j = read_json(dir / "summary.json");
+  CHECK(j.at("final_source_score").is_null());
+  const auto r = read_summary(dir / "summary.json");
+  CHECK(r.run_dir == s.run_dir);
+  CHECK(r.seed == 7);
+  CHECK(r.finished);
+  CHECK(r.final_target_score == 41.25);
+  CHECK(r.best_step == 400);
+  CHECK(std::isnan(r.final_source_score));
+  CHECK(r.source_hash == s.source_hash);
+  CHECK(r.otdf_version == otdf::version_string);
+  {
+    std::ofstream f(dir / "bad.json");
+    f << "{\"seed\": ";
+  }
+  CHECK_THROWS_AS((void)read_summary(dir / "bad.json"), otdf::DataError);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("svg: nice ticks cover the range; labels are escaped; bad series refused") {
+  const auto t = detail::nice_ticks(0, 47);
+  REQUIRE(t.size() >= 3);
+  CHECK(t.front() == 0);
+  CHECK(t.back() >= 40);
+  const double step = t[1] - t[0];
+  CHECK((step == 5 || step == 10));
+  Series a{"IQL* <seed 1 & 2>", {0, 10, 20}, {1, 2, 3}, {0.5, 1.5, 2.5}, {1.5, 2.5, 3.5}};
+  const auto svg = render_svg({a});
+  CHECK(svg.find("IQL* &lt;seed 1 &amp; 2&gt;") != std::string::npos);
+  CHECK(svg.find("<polygon") != std::string::npos);
+  CHECK(svg.rfind("</svg>") != std::string::npos);
+  Series bad{"bad", {0, 1}, {1}, {}, {}};
+  CHECK_THROWS_AS((void)render_svg({bad}), otdf::InvalidArgument);
+}
