@@ -122,6 +122,8 @@ TEST_CASE("the plan is the same on a strided view and on a compact copy") {
   const ExactCostMatrix copy = view;
   const Eigen::VectorXd a = random_weights(rng, 20, 1.0), b = random_weights(rng, 30, 1.0);
   const ExactOutput x = solve_exact(view, a, b), y = solve_exact(copy, a, b);
+  const Eigen::MatrixXd column_major = view;  // Eigen::Ref makes a row-major temporary
+  CHECK(solve_exact(column_major, a, b).cost == x.cost);
   CHECK(x.cost == y.cost);
   REQUIRE(x.plan.size() == y.plan.size());
   for (std::size_t k = 0; k < x.plan.size(); ++k) {
@@ -314,6 +316,10 @@ TEST_CASE("bad input is rejected with a message naming the culprit") {
   inf_cost(0, 2) = -std::numeric_limits<double>::infinity();
   CHECK(contains(message(inf_cost, a, b), "cost(0, 2)"));
   CHECK(message(c, a, b) == "no error");
+  otdf::ot::ExactOptions negative_cap;
+  negative_cap.max_iterations = -1;
+  CHECK_THROWS_WITH_AS((void)solve_exact(c, a, b, negative_cap), doctest::Contains("max_iterations"),
+                       otdf::InvalidArgument);
 }
 
 TEST_CASE("solves are deterministic") {

@@ -198,6 +198,10 @@ inline void fill_removed_duals(const ExactCostRef& cost, const std::vector<Eigen
 inline ExactOutput solve_exact(const ExactCostRef& cost, const ExactWeightsRef& a,
                                const ExactWeightsRef& b, const ExactOptions& options = {}) {
   detail::validate_exact_inputs(cost, a, b);
+  if (options.max_iterations < 0) {
+    throw InvalidArgument("solve_exact: options.max_iterations = " + std::to_string(options.max_iterations) +
+                          " (must be >= 0; 0 = no cap)");
+  }
   const Eigen::Index n = cost.rows(), m = cost.cols();
   const double mass = a.sum();
   const Eigen::VectorXd a_full = a;

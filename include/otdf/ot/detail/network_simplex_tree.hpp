@@ -57,7 +57,7 @@ class BipartiteNetworkSimplex {
     for (const auto& [i, j] : initial_candidates()) {
       if (capped()) return Result::max_iterations;
       const double rc = reduced_cost(i, j);
-      if (rc < -tolerance(i, j) && !is_tree_arc(i, j)) pivot(i, j, rc);
+      if (admissible(i, j, rc)) pivot(i, j, rc);
     }
     int i = 0, j = 0;
     double rc = 0.0;
@@ -99,9 +99,14 @@ class BipartiteNetworkSimplex {
   [[nodiscard]] double reduced_cost(int i, int j) const {
     return (c(i, j) - pi_[n_ + j]) + pi_[i];  // same rounding as the block search
   }
-  // POT's rule: a reduced cost counts as negative only below -10 eps max(|pi_s|, |pi_t|, |c|).
-  [[nodiscard]] double tolerance(int i, int j) const {
-    return kEps * std::max({std::abs(pi_[i]), std::abs(pi_[n_ + j]), std::abs(c(i, j))});
+  // POT's rule: a reduced cost counts as negative only below -10 eps max(|pi_s|, |pi_t|, |c|),
+  // i.e. beyond the rounding error of computing it.
+  static bool clearly_negative(double rc, double pi_s, double pi_t, double cost) {
+    return rc < -kEps * std::max({std::abs(pi_s), std::abs(pi_t), std::abs(cost)});
+  }
+  // Whether arc (i, j) with reduced cost rc may enter the basis.
+  [[nodiscard]] bool admissible(int i, int j, double rc) const {
+    return clearly_negative(rc, pi_[i], pi_[n_ + j], c(i, j)) && !is_tree_arc(i, j);
   }
   [[nodiscard]] bool is_tree_arc(int i, int j) const {
     return parent_[i] == n_ + j || parent_[n_ + j] == i;
@@ -205,11 +210,7 @@ class BipartiteNetworkSimplex {
       if ((Seg(row + k0, k1 - k0) - Seg(pit + k0, k1 - k0)).minCoeff() + pis >= best.rc) continue;
       for (int k = k0; k < k1; ++k) {
         const double rc = (row[k] - pit[k]) + pis;
-        if (rc < best.rc) {
-          const int j = j0 + k;
-          const double tol = kEps * std::max({std::abs(pis), std::abs(pit[k]), std::abs(row[k])});
-          if (rc < -tol && !is_tree_arc(i, j)) best = {rc, i, j, true};
-        }
+        if (rc < best.rc && admissible(i, j0 + k, rc)) best = {rc, i, j0 + k, true};
       }
     }
   }
