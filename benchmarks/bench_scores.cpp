@@ -16,8 +16,9 @@ otdf::ot::RowMatrix<double> gaussian_features(Eigen::Index n, Eigen::Index d, st
 }
 
 void BM_score_chunked(benchmark::State& state) {
-  const auto xs = gaussian_features(state.range(0), 40, 1);
-  const auto xt = gaussian_features(state.range(1), 40, 2);
+  constexpr Eigen::Index n = 100000, m = 5000;
+  const auto xs = gaussian_features(n, 40, 1);
+  const auto xt = gaussian_features(m, 40, 2);
   otdf::ot::ScoreOptions opt;  // official defaults: cosine, max_cost, 0.05 x mean, 100 its
   opt.threshold = 0.0;         // never stop early: exactly 100 iterations per chunk
   opt.chunk = 10000;
@@ -26,14 +27,11 @@ void BM_score_chunked(benchmark::State& state) {
     benchmark::DoNotOptimize(r.score.data());
   }
   state.counters["source_rows_per_s"] =
-      benchmark::Counter(static_cast<double>(state.range(0)), benchmark::Counter::kIsIterationInvariantRate);
+      benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 }  // namespace
 
-BENCHMARK(BM_score_chunked)
-    ->Name("ot/score_chunked/100000x5000x40")
-    ->Args({100000, 5000})
-    ->Unit(benchmark::kSecond)
-    ->UseRealTime()
-    ->Iterations(1);
+// No Args/Iterations/UseRealTime: they would append suffixes to the contract name. The
+// reported "Time" is wall-clock; one iteration runs since a solve exceeds the minimum time.
+BENCHMARK(BM_score_chunked)->Name("ot/score_chunked/100000x5000x40")->Unit(benchmark::kSecond);
