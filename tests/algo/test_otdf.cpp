@@ -1,0 +1,259 @@
+// The OTDF agent: batch assembly through the filter rules (OTDF top fraction + exp weights,
+// UOTDF threshold + clamp, IQL target-only, IQL* keep-all), the dataset constraint's
+// gradient, score files from other data rejected, determinism and bit-identical resume.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <numeric>
+#include <unistd.h>
+
+#include "algo_test_util.hpp"
+#include "otdf/algo/otdf.hpp"
+#include "otdf/algo/scores.hpp"
+#include "otdf/rl/iql.hpp"
+
+using namespace otdf;
+using namespace otdf::algo;
+using otdf::algo::testing::random_dataset;
+
+namespace {
+using SmallAgent = OTDF<rl::IQL<float>, behavior::GaussianBehavior<float>>;
+
+template <class Agent>
+typename Agent::Config small_config(Algo algo = Algo::otdf) {
+  typename Agent::Config c;
+  c.agent.algo = algo;
+  c.agent.steps = 200;
+  c.agent.behavior_fit.steps = 50;
+  c.backbone.hidden = {16, 2};
+  if constexpr (std::is_same_v<typename Agent::Behavior, behavior::CVAE<float>>) c.behavior.hidden = 16;
+  else c.behavior = nn::HiddenLayers{16, 2};
+  return c;
+}
+
+std::vector<double> random_scores(std::size_t n, std::uint64_t seed, double lo = -1, double hi = 0) {
+  Rng r(seed);
+  std::vector<double> s(n);
+  for (auto& x : s) x = r.uniform(lo, hi);
+  return s;
+}
+
+bool same_params(const nn::ParameterList<float>& a, const nn::ParameterList<float>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (a[i].size() != b[i].size() || !(a[i].values() == b[i].values()).all()) return false;
+  return true;
+}
+
+std::filesystem::path temp_path(const std::string& name) {
+  return std::filesystem::temp_directory_path() / ("otdf_algo_" + std::to_string(::getpid()) + "_" + name);
+}
+}  // namespace
+
+TEST_CASE("OTDF batch: keeps exactly floor(128 * 0.8) = 102 highest-scored source rows, exp weights, target weight 1") {
+  const auto src = random_dataset(500, 3, 2, 1), tar = random_dataset(200, 3, 2, 2);
+  const auto scores = random_scores(500, 3);
+  SmallAgent agent(src, tar, scores, small_config<SmallAgent>(), 7);
+  for (int step = 0; step < 3; ++step) {
+    const auto st = agent.train_step();
+    CHECK(st.source_kept == 102);
+    CHECK(st.batch_rows == 230);
+    const auto sampled = agent.last_source_rows();
+    const auto kept = agent.last_kept_rows();
+    REQUIRE(sampled.size() == 128);
+    REQUIRE(kept.size() == 102);
+    // independent: normalize the sampled scores, the 102nd largest is the cut
+    std::vector<double> c(128);
+    for (std::size_t i = 0; i < 128; ++i) c[i] = scores[static_cast<std::size_t>(sampled[i])];
+    const double mx = *std::max_element(c.begin(), c.end()), mn = *std::min_element(c.begin(), c.end());
+    std::vector<double> sorted = c;
+    std::sort(sorted.begin(), sorted.end(), std::greater<>());
+    const double cut = sorted[101];
+    const auto& b = agent.last_batch();
+    for (std::size_t j = 0; j < kept.size(); ++j) {
+      const double sc = scores[static_cast<std::size_t>(kept[j])];
+      CHECK(sc >= cut);
+      CHECK(b.weights[static_cast<Index>(j)] == doctest::Approx(std::exp((sc - mx) / (mx - mn))).epsilon(1e-6));
+      // the batch row is the kept source transition
+      CHECK(b.states.row(static_cast<Index>(j)) == agent.source().states().row(kept[j]));
+      CHECK(b.rewards[static_cast<Index>(j)] == agent.source().rewards()[kept[j]]);
+    }
+    for (Index r = 102; r < 230; ++r) CHECK(b.weights[r] == 1.0f);
+    const auto tr = agent.last_target_rows();
+    CHECK(b.actions.row(102) == agent.target().actions().row(tr[0]));
+    CHECK(std::isfinite(st.losses.q));
+    CHECK(std::isfinite(st.losses.actor_extra));
+  }
+}
+
+TEST_CASE("OTDF configurations: unweighted, xi = 1, IQL (target only), IQL* (no filter, no weights, no constraint)") {
+  const auto src = random_dataset(300, 3, 2, 4), tar = random_dataset(100, 3, 2, 5);
+  const auto scores = random_scores(300, 6);
+  SUBCASE("unweighted: weights 1") {
+    auto c = small_config<SmallAgent>();
+    c.agent.weighted = false;
+    SmallAgent agent(src, tar, scores, c, 1);
+    agent.train_step();
+    CHECK((agent.last_batch().weights.array() == 1.0f).all());
+    CHECK(agent.last_batch().rows() == 230);
+  }
+  SUBCASE("xi = 1 keeps every source row") {
+    auto c = small_config<SmallAgent>();
+    c.agent.proportion = 1.0;
+    SmallAgent agent(src, tar, scores, c, 1);
+    CHECK(agent.train_step().source_kept == 128);
+  }
+  SUBCASE("IQL: target data only, no constraint, scores not needed") {
+    SmallAgent agent(src, tar, {}, small_config<SmallAgent>(Algo::iql), 1);
+    const auto st = agent.train_step();
+    CHECK(st.source_kept == 0);
+    CHECK(st.batch_rows == 128);
+    CHECK(std::isnan(st.losses.actor_extra));
+    CHECK(agent.pretrain_behavior().steps == 0);  // nothing to pre-train
+  }
+  SUBCASE("IQL*: all 128 source rows, weight 1, no constraint") {
+    SmallAgent agent(src, tar, {}, small_config<SmallAgent>(Algo::iql_star), 1);
+    const auto st = agent.train_step();
+    CHECK(st.source_kept == 128);
+    CHECK((agent.last_batch().weights.array() == 1.0f).all());
+    CHECK(std::isnan(st.losses.actor_extra));
+  }
+  SUBCASE("reg_weight = 0: no constraint term") {
+    auto c = small_config<SmallAgent>();
+    c.agent.reg_weight = 0;
+    SmallAgent agent(src, tar, scores, c, 1);
+    CHECK(std::isnan(agent.train_step().losses.actor_extra));
+  }
+  SUBCASE("bad input") {
+    CHECK_THROWS_AS(SmallAgent(src, tar, random_scores(299, 1), small_config<SmallAgent>(), 1), DataError);
+    auto c = small_config<SmallAgent>(Algo::uotdf);
+    CHECK_THROWS_AS(SmallAgent(src, tar, scores, c, 1), InvalidArgument);  // uotdf needs algo::UOTDF
+    auto wrong = random_dataset(100, 4, 2, 5);
+    CHECK_THROWS_AS(SmallAgent(src, wrong, scores, small_config<SmallAgent>(), 1), DataError);
+  }
+}
+
+TEST_CASE("UOTDF batch: keeps source rows with weight > 1, clamps at 5, target weight 1") {
+  using U = UOTDF<rl::IQL<float>, behavior::GaussianBehavior<float>>;
+  const auto src = random_dataset(400, 3, 2, 7), tar = random_dataset(100, 3, 2, 8);
+  const auto scores = random_scores(400, 9, 0.0, 8.0);  // mean-normalized marginals in [0, 8)
+  U agent(src, tar, scores, small_config<U>(Algo::uotdf), 3);
+  for (int step = 0; step < 3; ++step) {
+    const auto st = agent.train_step();
+    const auto sampled = agent.last_source_rows();
+    std::size_t expect_kept = 0;
+    for (auto r : sampled) expect_kept += scores[static_cast<std::size_t>(r)] > 1.0;
+    CHECK(st.source_kept == static_cast<Index>(expect_kept));
+    const auto kept = agent.last_kept_rows();
+    const auto& b = agent.last_batch();
+    for (std::size_t j = 0; j < kept.size(); ++j) {
+      const double sc = scores[static_cast<std::size_t>(kept[j])];
+      CHECK(sc > 1.0);
+      CHECK(b.weights[static_cast<Index>(j)] == static_cast<float>(std::min(sc, 5.0)));
+    }
+    for (Index r = st.source_kept; r < b.rows(); ++r) CHECK(b.weights[r] == 1.0f);
+  }
+}
+
+TEST_CASE("dataset constraint: -reg * mean log beta(a|s) and its action gradient (CVAE, double)") {
+  Rng rng(4);
+  behavior::CvaeConfig cc;
+  cc.hidden = 12;
+  cc.threads = 1;
+  behavior::CVAE<double> model(3, 2, 1.0, rng, cc);
+  DatasetConstraint<behavior::CVAE<double>> term;
+  Rng noise(5);
+  term.model = &model;
+  term.rng = &noise;
+  term.reg_weight = 0.5;
+  Matrix<double> s(4, 3), a(4, 2), g;
+  for (Index i = 0; i < s.size(); ++i) s.data()[i] = rng.normal();
+  for (Index i = 0; i < a.size(); ++i) a.data()[i] = rng.uniform(-0.8, 0.8);
+  auto value = [&](const Matrix<double>& act) {
+    Rng r(5);  // the same latent noise at every evaluation
+    term.rng = &r;
+    Matrix<double> scratch;
+    const double v = term(s, act, scratch);
+    term.rng = &noise;
+    return v;
+  };
+  Rng r0(5);
+  term.rng = &r0;
+  const double v0 = term(s, a, g);
+  CHECK(v0 == doctest::Approx(-0.5 * term.mean_log_prob));
+  for (Index i = 0; i < a.size(); ++i) {
+    Matrix<double> ap = a, am = a;
+    ap.data()[i] += 1e-6;
+    am.data()[i] -= 1e-6;
+    const double num = (value(ap) - value(am)) / 2e-6;
+    CHECK(g.data()[i] == doctest::Approx(num).epsilon(1e-5));
+  }
+}
+
+TEST_CASE("score files: scores of other source data are rejected") {
+  const auto src = random_dataset(60, 3, 2, 11), other = random_dataset(60, 3, 2, 12);
+  const auto fx = data::transition_features(src);
+  data::ScoreFile sf;
+  sf.cost = Eigen::VectorXd::LinSpaced(60, -1, 0);
+  sf.source_rows = 60;
+  sf.source_hash = data::feature_hash(fx);
+  const auto path = temp_path("scores.h5");
+  data::write_score_file(sf, path);
+  const auto ok = load_checked_scores(path, src);
+  CHECK(ok.size() == 60);
+  CHECK(ok[59] == 0.0);
+  CHECK_THROWS_AS(load_checked_scores(path, other), DataError);                       // same size, other content
+  CHECK_THROWS_AS(load_checked_scores(path, random_dataset(61, 3, 2, 11)), DataError);  // other size
+  CHECK_THROWS_AS(load_checked_scores(path, src, data::NextObs::shifted), DataError); // other transitions
+  std::filesystem::remove(path);
+}
+
+TEST_CASE("OTDF agent determinism (100 steps) and bit-identical resume, CVAE constraint") {
+  using Agent = OTDF<rl::IQL<float>, behavior::CVAE<float>>;
+  const auto src = random_dataset(300, 4, 2, 13), tar = random_dataset(120, 4, 2, 14);
+  const auto scores = random_scores(300, 15);
+  auto c = small_config<Agent>();
+  c.agent.batch = 32;
+  c.agent.normalize_states = true;
+  auto run = [&](Agent& a, int n) {
+    for (int t = 0; t < n; ++t) a.train_step();
+  };
+  Agent a(src, tar, scores, c, 42), b(src, tar, scores, c, 42);
+  a.pretrain_behavior();
+  long long calls = 0;
+  b.pretrain_behavior([&](long long done, long long total) {
+    ++calls;
+    CHECK(done <= total);
+  });
+  CHECK(calls == 1);
+  run(a, 100);
+  run(b, 100);
+  CHECK(same_params(a.backbone().parameters(), b.backbone().parameters()));
+
+  const auto path = temp_path("agent.ckpt");
+  a.save(path);
+  Agent resumed(src, tar, scores, c, 999);  // other seed: everything must come from the file
+  resumed.load(path);
+  std::filesystem::remove(path);
+  CHECK(resumed.steps() == 100);
+  CHECK(resumed.behavior_pretrained());
+  run(a, 20);
+  run(resumed, 20);
+  CHECK(same_params(a.backbone().parameters(), resumed.backbone().parameters()));
+  Matrix<float> obs = tar.obs().topRows(5);
+  CHECK(a.policy_action(obs) == resumed.policy_action(obs));
+
+  Agent other(src, tar, scores, c, 43);
+  other.pretrain_behavior();
+  run(other, 100);
+  CHECK_FALSE(same_params(a.backbone().parameters(), other.backbone().parameters()));
+}
+
+TEST_CASE("default_reg_weight") {
+  CHECK(default_reg_weight("halfcheetah", "kinematic") == 0.1);
+  CHECK(default_reg_weight("halfcheetah", "morph") == 0.5);
+  CHECK(default_reg_weight("hopper", "kinematic") == 0.5);
+  CHECK(parse_algo("iql-star") == Algo::iql_star);
+  CHECK_THROWS_AS(parse_algo("sac"), InvalidArgument);
+}
