@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(otdf_consumer LANGUAGES CXX)
-find_package(otdf REQUIRED)
+find_package(otdf REQUIRED COMPONENTS hdf5)
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE otdf::otdf)
+add_executable(consumer_hdf5 main_hdf5.cpp)
+target_link_libraries(consumer_hdf5 PRIVATE otdf::hdf5)
