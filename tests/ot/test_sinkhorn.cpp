@@ -248,6 +248,26 @@ TEST_CASE("sinkhorn: kernel path == log path, online == dense, float kernel stor
   CHECK(rel_diff(sinkhorn(pd, single).plan(), plan) < 1e-5);
 }
 
+TEST_CASE("sinkhorn: a reused workspace changes nothing") {
+  otdf::Rng rng(33);
+  const Mat x = gaussian(140, 4, rng), y = gaussian(90, 4, rng), x2 = gaussian(70, 4, rng);
+  const PointCloud<> big(x, y, {.storage = Storage::online}), small(x2, y, {.storage = Storage::online});
+  SinkhornWorkspace ws;
+  for (auto precision : {KernelPrecision::scalar, KernelPrecision::single}) {
+    SinkhornOptions o{.threshold = 0.0, .path = SinkhornPath::kernel, .kernel_precision = precision};
+    const auto fresh = sinkhorn(LinearProblem(big), o);
+    const auto first = sinkhorn(LinearProblem(big), o, &ws);
+    const auto other = sinkhorn(LinearProblem(small), o, &ws);
+    const auto again = sinkhorn(LinearProblem(big), o, &ws);
+    CHECK((first.f - fresh.f).cwiseAbs().maxCoeff() == 0.0);
+    CHECK((again.g - fresh.g).cwiseAbs().maxCoeff() == 0.0);
+    CHECK(rel_diff(other.f, sinkhorn(LinearProblem(small), o).f) == 0.0);
+  }
+  CHECK(ws.kernel_double.capacity() >= 140 * 90);
+  ws.release();
+  CHECK(ws.kernel_double.capacity() == 0);
+}
+
 TEST_CASE("sinkhorn: 1 and 2 threads give the same result (to 1e-12 relative)") {
   otdf::Rng rng(31);
   const Mat x = gaussian(333, 4, rng), y = gaussian(210, 4, rng);

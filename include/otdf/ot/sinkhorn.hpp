@@ -25,6 +25,8 @@
 #include <type_traits>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "otdf/core/error.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/ot/detail/blocks.hpp"
@@ -56,6 +58,30 @@ struct SinkhornOptions {
   // fits in this many bytes; otherwise it recomputes kernel blocks every iteration.
   std::size_t kernel_memory_budget_bytes = std::size_t(2) << 30;
   KernelPrecision kernel_precision = KernelPrecision::scalar;
+};
+
+// Caller-owned buffers for the stored kernel, reused across solves (e.g. the chunks of
+// `otdf score`): a fresh n·m allocation pays the OS page-fault cost again, which on this
+// class of machine is comparable to tens of Sinkhorn sweeps. Not thread-safe: one workspace
+// per concurrent solve. Results do not depend on whether a workspace is used.
+struct SinkhornWorkspace {
+  template <class T>
+  using Buffer = std::vector<T, Eigen::aligned_allocator<T>>;
+  Buffer<double> kernel_double;
+  Buffer<float> kernel_float;
+
+  template <class T>
+  Buffer<T>& kernel() {
+    if constexpr (std::is_same_v<T, float>)
+      return kernel_float;
+    else
+      return kernel_double;
+  }
+  // Give the memory back.
+  void release() {
+    Buffer<double>().swap(kernel_double);
+    Buffer<float>().swap(kernel_float);
+  }
 };
 
 template <Geometry G>
@@ -167,9 +193,12 @@ template <class G, class KS>
 class KernelBlocks {
  public:
   using S = typename G::scalar_type;
-  KernelBlocks(const G& geom, std::size_t budget, int threads) : costs_(geom), inv_eps_(S(1) / geom.epsilon()) {
+  KernelBlocks(const G& geom, std::size_t budget, int threads, SinkhornWorkspace::Buffer<KS>* reuse)
+      : costs_(geom), inv_eps_(S(1) / geom.epsilon()), kernel_(reuse ? *reuse : own_) {
     const double bytes = static_cast<double>(geom.n()) * static_cast<double>(geom.m()) * sizeof(KS);
     if (bytes > static_cast<double>(budget)) return;
+    stored_ = true;
+    // resize keeps the capacity of a reused buffer; every entry is overwritten below
     kernel_.resize(static_cast<std::size_t>(geom.n() * geom.m()));
     const Index m = geom.m();
     for_each_block(geom.n(), threads, [&](Index, Index r0, Index rows) {
@@ -177,7 +206,7 @@ class KernelBlocks {
       fill(costs_.get(r0, rows, buf), rows * m, kernel_.data() + r0 * m);
     });
   }
-  [[nodiscard]] bool stored() const { return !kernel_.empty(); }
+  [[nodiscard]] bool stored() const { return stored_; }
   // Rows r0 .. r0 + rows − 1 of K; cbuf / kbuf are caller scratch buffers.
   const KS* get(Index r0, Index rows, RowMatrix<S>& cbuf, std::vector<KS>& kbuf) const {
     const Index m = costs_.geometry().m();
@@ -200,7 +229,9 @@ class KernelBlocks {
 
   CostBlocks<G> costs_;
   S inv_eps_;
-  std::vector<KS> kernel_;
+  SinkhornWorkspace::Buffer<KS> own_;
+  SinkhornWorkspace::Buffer<KS>& kernel_;
+  bool stored_ = false;
 };
 
 // True when every K_ij = exp(−C̃_ij/ε) is a normal number with room to spare (so u, v and
@@ -238,8 +269,8 @@ struct KernelSweep : SweepBase<G> {
   using SweepBase<G>::n, SweepBase<G>::m, SweepBase<G>::nb, SweepBase<G>::threads, SweepBase<G>::prob;
   using SweepBase<G>::tau_a, SweepBase<G>::tau_b, SweepBase<G>::eps, SweepBase<G>::rowmarg, SweepBase<G>::colmarg;
 
-  KernelSweep(const LinearProblem<G>& p, int t, std::size_t budget)
-      : SweepBase<G>(p, t), kernel(p.geometry(), budget, t), u(Vec::Ones(n)), v(m), v_next(m), s(n), parts(nb, m) {}
+  KernelSweep(const LinearProblem<G>& p, int t, std::size_t budget, SinkhornWorkspace::Buffer<KS>* reuse)
+      : SweepBase<G>(p, t), kernel(p.geometry(), budget, t, reuse), u(Vec::Ones(n)), v(m), v_next(m), s(n), parts(nb, m) {}
 
   KernelBlocks<G, KS> kernel;
   Vec u, v, v_next, s;
@@ -430,9 +461,11 @@ bool run_sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& opt, Swee
 
 }  // namespace detail
 
-// Solve `prob` with Sinkhorn. The output references prob's geometry.
+// Solve `prob` with Sinkhorn. The output references prob's geometry. `workspace` (optional)
+// lends the kernel buffer so that repeated solves reuse its memory.
 template <Geometry G>
-SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& opt = {}) {
+SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& opt = {},
+                           SinkhornWorkspace* workspace = nullptr) {
   detail::require(opt.max_iterations >= 1, "sinkhorn: max_iterations must be >= 1, got " +
                                                std::to_string(opt.max_iterations));
   detail::require(opt.inner_iterations >= 1, "sinkhorn: inner_iterations must be >= 1, got " +
@@ -457,10 +490,12 @@ SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& 
     bool ok;
     out.path = SinkhornPath::kernel;
     if (opt.kernel_precision == KernelPrecision::single && !std::is_same_v<S, float>) {
-      detail::KernelSweep<G, float> sw(prob, threads, opt.kernel_memory_budget_bytes);
+      detail::KernelSweep<G, float> sw(prob, threads, opt.kernel_memory_budget_bytes,
+                                       workspace ? &workspace->kernel<float>() : nullptr);
       ok = detail::run_sinkhorn(prob, opt, sw, out, fallback);
     } else {
-      detail::KernelSweep<G, S> sw(prob, threads, opt.kernel_memory_budget_bytes);
+      detail::KernelSweep<G, S> sw(prob, threads, opt.kernel_memory_budget_bytes,
+                                   workspace ? &workspace->kernel<S>() : nullptr);
       ok = detail::run_sinkhorn(prob, opt, sw, out, fallback);
     }
     if (ok) return out;
@@ -480,8 +515,8 @@ class Sinkhorn {
  public:
   explicit Sinkhorn(SinkhornOptions options = {}) : opt_(options) {}
   template <Geometry G>
-  SinkhornOutput<G> operator()(const LinearProblem<G>& prob) const {
-    return sinkhorn(prob, opt_);
+  SinkhornOutput<G> operator()(const LinearProblem<G>& prob, SinkhornWorkspace* workspace = nullptr) const {
+    return sinkhorn(prob, opt_, workspace);
   }
   [[nodiscard]] const SinkhornOptions& options() const { return opt_; }
 
