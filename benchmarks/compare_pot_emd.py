@@ -9,8 +9,9 @@ As in the C++ benchmark, one timed repetition = building M + one full ot.emd sol
 numItermax = 1e7 so that the solver always reaches optimality.
 
 Usage: /usr/bin/python3 benchmarks/compare_pot_emd.py [--repeats R] [--large]
-Prints JSON {"ot/exact/2000x1000x40": seconds} (the median over R repetitions);
---large also times 10000x5000x40 once.
+Prints JSON {"ot/exact/2000x1000x40": seconds} (wall clock, the median over R repetitions);
+--large also times 10000x5000x40 once. Per-run wall and CPU times go to stderr (run with
+OMP_NUM_THREADS=1; CPU time is the fairer number on a loaded machine).
 """
 import argparse
 import json
@@ -34,13 +35,14 @@ def time_emd(n, m, d, seed):
     y = rng.standard_normal((m, d))
     a = np.full(n, 1.0 / n)
     b = np.full(m, 1.0 / m)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     M = cosine_cost(x, y)
     G, log = ot.emd(a, b, M, numItermax=int(1e7), log=True)
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     if log["warning"] is not None:
         print("warning:", log["warning"], file=sys.stderr)
-    print(f"{n}x{m}x{d}: cost {log['cost']:.12f}, {elapsed:.3f} s", file=sys.stderr)
+    print(f"{n}x{m}x{d}: cost {log['cost']:.12f}, {elapsed:.3f} s wall, {cpu:.3f} s CPU",
+          file=sys.stderr)
     return elapsed
 
 
