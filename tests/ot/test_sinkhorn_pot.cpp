@@ -65,6 +65,10 @@ TEST_CASE("sinkhorn vs POT: OTDF defaults (cosine, max_cost, ε = 0.05·mean C̃
       const auto out = sinkhorn(prob, {.threshold = 0.0, .path = path});
       CHECK(rel_diff(out.plan(), ref) < 1e-10);
     }
+    // K stored in float: the plan carries float rounding of the kernel only.
+    const auto single = sinkhorn(prob, {.threshold = 0.0, .path = SinkhornPath::kernel,
+                                        .kernel_precision = KernelPrecision::single});
+    CHECK(rel_diff(single.plan(), ref) < 2e-7);
   }
 }
 
