@@ -182,6 +182,28 @@ TEST_CASE("geometry: online mode gives the same statistics and blocks as dense m
                   otdf::InvalidArgument);
 }
 
+TEST_CASE("geometry: a chunk of rows is a view, and error messages use the chunk offset") {
+  otdf::Rng rng(12);
+  Mat x = gaussian(50, 3, rng);
+  const Mat y = gaussian(20, 3, rng);
+  const auto chunk = row_block(x, 20, 15);
+  CHECK(chunk.data() == x.data() + 20 * 3);
+  const PointCloud<> whole(x, y, {.scale = CostScale::none()});
+  const PointCloud<> part(chunk, as_map(y), {.scale = CostScale::none()});
+  CHECK((cost_matrix(part) - cost_matrix(whole).middleRows(20, 15)).cwiseAbs().maxCoeff() < 1e-15);
+  x.row(27).setZero();
+  const auto msg = [&] {
+    try {
+      PointCloud<> g(row_block(x, 20, 15), as_map(y), {.source_row_offset = 20});
+    } catch (const otdf::DataError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  }();
+  CHECK(msg.find("source row 27 has zero norm") != std::string::npos);
+  CHECK_THROWS_AS(row_block(x, 40, 11), otdf::InvalidArgument);
+}
+
 TEST_CASE("geometry: statistics do not depend on the thread count") {
   otdf::Rng rng(8);
   const Mat x = gaussian(700, 5, rng), y = gaussian(90, 5, rng);

@@ -46,6 +46,15 @@ RowMap<S> as_map(RowMatrix<S>& m) {
   return RowMap<S>(m.data(), m.rows(), m.cols(), Eigen::OuterStride<>(m.cols()));
 }
 
+// Rows r0 .. r0 + rows − 1 of a row-major matrix as a view (e.g. one chunk of the source).
+template <class S>
+ConstRowMap<S> row_block(const RowMatrix<S>& m, Index r0, Index rows) {
+  if (r0 < 0 || rows < 0 || r0 + rows > m.rows())
+    throw InvalidArgument("row_block: rows [" + std::to_string(r0) + ", " + std::to_string(r0 + rows) +
+                          ") outside a matrix of " + std::to_string(m.rows()) + " rows");
+  return ConstRowMap<S>(m.data() + r0 * m.cols(), rows, m.cols(), Eigen::OuterStride<>(m.cols()));
+}
+
 // Per-pair form: c(x, y) for two rows of equal length.
 template <class C, class S>
 concept CostFunction = std::copy_constructible<C> && requires(const C& c, const ConstRowRef<S>& x) {
