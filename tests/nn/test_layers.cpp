@@ -146,11 +146,13 @@ TEST_CASE("workspaces are allocated once per batch shape") {
     std::vector<const void*> p{net.workspace().input.data(), net.workspace().input_grad.data()};
     for (const auto& m : net.workspace().out) p.push_back(m.data());
     for (const auto& m : net.workspace().grad) p.push_back(m.data());
+    for (std::size_t t = 0; t < net.workspace().gemm.threads(); ++t) p.push_back(net.workspace().gemm.storage(t));
     return p;
   };
   net.forward(x);
   net.backward(r, true);
   const auto first = pointers();
+  CHECK(net.workspace().gemm.threads() >= 1);
   for (int step = 0; step < 5; ++step) {
     x(0, 0) += 1.0f;
     net.forward(x);
@@ -166,4 +168,30 @@ TEST_CASE("MLP rejects inputs of the wrong width") {
   x.setZero();
   CHECK_THROWS_AS(net.forward(x), InvalidArgument);
   CHECK_THROWS_AS(MLP<float>({4}, rng), InvalidArgument);
+}
+
+TEST_CASE("gemm: every operand layout, split over threads, equals Eigen's product") {
+  Rng rng(13);
+  const Mat a = random_matrix(70, 40, rng), b = random_matrix(40, 90, rng);
+  const Mat at = a.transpose(), bt = b.transpose();
+  const Mat ref = a * b;
+  GemmContext<double> ctx;
+  for (int threads : {1, 2, 3})
+    for (int layout = 0; layout < 4; ++layout) {
+      CAPTURE(threads);
+      CAPTURE(layout);
+      const auto A = layout & 1 ? operand<double>(at).transposed() : operand<double>(a);
+      const auto B = layout & 2 ? operand<double>(bt).transposed() : operand<double>(b);
+      Mat c = Mat::Constant(70, 90, 5.0);
+      gemm(ctx, A, B, c, false, threads);
+      CHECK((c - ref).cwiseAbs().maxCoeff() < 1e-12);
+      gemm(ctx, A, B, c, true, threads);
+      CHECK((c - 2 * ref).cwiseAbs().maxCoeff() < 1e-12);
+    }
+  // Blocks of a larger matrix (outer stride != cols) as operands and destination.
+  Mat big = random_matrix(80, 60, rng), out = Mat::Zero(70, 100);
+  Eigen::Ref<Mat> dst = out.block(0, 5, 70, 50);
+  gemm(ctx, operand<double>(a), operand<double>(big.block(10, 3, 40, 50)), dst, false, 2);
+  CHECK((out.block(0, 5, 70, 50) - a * big.block(10, 3, 40, 50)).cwiseAbs().maxCoeff() < 1e-12);
+  CHECK(out.col(0).isZero());
 }

@@ -11,6 +11,8 @@ namespace otdf::nn {
 
 struct Identity {
   static constexpr std::string_view name = "identity";
+  template <class Y>
+  static void activate(Eigen::MatrixBase<Y>&) {}
   template <class Y, class B>
   static void apply(Eigen::MatrixBase<Y>& y, const Eigen::MatrixBase<B>& bias) {
     y.rowwise() += bias;
@@ -22,6 +24,11 @@ struct Identity {
 
 struct ReLU {
   static constexpr std::string_view name = "relu";
+  template <class Y>
+  static void activate(Eigen::MatrixBase<Y>& y) {
+    using S = typename Y::Scalar;
+    y = y.cwiseMax(S(0));
+  }
   template <class Y, class B>
   static void apply(Eigen::MatrixBase<Y>& y, const Eigen::MatrixBase<B>& bias) {
     using S = typename Y::Scalar;
@@ -37,6 +44,10 @@ struct ReLU {
 
 struct Tanh {
   static constexpr std::string_view name = "tanh";
+  template <class Y>
+  static void activate(Eigen::MatrixBase<Y>& y) {
+    y = y.array().tanh().matrix();
+  }
   template <class Y, class B>
   static void apply(Eigen::MatrixBase<Y>& y, const Eigen::MatrixBase<B>& bias) {
     y = (y.rowwise() + bias).array().tanh().matrix();
@@ -75,6 +86,11 @@ decltype(auto) visit_activation(Activation a, F&& f) {
 template <class Y, class B>
 void apply_bias_activation(Activation a, Eigen::MatrixBase<Y>& y, const Eigen::MatrixBase<B>& bias) {
   visit_activation(a, [&](auto act) { decltype(act)::apply(y, bias); });
+}
+// y <- act(y), in place.
+template <class Y>
+void apply_activation(Activation a, Eigen::MatrixBase<Y>& y) {
+  visit_activation(a, [&](auto act) { decltype(act)::activate(y); });
 }
 // dy <- dy * act'(x), with y = act(x).
 template <class D, class Y>

@@ -5,6 +5,7 @@
 
 #include "otdf/core/error.hpp"
 #include "otdf/core/random.hpp"
+#include "otdf/nn/gemm.hpp"
 #include "otdf/nn/parameter.hpp"
 #include "otdf/nn/tensor.hpp"
 
@@ -39,24 +40,32 @@ class Linear {
 
   // y <- x W^T (the bias is added by the caller, fused with the activation).
   template <class Y>
-  void matmul(const ConstMatrixRef<T>& x, Y& y) const {
-    y.noalias() = x * weight_.transpose();
+  void matmul(const ConstMatrixRef<T>& x, Y& y, GemmContext<T>& ctx) const {
+    gemm(ctx, operand<T>(x), operand<T>(weight_).transposed(), y, false);
   }
-  // y <- x W^T + b.
+  // y <- x W^T + b: the bias initialises y and the product accumulates onto it (one pass
+  // over y fewer than zero-fill + product + bias add).
+  template <class Y>
+  void affine(const ConstMatrixRef<T>& x, Y& y, GemmContext<T>& ctx) const {
+    y.rowwise() = bias_;
+    gemm(ctx, operand<T>(x), operand<T>(weight_).transposed(), y, true);
+  }
+  // y <- x W^T + b (convenience; allocates its packing buffers).
   void forward(const ConstMatrixRef<T>& x, Matrix<T>& y) const {
+    GemmContext<T> ctx;
     ensure_shape(y, x.rows(), out_features());
-    matmul(x, y);
+    matmul(x, y, ctx);
     y.rowwise() += bias_;
   }
   // Accumulate dL/dW += dy^T x and dL/db += sum_rows dy (dy = dL/d(pre-activation)).
-  void accumulate_grad(const ConstMatrixRef<T>& dy, const ConstMatrixRef<T>& x) {
-    weight_grad_.noalias() += dy.transpose() * x;
-    bias_grad_.noalias() += dy.colwise().sum();
+  void accumulate_grad(const ConstMatrixRef<T>& dy, const ConstMatrixRef<T>& x, GemmContext<T>& ctx) {
+    gemm(ctx, operand<T>(dy).transposed(), operand<T>(x), weight_grad_, true);
+    for (Eigen::Index r = 0; r < dy.rows(); ++r) bias_grad_ += dy.row(r);  // contiguous rows
   }
   // dx <- dy W.
   template <class DX>
-  void input_grad(const ConstMatrixRef<T>& dy, DX& dx) const {
-    dx.noalias() = dy * weight_;
+  void input_grad(const ConstMatrixRef<T>& dy, DX& dx, GemmContext<T>& ctx) const {
+    gemm(ctx, operand<T>(dy), operand<T>(weight_), dx, false);
   }
 
   ParameterList<T> parameters() {

@@ -28,6 +28,7 @@ struct MlpWorkspace {
   std::vector<Matrix<T>> out;     // post-activation output of each layer
   std::vector<Matrix<T>> grad;    // dL/d(pre-activation) of each layer
   Matrix<T> input_grad;           // dL/d(input)
+  GemmContext<T> gemm;            // per-thread packing buffers of the products
 };
 
 template <class T = float>
@@ -84,8 +85,8 @@ class MLP {
     prepare(ws, ws.input.rows());
     const Matrix<T>* x = &ws.input;
     for (std::size_t l = 0; l < layers_.size(); ++l) {
-      layers_[l].matmul(*x, ws.out[l]);
-      apply_bias_activation(activation(l), ws.out[l], layers_[l].bias());
+      layers_[l].affine(*x, ws.out[l], ws.gemm);
+      apply_activation(activation(l), ws.out[l]);
       x = &ws.out[l];
     }
     return ws.out.back();
@@ -139,12 +140,12 @@ class MLP {
     for (std::size_t l = L; l-- > 0;) {
       activation_backward(activation(l), ws.grad[l], ws.out[l]);
       const Matrix<T>& x = l ? ws.out[l - 1] : ws.input;
-      if (sink) (*sink)[l].accumulate_grad(ws.grad[l], x);
+      if (sink) (*sink)[l].accumulate_grad(ws.grad[l], x, ws.gemm);
       if (l) {
-        layers_[l].input_grad(ws.grad[l], ws.grad[l - 1]);
+        layers_[l].input_grad(ws.grad[l], ws.grad[l - 1], ws.gemm);
       } else if (want_input_grad) {
         ensure_shape(ws.input_grad, rows, in_features());
-        layers_[0].input_grad(ws.grad[0], ws.input_grad);
+        layers_[0].input_grad(ws.grad[0], ws.input_grad, ws.gemm);
       }
     }
   }

@@ -1,0 +1,152 @@
+#pragma once
+// Matrix products through Eigen's GEMM kernels with persistent packing buffers.
+//
+// A plain `c.noalias() = a * b` makes Eigen allocate its packing blocks (hundreds of KB) on
+// every call; glibc then grows and trims the heap each time and the page faults cost as much
+// as the arithmetic for 256-wide layers. Here each thread keeps its packing buffers in a
+// GemmContext that lives in the network's workspace, so a training loop allocates nothing
+// after its first step. The product is split over threads by rows (or columns) of C, each
+// thread running Eigen's sequential blocked kernel on its slice: results depend only on the
+// thread count, never on scheduling.
+#include <algorithm>
+#include <vector>
+
+#include <omp.h>
+
+#include "otdf/nn/tensor.hpp"
+
+namespace otdf::nn {
+
+// A strided view of a matrix operand: element (i, j) = data[i * row_step + j * col_step],
+// with one of the steps equal to 1.
+template <class T>
+struct GemmOperand {
+  const T* data;
+  Eigen::Index rows, cols;
+  Eigen::Index stride;  // outer stride
+  bool row_major;
+
+  [[nodiscard]] GemmOperand transposed() const { return {data, cols, rows, stride, !row_major}; }
+  [[nodiscard]] GemmOperand row_block(Eigen::Index r0, Eigen::Index n) const {
+    return {data + (row_major ? r0 * stride : r0), n, cols, stride, row_major};
+  }
+  [[nodiscard]] GemmOperand col_block(Eigen::Index c0, Eigen::Index n) const {
+    return {data + (row_major ? c0 : c0 * stride), rows, n, stride, row_major};
+  }
+};
+
+template <class T>
+GemmOperand<T> operand(const ConstMatrixRef<T>& m) {
+  return {m.data(), m.rows(), m.cols(), m.outerStride(), true};
+}
+
+// Packing buffers of one thread, grown on demand and then reused.
+template <class T>
+class PackingBuffers : public Eigen::internal::level3_blocking<T, T> {
+ public:
+  // Blocking for a row-major C of rows x cols with inner dimension depth, exactly as Eigen's
+  // own gemm_blocking_space computes it (the row-major problem is solved transposed).
+  void configure(Eigen::Index rows, Eigen::Index cols, Eigen::Index depth) {
+    this->m_mc = cols;
+    this->m_nc = rows;
+    this->m_kc = depth;
+    Eigen::internal::computeProductBlockingSizes<T, T, 1, Eigen::Index>(this->m_kc, this->m_mc, this->m_nc, Eigen::Index{1});
+    grow(a_, this->m_mc * this->m_kc);
+    grow(b_, this->m_kc * this->m_nc);
+    this->m_blockA = a_.data();
+    this->m_blockB = b_.data();
+  }
+  [[nodiscard]] const void* storage() const { return a_.data(); }
+
+ private:
+  static void grow(Vector<T>& v, Eigen::Index n) {
+    if (v.size() < n) v.resize(n);
+  }
+  Vector<T> a_, b_;
+};
+
+template <class T>
+class GemmContext {
+ public:
+  PackingBuffers<T>& thread(int t) {
+    if (static_cast<int>(buffers_.size()) <= t) buffers_.resize(static_cast<std::size_t>(t) + 1);
+    return buffers_[static_cast<std::size_t>(t)];
+  }
+  void reserve_threads(int n) {
+    if (static_cast<int>(buffers_.size()) < n) buffers_.resize(static_cast<std::size_t>(n));
+  }
+  [[nodiscard]] std::size_t threads() const { return buffers_.size(); }
+  // Address of thread t's packing storage (to verify that it is reused).
+  [[nodiscard]] const void* storage(std::size_t t) const { return t < buffers_.size() ? buffers_[t].storage() : nullptr; }
+
+ private:
+  std::vector<PackingBuffers<T>> buffers_;
+};
+
+namespace gemm_impl {
+
+template <class T, int LhsOrder, int RhsOrder>
+void gemm_kernel(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen::Index ldc, T alpha,
+                 PackingBuffers<T>& buf) {
+  buf.configure(a.rows, b.cols, a.cols);
+  Eigen::internal::general_matrix_matrix_product<Eigen::Index, T, LhsOrder, false, T, RhsOrder, false, Eigen::RowMajor,
+                                                 1>::run(a.rows, b.cols, a.cols, a.data, a.stride, b.data, b.stride, c, 1,
+                                                         ldc, alpha, buf, nullptr);
+}
+
+// C (m x n, row-major, leading dimension ldc) += alpha * A B, one thread.
+template <class T>
+void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen::Index ldc, T alpha,
+                     PackingBuffers<T>& buf) {
+  if (a.rows == 0 || b.cols == 0 || a.cols == 0) return;
+  constexpr int R = Eigen::RowMajor, C = Eigen::ColMajor;
+  if (a.row_major && b.row_major) gemm_kernel<T, R, R>(a, b, c, ldc, alpha, buf);
+  else if (a.row_major) gemm_kernel<T, R, C>(a, b, c, ldc, alpha, buf);
+  else if (b.row_major) gemm_kernel<T, C, R>(a, b, c, ldc, alpha, buf);
+  else gemm_kernel<T, C, C>(a, b, c, ldc, alpha, buf);
+}
+
+}  // namespace gemm_impl
+
+// Threads a product may use: all OpenMP threads outside a parallel region, one inside.
+inline int gemm_threads() { return omp_in_parallel() ? 1 : std::max(1, omp_get_max_threads()); }
+
+// C = A B (accumulate = false) or C += A B, C row-major with C's shape = (A.rows, B.cols).
+template <class T, class DC>
+void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b, DC& c, bool accumulate,
+          int threads = gemm_threads()) {
+  static_assert(DC::IsRowMajor, "gemm: C must be row-major");
+  eigen_assert(a.cols == b.rows && c.rows() == a.rows && c.cols() == b.cols);
+  if (!accumulate) c.setZero();
+  const Eigen::Index m = a.rows, n = b.cols, k = a.cols;
+  T* cdata = c.data();
+  const Eigen::Index ldc = c.outerStride();
+  // Small products are not worth a parallel region (its fork/join costs more than they do).
+  const double work = static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k);
+  const int nt = (threads > 1 && work >= 1.0e6 * threads) ? threads : 1;
+  ctx.reserve_threads(nt);
+  if (nt == 1) {
+    gemm_impl::gemm_sequential(a, b, cdata, ldc, T(1), ctx.thread(0));
+    return;
+  }
+  const bool split_rows = m >= n;
+  const Eigen::Index extent = split_rows ? m : n;
+  // Slices in multiples of 16 (a SIMD register of floats) keep the kernels on full panels.
+  const Eigen::Index unit = 16;
+  const Eigen::Index units = (extent + unit - 1) / unit;
+#pragma omp parallel num_threads(nt)
+  {
+    const int t = omp_get_thread_num();
+    const int used = omp_get_num_threads();
+    const Eigen::Index u0 = units * t / used, u1 = units * (t + 1) / used;
+    const Eigen::Index lo = std::min(extent, u0 * unit), hi = std::min(extent, u1 * unit);
+    if (hi > lo) {
+      if (split_rows)
+        gemm_impl::gemm_sequential(a.row_block(lo, hi - lo), b, cdata + lo * ldc, ldc, T(1), ctx.thread(t));
+      else
+        gemm_impl::gemm_sequential(a, b.col_block(lo, hi - lo), cdata + lo, ldc, T(1), ctx.thread(t));
+    }
+  }
+}
+
+}  // namespace otdf::nn
