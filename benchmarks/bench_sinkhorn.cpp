@@ -28,6 +28,7 @@ struct Variant {
   SinkhornPath path = SinkhornPath::automatic;
   KernelPrecision precision = KernelPrecision::scalar;
   std::size_t kernel_budget = std::size_t(2) << 30;
+  bool reuse = false;  // steady state of a chunk loop: the kernel buffer of a previous solve is reused
 };
 
 template <class S>
@@ -35,13 +36,16 @@ void score_chunk(benchmark::State& state, Variant v) {
   const Inputs<S> in(v.n, v.m, v.d);
   SinkhornOptions opt{.threshold = 0.0, .path = v.path, .kernel_memory_budget_bytes = v.kernel_budget,
                       .kernel_precision = v.precision};
-  for (auto _ : state) {
+  SinkhornWorkspace ws;
+  auto solve = [&] {
     const PointCloud<Cosine, S> geom(in.x, in.y, {.storage = v.storage});
-    const auto out = sinkhorn(LinearProblem(geom), opt);
+    const auto out = sinkhorn(LinearProblem(geom), opt, v.reuse ? &ws : nullptr);
     const auto scores = out.row_transport_cost(CostView::unscaled);
     benchmark::DoNotOptimize(scores.data());
-    state.counters["iterations"] = out.iterations;
-  }
+    return out.iterations;
+  };
+  if (v.reuse) solve();  // the previous chunk (untimed)
+  for (auto _ : state) state.counters["iterations"] = solve();
 }
 
 void score_double(benchmark::State& state, Variant v) { score_chunk<double>(state, v); }
@@ -56,6 +60,13 @@ BENCHMARK_CAPTURE(score_double, main, Variant{})
 // K stored in float (half the memory traffic per iteration; plan within ~1e-7 relative).
 BENCHMARK_CAPTURE(score_double, f32kernel, Variant{.precision = KernelPrecision::single})
     ->Name("ot/sinkhorn_f32kernel/10000x5000x40")
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+// Chunk-loop steady state: the kernel buffer of the previous chunk is reused (no fresh pages).
+BENCHMARK_CAPTURE(score_double, reuse, Variant{.reuse = true})
+    ->Name("ot/sinkhorn_reuse/10000x5000x40")
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(score_double, reuse_f32kernel, Variant{.precision = KernelPrecision::single, .reuse = true})
+    ->Name("ot/sinkhorn_reuse_f32kernel/10000x5000x40")
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 // Dense geometry (C̃ stored as well as K).
 BENCHMARK_CAPTURE(score_double, dense, Variant{.storage = Storage::dense})
