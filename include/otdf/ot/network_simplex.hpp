@@ -147,7 +147,9 @@ inline void validate_exact_inputs(const ExactCostRef& cost, const ExactWeightsRe
     throw InvalidArgument("solve_exact: total masses differ: sum(a) = " + describe_number(sa) +
                           ", sum(b) = " + describe_number(sb));
   }
-  if (cost.allFinite()) return;  // vectorised; the loop below only locates the culprit
+  // 0 * x is 0 for finite x and NaN otherwise; a vectorised sum (Eigen's allFinite() is a
+  // scalar loop) is 0 exactly when every entry is finite. The loop below locates the culprit.
+  if ((cost.array() * 0.0).sum() == 0.0) return;
   for (Eigen::Index i = 0; i < cost.rows(); ++i) {
     for (Eigen::Index j = 0; j < cost.cols(); ++j) {
       if (!std::isfinite(cost(i, j))) {
