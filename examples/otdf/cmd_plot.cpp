@@ -1,0 +1,234 @@
+// otdf plot: learning curves (normalized target score vs gradient step) of one or more runs
+// as SVG. Runs of one configuration (same resolved config.yaml apart from seed and threads)
+// form one curve: the mean over seeds with a min-max (or +-std) band. Also prints a Markdown
+// table of the final normalized target score, mean +- std over seeds, per configuration.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "otdf/core/error.hpp"
+#include "otdf/io/config.hpp"
+#include "otdf/io/csv.hpp"
+#include "otdf/io/json.hpp"
+#include "otdf/io/svg.hpp"
+
+namespace otdf::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct PlotArgs {
+  std::vector<std::string> runs;
+  std::string out, table, band = "minmax", title, column = "target_score";
+};
+
+struct Run {
+  fs::path dir;
+  io::TrainConfig config;
+  std::vector<double> steps, values;
+  double final_score = NAN, best_score = NAN, wall_s = NAN;
+  long long final_step = 0;
+};
+
+struct Group {
+  std::string key, label;
+  io::TrainConfig config;
+  std::vector<const Run*> runs;
+};
+
+Run read_run(const fs::path& dir, const std::string& column) {
+  Run r;
+  r.dir = dir;
+  if (!fs::is_regular_file(dir / "config.yaml") || !fs::is_regular_file(dir / "progress.csv"))
+    throw DataError("'" + dir.string() + "' is not a run directory (needs config.yaml and progress.csv)");
+  r.config = io::load_config(dir / "config.yaml", {}, nullptr);
+  const auto t = io::read_csv(dir / "progress.csv");
+  const std::string where = (dir / "progress.csv").string();
+  r.steps = t.numbers("step", where);
+  r.values = t.numbers(column, where);
+  if (!r.steps.empty()) {
+    r.final_step = static_cast<long long>(r.steps.back());
+    r.final_score = r.values.back();
+    for (double v : r.values)
+      if (!(r.best_score >= v)) r.best_score = v;
+    r.wall_s = t.numbers("wall_s", where).back();
+  }
+  if (fs::is_regular_file(dir / "summary.json") && column == "target_score") {
+    const auto s = io::read_summary(dir / "summary.json");
+    if (s.steps == r.final_step && std::isfinite(s.final_target_score)) r.final_score = s.final_target_score;
+    if (std::isfinite(s.wall_time_s)) r.wall_s = s.wall_time_s;
+  }
+  return r;
+}
+
+// The configuration without what differs between seeds of one experiment.
+std::string group_key(io::TrainConfig c) {
+  c.seed = 0;
+  c.threads = 0;
+  return io::to_yaml(c);
+}
+
+std::string base_label(const io::TrainConfig& c) {
+  std::string l = c.algo == "iql-star" ? "IQL*" : c.algo == "iql" ? "IQL (target only)" : c.algo == "otdf" ? "OTDF" : "UOTDF";
+  if (c.backbone != "iql") l += " [" + c.backbone + "]";
+  return l;
+}
+
+std::string yaml_value(const io::TrainConfig& c, const std::string& key) {
+  const std::string y = io::to_yaml(c);
+  const auto p = y.find("\n" + key + ": ");
+  if (p == std::string::npos) return "?";
+  const auto b = p + key.size() + 3;
+  return y.substr(b, y.find('\n', b) - b);
+}
+
+std::vector<Group> make_groups(const std::vector<Run>& runs) {
+  std::vector<Group> groups;
+  for (const auto& r : runs) {
+    const std::string key = group_key(r.config);
+    auto it = std::find_if(groups.begin(), groups.end(), [&](const Group& g) { return g.key == key; });
+    if (it == groups.end()) {
+      groups.push_back({key, base_label(r.config), r.config, {}});
+      it = groups.end() - 1;
+    }
+    it->runs.push_back(&r);
+  }
+  // Tell apart configurations that share a label by the keys where they differ.
+  for (std::size_t i = 0; i < groups.size(); ++i)
+    for (std::size_t j = 0; j < groups.size(); ++j) {
+      if (i == j || base_label(groups[i].config) != base_label(groups[j].config)) continue;
+      std::string extra;
+      for (const auto& k : io::differing_keys(groups[i].config, groups[j].config))
+        if (k != "seed" && k != "threads") {
+          if (!extra.empty()) extra += ", ";
+          extra.append(k).append("=").append(yaml_value(groups[i].config, k));
+        }
+      if (!extra.empty() && groups[i].label.find('(' + extra) == std::string::npos)
+        groups[i].label += " (" + extra + ")";
+    }
+  return groups;
+}
+
+io::Series curve(const Group& g, bool std_band) {
+  std::map<double, std::vector<double>> at;
+  for (const Run* r : g.runs)
+    for (std::size_t i = 0; i < r->steps.size(); ++i)
+      if (std::isfinite(r->values[i])) at[r->steps[i]].push_back(r->values[i]);
+  io::Series s;
+  s.label = g.label + (g.runs.size() > 1 ? " (" + std::to_string(g.runs.size()) + " seeds)" : "");
+  for (const auto& [x, v] : at) {
+    double m = 0;
+    for (double y : v) m += y;
+    m /= static_cast<double>(v.size());
+    double var = 0;
+    for (double y : v) var += (y - m) * (y - m);
+    const double sd = std::sqrt(var / static_cast<double>(v.size()));
+    s.x.push_back(x);
+    s.y.push_back(m);
+    s.lo.push_back(std_band ? m - sd : *std::min_element(v.begin(), v.end()));
+    s.hi.push_back(std_band ? m + sd : *std::max_element(v.begin(), v.end()));
+  }
+  if (g.runs.size() < 2) s.lo.clear(), s.hi.clear();
+  return s;
+}
+
+// mean and sample standard deviation (0 for one value)
+std::pair<double, double> mean_std(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m += x;
+  m /= static_cast<double>(v.size());
+  double var = 0;
+  for (double x : v) var += (x - m) * (x - m);
+  return {m, v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : 0.0};
+}
+
+std::string markdown_table(const std::vector<Group>& groups, const std::string& column) {
+  std::string t = "| method | runs (seeds) | steps | final " + column + " (mean +- std) | best (mean) | wall time per run |\n";
+  t += "|---|---|---|---|---|---|\n";
+  char buf[512];
+  for (const auto& g : groups) {
+    std::vector<double> finals, bests, walls;
+    std::string seeds;
+    long long steps_min = -1, steps_max = -1;
+    for (const Run* r : g.runs) {
+      if (std::isfinite(r->final_score)) finals.push_back(r->final_score);
+      if (std::isfinite(r->best_score)) bests.push_back(r->best_score);
+      if (std::isfinite(r->wall_s)) walls.push_back(r->wall_s);
+      if (!seeds.empty()) seeds += ',';
+      seeds += std::to_string(r->config.seed);
+      steps_min = steps_min < 0 ? r->final_step : std::min(steps_min, r->final_step);
+      steps_max = std::max(steps_max, r->final_step);
+    }
+    const auto [fm, fs_] = finals.empty() ? std::pair<double, double>{NAN, NAN} : mean_std(finals);
+    const double bm = bests.empty() ? NAN : mean_std(bests).first;
+    const double wm = walls.empty() ? NAN : mean_std(walls).first;
+    const std::string steps = steps_min == steps_max ? std::to_string(steps_max)
+                                                     : std::to_string(steps_min) + "-" + std::to_string(steps_max);
+    std::snprintf(buf, sizeof buf, "| %s | %zu (%s) | %s | %.2f +- %.2f | %.2f | %.0f s |\n", g.label.c_str(),
+                  g.runs.size(), seeds.c_str(), steps.c_str(), fm, fs_, bm, wm);
+    t += buf;
+  }
+  return t;
+}
+
+int run_plot(const PlotArgs& a) {
+  if (a.band != "minmax" && a.band != "std") throw InvalidArgument("--band must be minmax or std, got '" + a.band + "'");
+  std::vector<Run> runs;
+  runs.reserve(a.runs.size());
+  for (const auto& d : a.runs) {
+    runs.push_back(read_run(d, a.column));
+    if (runs.back().steps.empty()) {
+      std::fprintf(stderr, "otdf plot: warning: %s has no evaluation yet; skipped\n", d.c_str());
+      runs.pop_back();
+    }
+  }
+  if (runs.empty()) throw DataError("no run with an evaluation to plot");
+  const auto groups = make_groups(runs);
+  std::vector<io::Series> series;
+  for (const auto& g : groups) series.push_back(curve(g, a.band == "std"));
+  io::PlotOptions opt;
+  const auto& c0 = runs.front().config;
+  bool one_task = true;
+  for (const auto& r : runs) one_task &= r.config.robot == c0.robot && r.config.shift == c0.shift;
+  opt.title = !a.title.empty() ? a.title
+                               : (one_task ? c0.robot + " " + c0.shift + ": " : std::string()) + "learning curves (" +
+                                     (a.band == "std" ? "mean +- std" : "mean, min-max") + " over seeds)";
+  opt.y_label = a.column == "target_score" ? "normalized target score" : a.column;
+  io::write_svg(series, opt, a.out);
+  const std::string table = markdown_table(groups, a.column);
+  if (!a.table.empty()) {
+    AtomicFile out(a.table);
+    {
+      std::ofstream f(out.temp_path());
+      f << table;
+      if (!f) throw IoError("cannot write '" + a.table + "'");
+    }
+    out.commit();
+  }
+  std::printf("%s", table.c_str());
+  std::fprintf(stderr, "otdf plot: %zu runs in %zu curves -> %s\n", runs.size(), groups.size(), a.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+Command add_plot_command(CLI::App& parent) {
+  auto a = std::make_shared<PlotArgs>();
+  auto* app = parent.add_subcommand("plot", "Learning curves of runs as SVG (mean and spread over seeds) and a table");
+  app->add_option("runs", a->runs, "Run directories written by `otdf train`")->required()->check(CLI::ExistingDirectory);
+  app->add_option("--out", a->out, "Output SVG file")->required();
+  app->add_option("--table", a->table, "Also write the Markdown table of final scores to this file");
+  app->add_option("--band", a->band, "Spread over seeds: minmax or std")->check(CLI::IsMember({"minmax", "std"}))->capture_default_str();
+  app->add_option("--column", a->column, "progress.csv column to plot")->capture_default_str();
+  app->add_option("--title", a->title, "Plot title");
+  return {app, [a] { return run_plot(*a); }};
+}
+
+}  // namespace otdf::cli
