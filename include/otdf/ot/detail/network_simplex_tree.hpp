@@ -55,9 +55,10 @@ class BipartiteNetworkSimplex {
   Result run(std::int64_t max_pivots) {
     auto capped = [&] { return max_pivots > 0 && pivots_ >= max_pivots; };
     for (const auto& [i, j] : initial_candidates()) {
-      if (capped()) return Result::max_iterations;
       const double rc = reduced_cost(i, j);
-      if (admissible(i, j, rc)) pivot(i, j, rc);
+      if (!admissible(i, j, rc)) continue;
+      if (capped()) return Result::max_iterations;
+      pivot(i, j, rc);
     }
     int i = 0, j = 0;
     double rc = 0.0;
