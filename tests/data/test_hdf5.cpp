@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <set>
 #include <string>
 
 #include "otdf/core/random.hpp"
@@ -50,15 +51,20 @@ struct RawFile {
     std::vector<float> v(n, fill);
     f.write(key, v.data(), {n, 1});
   }
+  // A valid n-row file (obs dim 3, action dim 2) except for the keys in `skip`, which the
+  // caller writes itself (or leaves out).
+  void standard(std::size_t n, const std::set<std::string>& skip = {}) {
+    if (!skip.count("observations")) matrix("observations", n, 3);
+    if (!skip.count("actions")) matrix("actions", n, 2);
+    if (!skip.count("next_observations")) matrix("next_observations", n, 3);
+    if (!skip.count("rewards")) column("rewards", n);
+    if (!skip.count("terminals")) column("terminals", n);
+  }
 };
 
 void write_valid(const fs::path& p, std::size_t n, bool with_next = true) {
   RawFile r(p);
-  r.matrix("observations", n, 3);
-  r.matrix("actions", n, 2);
-  if (with_next) r.matrix("next_observations", n, 3);
-  r.column("rewards", n);
-  r.column("terminals", n);
+  r.standard(n, with_next ? std::set<std::string>{} : std::set<std::string>{"next_observations"});
 }
 
 std::string load_error(const fs::path& p) {
@@ -113,10 +119,7 @@ TEST_CASE("terminals stored as float64 (N,1), int and bool enum all load as 0/1"
   const auto p1 = scratch("term_float.hdf5");
   {
     RawFile r(p1);
-    r.matrix("observations", 4, 3);
-    r.matrix("actions", 4, 2);
-    r.matrix("next_observations", 4, 3);
-    r.column("rewards", 4);
+    r.standard(4, {"terminals"});
     std::vector<double> t = {0, 1, 0, 1};
     r.f.write("terminals", t.data(), {4, 1});
   }
@@ -124,10 +127,7 @@ TEST_CASE("terminals stored as float64 (N,1), int and bool enum all load as 0/1"
   const auto p2 = scratch("term_int.hdf5");
   {
     RawFile r(p2);
-    r.matrix("observations", 4, 3);
-    r.matrix("actions", 4, 2);
-    r.matrix("next_observations", 4, 3);
-    r.column("rewards", 4);
+    r.standard(4, {"terminals"});
     std::vector<std::int32_t> t = {0, 0, 1, 0};
     r.f.write("terminals", t.data(), {4});
   }
@@ -139,9 +139,7 @@ TEST_CASE("bad files are errors that name the file, the key and the row") {
     const auto p = scratch("missing.hdf5");
     {
       RawFile r(p);
-      r.matrix("observations", 4, 3);
-      r.column("rewards", 4);
-      r.column("terminals", 4);
+      r.standard(4, {"actions", "next_observations"});
     }
     const auto msg = load_error(p);
     CHECK(msg.find("missing dataset 'actions'") != std::string::npos);
@@ -151,11 +149,8 @@ TEST_CASE("bad files are errors that name the file, the key and the row") {
     const auto p = scratch("shape.hdf5");
     {
       RawFile r(p);
-      r.matrix("observations", 4, 3);
+      r.standard(4, {"actions"});
       r.matrix("actions", 5, 2);
-      r.matrix("next_observations", 4, 3);
-      r.column("rewards", 4);
-      r.column("terminals", 4);
     }
     CHECK(load_error(p).find("'actions' has 5 rows") != std::string::npos);
   }
@@ -163,11 +158,8 @@ TEST_CASE("bad files are errors that name the file, the key and the row") {
     const auto p = scratch("next.hdf5");
     {
       RawFile r(p);
-      r.matrix("observations", 4, 3);
-      r.matrix("actions", 4, 2);
+      r.standard(4, {"next_observations"});
       r.matrix("next_observations", 4, 2);
-      r.column("rewards", 4);
-      r.column("terminals", 4);
     }
     CHECK(load_error(p).find("next_observations") != std::string::npos);
   }
@@ -184,10 +176,7 @@ TEST_CASE("bad files are errors that name the file, the key and the row") {
       obs[4 * 3 + 1] = std::numeric_limits<float>::quiet_NaN();
       obs[5 * 3 + 1] = std::numeric_limits<float>::infinity();
       r.f.write("observations", obs.data(), {6, 3});
-      r.matrix("actions", 6, 2);
-      r.matrix("next_observations", 6, 3);
-      r.column("rewards", 6);
-      r.column("terminals", 6);
+      r.standard(6, {"observations"});
     }
     const auto msg = load_error(p);
     CHECK(msg.find("'observations'") != std::string::npos);
@@ -197,9 +186,7 @@ TEST_CASE("bad files are errors that name the file, the key and the row") {
     const auto p = scratch("inf.hdf5");
     {
       RawFile r(p);
-      r.matrix("observations", 3, 3);
-      r.matrix("actions", 3, 2);
-      r.matrix("next_observations", 3, 3);
+      r.standard(3, {"rewards", "terminals"});
       std::vector<float> rew = {0, 0, std::numeric_limits<float>::infinity()};
       r.f.write("rewards", rew.data(), {3});
       r.column("terminals", 3);
@@ -212,10 +199,7 @@ TEST_CASE("bad files are errors that name the file, the key and the row") {
     const auto p = scratch("flags.hdf5");
     {
       RawFile r(p);
-      r.matrix("observations", 3, 3);
-      r.matrix("actions", 3, 2);
-      r.matrix("next_observations", 3, 3);
-      r.column("rewards", 3);
+      r.standard(3, {"terminals"});
       r.column("terminals", 3, 0.5f);
     }
     CHECK(load_error(p).find("'terminals' must hold 0/1") != std::string::npos);
@@ -226,9 +210,7 @@ TEST_CASE("bad files are errors that name the file, the key and the row") {
       RawFile r(p);
       std::vector<float> v(8, 0.f);
       r.f.write("observations", v.data(), {2, 2, 2});
-      r.matrix("actions", 2, 2);
-      r.column("rewards", 2);
-      r.column("terminals", 2);
+      r.standard(2, {"observations", "next_observations"});
     }
     CHECK(load_error(p).find("must be 2-D") != std::string::npos);
   }
