@@ -1,0 +1,146 @@
+// TD3+BC and CQL backbones: finite-difference checks of every loss (double), unit weights =
+// the unweighted loss, the Backbone concept, determinism and bit-identical resume.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <unistd.h>
+
+#include "otdf/rl/cql.hpp"
+#include "otdf/rl/iql.hpp"
+#include "otdf/rl/td3bc.hpp"
+#include "rl_test_util.hpp"
+
+using namespace otdf;
+using namespace otdf::rl;
+using namespace otdf::rl::testing;
+
+static_assert(Backbone<IQL<float>> && Backbone<TD3BC<float>> && Backbone<CQL<float>> && Backbone<CQL<double>>);
+
+namespace {
+Td3bcConfig small_td3() {
+  Td3bcConfig c;
+  c.hidden = {12, 2};
+  return c;
+}
+CqlConfig small_cql() {
+  CqlConfig c;
+  c.hidden = {12, 2};
+  c.n_actions = 3;
+  return c;
+}
+}  // namespace
+
+TEST_CASE("TD3+BC losses: gradients match finite differences (double)") {
+  Rng rng(31);
+  TD3BC<double> agent(4, 2, 1.0, small_td3(), rng);
+  const auto b = random_batch<double>(8, 4, 2, rng);
+  agent.draw_target_noise(8, 2, rng);
+  const Matrix<double> noise = agent.target_noise();
+  SUBCASE("weighted twin critic loss") {
+    nn::ParameterList<double> ps = nn::concat(agent.q1().parameters(), agent.q2().parameters());
+    nn::zero_grad(ps);
+    agent.critic_loss(b, noise);
+    const auto g = flat_grads(ps);
+    CHECK(max_param_grad_error(ps, g, [&] { return agent.critic_loss(b, noise); }) < 1e-6);
+  }
+  SUBCASE("actor loss (lambda held fixed, as it is detached) with an extra term") {
+    auto ps = agent.actor().parameters();
+    QuadraticTerm extra;
+    nn::zero_grad(ps);
+    agent.actor_loss(b, extra, nullptr, 0.8);
+    const auto g = flat_grads(ps);
+    CHECK(max_param_grad_error(ps, g, [&] { return agent.actor_loss(b, extra, nullptr, 0.8); }) < 1e-6);
+    // the critic receives no gradient from the actor loss
+    auto qs = agent.q1().parameters();
+    nn::zero_grad(qs);
+    agent.actor_loss(b, extra);
+    CHECK(flat_grads(qs).norm() == 0.0);
+  }
+}
+
+TEST_CASE("CQL losses: gradients match finite differences (double)") {
+  Rng rng(32);
+  CQL<double> agent(3, 2, 1.0, small_cql(), rng);
+  for (auto& p : agent.q_target().parameters()) p.values() += 0.03;
+  const auto b = random_batch<double>(6, 3, 2, rng);
+  SUBCASE("weighted Bellman loss + CQL(H) penalty w.r.t. both Qs") {
+    agent.draw_critic_samples(b, rng);
+    auto ps = agent.q().parameters();
+    nn::zero_grad(ps);
+    double pen = 0;
+    agent.critic_loss(b, &pen);
+    CHECK(pen != 0.0);
+    const auto g = flat_grads(ps);
+    CHECK(max_param_grad_error(ps, g, [&] { return agent.critic_loss(b); }) < 1e-6);
+  }
+  SUBCASE("policy loss alpha log pi - min Q + extra w.r.t. the actor") {
+    auto ps = agent.actor().parameters();
+    QuadraticTerm extra;
+    nn::zero_grad(ps);
+    Rng r0(9);
+    agent.actor_loss(b, 0.3, r0, extra);
+    const auto g = flat_grads(ps);
+    CHECK(max_param_grad_error(ps, g, [&] {
+            Rng r(9);
+            return agent.actor_loss(b, 0.3, r, extra);
+          }) < 1e-6);
+  }
+  SUBCASE("alpha loss w.r.t. log alpha") {
+    Vector<double> logp = Vector<double>::LinSpaced(5, -3, 1);
+    agent.log_alpha() = 0.4;
+    const double l0 = agent.alpha_loss(logp);
+    const double g = agent.log_alpha_grad();
+    agent.log_alpha() = 0.4 + 1e-6;
+    const double lp = agent.alpha_loss(logp);
+    CHECK(g == doctest::Approx((lp - l0) / 1e-6).epsilon(1e-6));
+    CHECK(l0 == doctest::Approx(-0.4 * ((logp.array() - 2.0).mean())));  // H_target = -action_dim = -2
+  }
+}
+
+TEST_CASE("TD3+BC and CQL: unit weights give exactly the unweighted critic loss") {
+  Rng rng(33);
+  auto b = random_batch<double>(7, 3, 2, rng, false);
+  auto unweighted = b;
+  unweighted.weights.resize(0);  // empty weights: the plain mean
+  TD3BC<double> td3(3, 2, 1.0, small_td3(), rng);
+  td3.draw_target_noise(7, 2, rng);
+  const Matrix<double> noise = td3.target_noise();
+  // equal up to the compiler's FMA contraction choices (-O3 may fuse the two paths differently)
+  CHECK(td3.critic_loss(b, noise) == doctest::Approx(td3.critic_loss(unweighted, noise)).epsilon(1e-14));
+  CQL<double> cql(3, 2, 1.0, small_cql(), rng);
+  cql.draw_critic_samples(b, rng);
+  CHECK(cql.critic_loss(b) == doctest::Approx(cql.critic_loss(unweighted)).epsilon(1e-14));
+  // and a non-trivial weight changes it
+  b.weights[2] = 0.25;
+  CHECK(std::abs(cql.critic_loss(b) - cql.critic_loss(unweighted)) > 1e-6);
+}
+
+TEST_CASE_TEMPLATE("backbone determinism (100 steps) and bit-identical resume", B, TD3BC<float>, CQL<float>,
+                   IQL<float>) {
+  typename B::Config c;
+  c.hidden = {12, 2};
+  if constexpr (std::is_same_v<B, CQL<float>>) c.n_actions = 2;
+  auto run = [](B& agent, Rng& rng, Rng& data, int n) {
+    for (int t = 0; t < n; ++t) agent.train_step(random_batch<float>(10, 4, 2, data), rng, QuadraticTerm{});
+  };
+  Rng ra(3), rb(3), da(4), db(4);
+  B a(4, 2, 1.0f, c, ra), b(4, 2, 1.0f, c, rb);
+  run(a, ra, da, 100);
+  run(b, rb, db, 100);
+  CHECK(same_values(a.parameters(), b.parameters()));
+  const auto path = std::filesystem::temp_directory_path() / ("otdf_backbone_" + std::to_string(::getpid()) + ".ckpt");
+  nn::Checkpoint ck;
+  a.save(ck, "b");
+  ck.save(path);
+  Rng rc(77);
+  B resumed(4, 2, 1.0f, c, rc);
+  resumed.load(nn::Checkpoint::load(path), "b");
+  std::filesystem::remove(path);
+  CHECK(resumed.steps() == 100);
+  Rng rr = ra, d1(5), d2(5);
+  run(a, ra, d1, 21);
+  run(resumed, rr, d2, 21);
+  CHECK(same_values(a.parameters(), resumed.parameters()));
+  Matrix<float> obs = Matrix<float>::Ones(3, 4);
+  CHECK(a.act(obs) == resumed.act(obs));
+}
