@@ -104,7 +104,7 @@ struct SinkhornOutput {
   // P_ij = exp((f_i + g_j − C̃_ij)/ε), dense n×m.
   [[nodiscard]] Matrix plan() const {
     Matrix p(geometry->n(), geometry->m());
-    for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const RowMap<Scalar>&) {
+    for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const ConstRowMap<Scalar>&) {
       p.middleRows(r0, pb.rows()) = pb;
     });
     return p;
@@ -112,7 +112,7 @@ struct SinkhornOutput {
   // Row sums of P (n).
   [[nodiscard]] Vec row_marginal() const {
     Vec r(geometry->n());
-    for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const RowMap<Scalar>&) {
+    for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const ConstRowMap<Scalar>&) {
       r.segment(r0, pb.rows()) = pb.rowwise().sum();
     });
     return r;
@@ -121,7 +121,7 @@ struct SinkhornOutput {
   [[nodiscard]] Vec col_marginal() const {
     const Index m = geometry->m();
     Matrix parts(detail::block_count(geometry->n()), m);
-    for_each_plan_block([&](Index b, Index, const RowMap<Scalar>& pb, const RowMap<Scalar>&) {
+    for_each_plan_block([&](Index b, Index, const RowMap<Scalar>& pb, const ConstRowMap<Scalar>&) {
       parts.row(b) = pb.colwise().sum();
     });
     return parts.colwise().sum().transpose();
@@ -131,7 +131,7 @@ struct SinkhornOutput {
   [[nodiscard]] Vec row_transport_cost(CostView view = CostView::unscaled) const {
     Vec r(geometry->n());
     const Scalar to_view = view == CostView::unscaled ? Scalar(1) / geometry->inv_scale() : Scalar(1);
-    for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const RowMap<Scalar>& cb) {
+    for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const ConstRowMap<Scalar>& cb) {
       for (Index i = 0; i < pb.rows(); ++i) r[r0 + i] = pb.row(i).dot(cb.row(i)) * to_view;
     });
     return r;
@@ -141,7 +141,8 @@ struct SinkhornOutput {
     return row_transport_cost(view).template cast<double>().sum();
   }
 
-  // fn(block, first_row, P block, C̃ block) over fixed row blocks, in parallel.
+  // fn(block_index, first_row, P block (rows×m), C̃ block (rows×m)) over the fixed 64-row
+  // blocks, in parallel (fn must only write per-block / per-row results).
   template <class F>
   void for_each_plan_block(F&& fn) const {
     const Index m = geometry->m();
@@ -155,7 +156,7 @@ struct SinkhornOutput {
         geometry->cost_rows(r0, as_map(cbuf), CostView::scaled);
         cp = cbuf.data();
       }
-      const RowMap<Scalar> cb(const_cast<Scalar*>(cp), rows, m, Eigen::OuterStride<>(m));
+      const ConstRowMap<Scalar> cb(cp, rows, m, Eigen::OuterStride<>(m));
       for (Index i = 0; i < rows; ++i)
         pbuf.row(i).array() =
             ((g.transpose().array() - cb.row(i).array() + f[r0 + i]) * inv_eps).exp();
