@@ -132,9 +132,8 @@ class GymEnv {
   Eigen::Map<const Eigen::VectorXd> set_state(const Eigen::Ref<const Eigen::VectorXd>& qpos,
                                               const Eigen::Ref<const Eigen::VectorXd>& qvel) {
     const mjModel* m = model_.get();
-    otdf::detail::require(qpos.size() == m->nq && qvel.size() == m->nv,
-                    std::string(spec_->name) + ": set_state needs nq=" + std::to_string(m->nq) +
-                        " and nv=" + std::to_string(m->nv) + " values");
+    if (qpos.size() != m->nq) throw_dims("qpos", qpos.size(), m->nq);
+    if (qvel.size() != m->nv) throw_dims("qvel", qvel.size(), m->nv);
     Eigen::Map<Eigen::VectorXd>(data_->qpos, m->nq) = qpos;
     Eigen::Map<Eigen::VectorXd>(data_->qvel, m->nv) = qvel;
     return settle();
@@ -147,9 +146,7 @@ class GymEnv {
   bool restore(const Eigen::MatrixBase<Derived>& obs, double x_lag = 0.0) {
     const mjModel* m = model_.get();
     mjData* d = data_.get();
-    otdf::detail::require(obs.size() == spec_->obs_dim, std::string(spec_->name) + ": observation has " +
-                                                      std::to_string(obs.size()) + " values, expected " +
-                                                      std::to_string(spec_->obs_dim));
+    if (obs.size() != spec_->obs_dim) throw_dims("observation", obs.size(), spec_->obs_dim);
     mj_resetData(m, d);
     const int k = spec_->qpos_skip, npos = m->nq - k;
     for (int i = 0; i < k; ++i) d->qpos[i] = 0.0;
@@ -171,9 +168,7 @@ class GymEnv {
   StepResult step(const Eigen::MatrixBase<Derived>& action) {
     const mjModel* m = model_.get();
     mjData* d = data_.get();
-    otdf::detail::require(action.size() == spec_->act_dim, std::string(spec_->name) + ": action has " +
-                                                         std::to_string(action.size()) + " values, expected " +
-                                                         std::to_string(spec_->act_dim));
+    if (action.size() != spec_->act_dim) throw_dims("action", action.size(), spec_->act_dim);
     double ctrl_sq = 0;
     for (int i = 0; i < m->nu; ++i) {
       const double a = static_cast<double>(action[i]);
@@ -197,6 +192,12 @@ class GymEnv {
   [[nodiscard]] double progress_lag() const { return last_x_ - data_->qpos[0]; }
 
  private:
+  // Out of line so the hot path builds no message.
+  [[noreturn]] void throw_dims(const char* what, Eigen::Index got, int expected) const {
+    throw InvalidArgument(std::string(spec_->name) + ": " + what + " has " + std::to_string(got) +
+                          " values, expected " + std::to_string(expected));
+  }
+
   Eigen::Map<const Eigen::VectorXd> settle() {
     mj_forward(model_.get(), data_.get());
     steps_ = 0;
