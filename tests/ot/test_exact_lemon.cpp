@@ -101,3 +101,27 @@ TEST_CASE("optimal costs agree with LEMON's NetworkSimplex on rectangular non-un
   }
 #endif
 }
+
+TEST_CASE("uniform weights (highly degenerate pivots) agree with LEMON") {
+#ifndef OTDF_HAVE_LEMON
+  MESSAGE("LEMON not found at configure time; skipping the cross-check");
+  return;
+#else
+  otdf::Rng rng(77);
+  const int shapes[][2] = {{60, 40}, {45, 100}, {128, 64}};
+  for (const auto& shape : shapes) {
+    const int n = shape[0], m = shape[1];
+    ExactCostMatrix c(n, m);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < m; ++j) c(i, j) = rng.uniform();
+    const long long total = static_cast<long long>(n) * m;  // divisible by n and m
+    const std::vector<long long> a_int(static_cast<std::size_t>(n), total / n), b_int(static_cast<std::size_t>(m), total / m);
+    const Eigen::VectorXd a = Eigen::VectorXd::Constant(n, 1.0 / n), b = Eigen::VectorXd::Constant(m, 1.0 / m);
+    const auto out = otdf::ot::solve_exact(c, a, b);
+    CAPTURE(n);
+    CAPTURE(m);
+    REQUIRE(out.converged());
+    CHECK(out.cost == doctest::Approx(lemon_optimal_cost(c, a_int, b_int) / total).epsilon(1e-9));
+  }
+#endif
+}
