@@ -26,6 +26,7 @@
 #include "otdf/behavior/cvae.hpp"
 #include "otdf/behavior/gaussian.hpp"
 #include "otdf/core/error.hpp"
+#include "otdf/core/parallel.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/data/dataset.hpp"
 #include "otdf/data/features.hpp"
@@ -83,6 +84,11 @@ struct AgentConfig {
   data::NextObs source_next_obs = data::NextObs::stored;
   data::NextObs target_next_obs = data::NextObs::stored;  // shifted: the official target loader
   bool normalize_states = false;  // CORL (s - mean) / (std + 1e-3) over the training data
+  // Threads of the behavior model's log-likelihood (0: all OpenMP threads) and of the
+  // backbone's small GEMMs (230 x 256 matrices gain little from threads and lose a lot when
+  // cores are shared, so 1 by default). Results depend only on these counts.
+  int threads = 0;
+  int backbone_threads = 1;
   long long steps = 1000000;      // run length; becomes the backbone's LR-schedule horizon
   behavior::FitConfig behavior_fit{};  // 1e4 steps, batch 128, lr 1e-3
 
@@ -95,6 +101,7 @@ struct AgentConfig {
     detail::require(reg_weight >= 0, "reg_weight must be >= 0");
     detail::require(steps > 0, "steps must be positive");
     detail::require(max_action > 0, "max_action must be positive");
+    detail::require(threads >= 0 && backbone_threads >= 0, "thread counts must be >= 0");
   }
 };
 
@@ -141,8 +148,10 @@ struct DatasetConstraint {
   Rng* rng = nullptr;
   T reg_weight = 0;
   T mean_log_prob = 0;
+  int threads = 0;  // OpenMP threads of the model's log-likelihood (0: all)
   [[nodiscard]] bool active() const { return reg_weight != T(0); }
   T operator()(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions, Matrix<T>& d_actions) {
+    const ThreadScope scope(threads);
     const Vector<T>& lp = model->log_prob(states, actions, *rng, &d_actions);
     const T B = static_cast<T>(states.rows());
     mean_log_prob = lp.mean();
@@ -188,7 +197,8 @@ class OTDF {
                   with_horizon(cfg.backbone, cfg.agent.steps), rng_),
         model_(BehaviorTraits<M>::make(target_.state_dim(), target_.action_dim(), cfg.agent.max_action, rng_,
                                        cfg.behavior)),
-        rule_(make_filter_rule<F>(cfg.agent)) {
+        rule_(make_filter_rule<F>(cfg.agent)),
+        model_threads_(resolve_threads(cfg.agent.threads)) {
     if (cfg_.agent.uses_source()) {
       if (source_.state_dim() != target_.state_dim() || source_.action_dim() != target_.action_dim())
         throw DataError("source and target datasets differ in state or action dimension");
@@ -217,6 +227,7 @@ class OTDF {
     const behavior::FitConfig& fc = cfg_.agent.behavior_fit;
     constexpr long long chunk = 100;  // fitting in chunks draws the same stream as one call
     double tail = 0;
+    const ThreadScope scope(model_threads_);
     for (long long done = 0; done < fc.steps;) {
       behavior::FitConfig part = fc;
       part.steps = std::min(chunk, fc.steps - done);
@@ -242,8 +253,11 @@ class OTDF {
     if (n_src) source_.gather(kept_rows_, kept_weights_, batch_, 0);
     target_.gather(tar_rows_, {}, batch_, n_src);
 
-    constraint_ = {&model_, &rng_, c.constrained() ? static_cast<T>(c.reg_weight) : T(0), T(0)};
-    st.losses = backbone_.train_step(batch_, rng_, constraint_);
+    constraint_ = {&model_, &rng_, c.constrained() ? static_cast<T>(c.reg_weight) : T(0), T(0), model_threads_};
+    {
+      const ThreadScope scope(c.backbone_threads);
+      st.losses = backbone_.train_step(batch_, rng_, constraint_);
+    }
     if (constraint_.active()) st.mean_log_prob = static_cast<double>(constraint_.mean_log_prob);
     st.source_kept = n_src;
     st.batch_rows = batch_.rows();
@@ -346,6 +360,7 @@ class OTDF {
   B backbone_;
   M model_;
   F rule_;
+  int model_threads_;
   DatasetConstraint<M> constraint_;
   long long steps_ = 0;
   bool behavior_pretrained_ = false;
