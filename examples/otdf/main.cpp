@@ -18,7 +18,11 @@ int main(int argc, char** argv) {
   commands.push_back(otdf::cli::add_score_command(app));
 #ifdef OTDF_HAVE_MUJOCO
   commands.push_back(otdf::cli::add_replay_command(app));
+  commands.push_back(otdf::cli::add_train_command(app));
+  commands.push_back(otdf::cli::add_eval_command(app));
+  commands.push_back(otdf::cli::add_demo_command(app));
 #endif
+  commands.push_back(otdf::cli::add_plot_command(app));
 
   try {
     app.parse(argc, argv);

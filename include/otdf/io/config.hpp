@@ -65,6 +65,8 @@ struct TrainConfig {
   long long eval_episodes = 10;
   long long vae_steps = 10000;   // behavior-model pre-training steps on the target data
   double vae_lr = 1e-3;
+  long long vae_hidden = 750;    // CVAE hidden width (official 750)
+  long long eval_horizon = 1000; // evaluation episode length (Gym's 1000; shorter only for smoke tests)
   long long threads = 0;         // 0 = all; results are bit-identical for one thread count
 
   bool operator==(const TrainConfig&) const = default;
@@ -198,6 +200,8 @@ inline const std::vector<KeySpec>& key_specs() {
     s.push_back(number_key("eval_episodes", &TrainConfig::eval_episodes));
     s.push_back(number_key("vae_steps", &TrainConfig::vae_steps));
     s.push_back(number_key("vae_lr", &TrainConfig::vae_lr));
+    s.push_back(number_key("vae_hidden", &TrainConfig::vae_hidden));
+    s.push_back(number_key("eval_horizon", &TrainConfig::eval_horizon));
     s.push_back(number_key("threads", &TrainConfig::threads));
     return s;
   }();
@@ -303,6 +307,8 @@ inline void validate(const TrainConfig& c) {
   need(c.eval_episodes >= 1 && c.eval_episodes <= 100000, "eval_episodes", "must be in [1, 100000]");
   need(c.vae_steps >= 0, "vae_steps", "must be >= 0");
   need(c.vae_lr > 0 && c.vae_lr < 1, "vae_lr", "must be in (0, 1)");
+  need(c.vae_hidden >= 1 && c.vae_hidden <= 65536, "vae_hidden", "must be in [1, 65536]");
+  need(c.eval_horizon >= 1 && c.eval_horizon <= 1000000, "eval_horizon", "must be in [1, 1e6]");
   need(c.threads >= 0 && c.threads <= 4096, "threads", "must be in [0, 4096] (0 = all)");
 }
 

@@ -1,0 +1,84 @@
+// otdf eval: loads a run's final checkpoint and evaluates the deterministic policy in the
+// target and the source environment (normalized with the OTDF and D4RL references).
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "commands.hpp"
+#include "otdf/core/parallel.hpp"
+#include "training.hpp"
+
+namespace otdf::cli {
+
+namespace {
+
+struct EvalArgs {
+  std::string run;
+  std::optional<long long> episodes, threads;
+  bool json = false, quiet = false;
+};
+
+int run_eval(const EvalArgs& a) {
+  const fs::path run = fs::absolute(a.run).lexically_normal();
+  if (!fs::is_regular_file(run / run_files::config))
+    throw InvalidArgument("--run: '" + run.string() + "' is not a run directory (no " + run_files::config + ")");
+  io::TrainConfig c = io::load_config(run / run_files::config, {}, nullptr);
+  io::validate(c);
+  if (a.threads) c.threads = *a.threads;
+  const long long episodes = a.episodes.value_or(c.eval_episodes);
+  if (episodes < 1) throw InvalidArgument("--episodes must be >= 1, got " + std::to_string(episodes));
+  const auto checkpoints = list_checkpoints(run);
+  if (checkpoints.empty()) throw DataError("'" + run.string() + "' has no checkpoint yet");
+  const ThreadScope threads(static_cast<int>(c.threads));
+  const RunData d = load_run_data(c);
+
+  return with_agent_type(c, [&](auto type) {
+    using Agent = typename decltype(type)::type;
+    const bool uses_source = c.algo != "iql";
+    // The scores only steer sampling during training; evaluation needs none of their values.
+    std::vector<double> scores((c.algo == "otdf" || c.algo == "uotdf") ? data::feature_rows(d.source, data::parse_next_obs(c.next_obs)) : 0, 0.0);
+    Agent agent(uses_source ? d.source : d.target, d.target, std::move(scores), agent_config<Agent>(c), c.seed);
+    const auto& [step, path] = checkpoints.front();
+    agent.load(path);
+    const Evaluation e = evaluate_agent(agent, c, episodes, !a.quiet);
+    if (a.json) {
+      io::json j;
+      j["run_dir"] = run.string();
+      j["algo"] = c.algo;
+      j["seed"] = c.seed;
+      j["step"] = step;
+      j["episodes"] = episodes;
+      j["target_return"] = e.target.mean_return;
+      j["target_return_std"] = e.target.std_return;
+      j["target_score"] = e.target.score;
+      j["source_return"] = e.source.mean_return;
+      j["source_return_std"] = e.source.std_return;
+      j["source_score"] = e.source.score;
+      std::printf("%s\n", j.dump(2).c_str());
+    } else {
+      std::printf("run %s (%s, seed %llu, step %lld, %lld episodes)\n", run.c_str(), c.algo.c_str(),
+                  static_cast<unsigned long long>(c.seed), step, episodes);
+      std::printf("target (%s %s): normalized score %.2f  return %.1f +- %.1f\n", c.robot.c_str(), c.shift.c_str(),
+                  e.target.score, e.target.mean_return, e.target.std_return);
+      std::printf("source (%s):  normalized score %.2f  return %.1f +- %.1f\n", c.robot.c_str(), e.source.score,
+                  e.source.mean_return, e.source.std_return);
+    }
+    return 0;
+  });
+}
+
+}  // namespace
+
+Command add_eval_command(CLI::App& parent) {
+  auto a = std::make_shared<EvalArgs>();
+  auto* app = parent.add_subcommand("eval", "Evaluate a run's final checkpoint in the target and source environments");
+  app->add_option("--run", a->run, "Run directory written by `otdf train`")->required();
+  app->add_option("--episodes", a->episodes, "Episodes per domain [the run's eval_episodes]");
+  app->add_option("--threads", a->threads, "Threads (0 = all) [the run's]");
+  app->add_flag("--json", a->json, "Print the result as JSON");
+  app->add_flag("--quiet", a->quiet, "No progress output");
+  return {app, [a] { return run_eval(*a); }};
+}
+
+}  // namespace otdf::cli

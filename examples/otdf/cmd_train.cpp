@@ -1,0 +1,367 @@
+// otdf train: OT scores (unless given), behavior-model pre-training, offline training with
+// evaluation in the target and source environments, checkpoints, progress.csv, summary.json.
+// --resume continues an interrupted run (kill -9 included) from its last checkpoint and ends
+// bit-identical to an uninterrupted run with the same seed and thread count.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "commands.hpp"
+#include "otdf/algo/scores.hpp"
+#include "otdf/core/parallel.hpp"
+#include "otdf/data/score_file.hpp"
+#include "otdf/ot/scores.hpp"
+#include "training.hpp"
+
+namespace otdf::cli {
+
+namespace {
+
+struct TrainArgs {
+  std::string source, target, robot, shift, out, algo, backbone, scores, config;
+  std::optional<double> proportion, reg_weight;
+  std::optional<long long> steps, eval_every, eval_episodes, threads, vae_steps;
+  std::optional<std::uint64_t> seed;
+  bool no_weight = false, resume = false, quiet = false;
+};
+
+std::string absolute(const std::string& p) { return p.empty() ? p : fs::absolute(p).lexically_normal().string(); }
+
+// Flags override the config file, which overrides the defaults.
+void apply_flags(io::TrainConfig& c, const TrainArgs& a) {
+  if (!a.source.empty()) c.source = a.source;
+  if (!a.target.empty()) c.target = a.target;
+  if (!a.robot.empty()) c.robot = a.robot;
+  if (!a.shift.empty()) c.shift = a.shift;
+  if (!a.algo.empty()) c.algo = a.algo;
+  if (!a.backbone.empty()) c.backbone = a.backbone;
+  if (!a.scores.empty()) c.scores = a.scores;
+  if (a.proportion) c.proportion = *a.proportion;
+  if (a.reg_weight) c.reg_weight = *a.reg_weight;
+  if (a.no_weight) c.weight = false;
+  if (a.steps) c.max_step = *a.steps;
+  if (a.eval_every) c.eval_freq = *a.eval_every;
+  if (a.eval_episodes) c.eval_episodes = *a.eval_episodes;
+  if (a.seed) c.seed = *a.seed;
+  if (a.threads) c.threads = *a.threads;
+  if (a.vae_steps) c.vae_steps = *a.vae_steps;
+  c.source = absolute(c.source);
+  c.target = absolute(c.target);
+  c.scores = absolute(c.scores);
+}
+
+void require_file(const std::string& path, const std::string& key, const std::string& flag) {
+  if (path.empty()) throw InvalidArgument("config key '" + key + "' (" + flag + ") is required");
+  if (!fs::is_regular_file(path))
+    throw InvalidArgument("config key '" + key + "' (" + flag + "): file '" + path + "' does not exist");
+}
+
+// The configuration of this invocation, validated. On --resume of an existing run the stored
+// config is the base and any flag that changes it is an error (except --threads, which only
+// breaks bit-identity with the interrupted part, so it warns).
+io::TrainConfig resolve_config(const TrainArgs& a, const fs::path& run, bool resuming) {
+  io::TrainConfig base;
+  if (resuming) base = io::load_config(run / run_files::config, {}, nullptr);
+  io::TrainConfig c = a.config.empty() ? base : io::load_config(a.config, base);
+  apply_flags(c, a);
+  if (c.robot.empty()) throw InvalidArgument("config key 'robot' (--env) is required");
+  if (c.shift.empty()) throw InvalidArgument("config key 'shift' (--shift) is required");
+  io::validate(c);
+  c = io::resolve(c);
+  if (c.algo != "iql") require_file(c.source, "source", "--source");
+  require_file(c.target, "target", "--target");
+  if (!c.scores.empty()) require_file(c.scores, "scores", "--scores");
+  if (resuming) {
+    const io::TrainConfig stored = base;
+    for (const auto& key : io::differing_keys(c, stored)) {
+      if (key == "threads") {
+        std::fprintf(stderr, "otdf train: warning: --threads %lld differs from the interrupted run's %lld; the "
+                     "result is not bit-identical to an uninterrupted run\n", c.threads, stored.threads);
+        continue;
+      }
+      throw InvalidArgument("--resume: config key '" + key + "' differs from the run in '" + run.string() +
+                            "' (start a new run with another --out to change it)");
+    }
+  }
+  return c;
+}
+
+// Creates RUN_DIR with its config.yaml atomically: everything is written into a temp
+// directory that is renamed at the end, so a failed setup leaves no partial run directory.
+void create_run_dir(const fs::path& run, const io::TrainConfig& c) {
+  if (run.has_parent_path()) fs::create_directories(run.parent_path());
+  const fs::path tmp = run.string() + ".tmp-" + std::to_string(::getpid());
+  fs::remove_all(tmp);
+  fs::create_directory(tmp);
+  try {
+    io::save_config(c, tmp / run_files::config);
+    fs::create_directory(tmp / run_files::checkpoints);
+    fs::rename(tmp, run);
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+}
+
+// OT scores of the source data: the given file (checked against the data) or
+// RUN_DIR/scores.hdf5, computed with the official defaults (UOTDF's for algo uotdf) and reused
+// on resume.
+std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const fs::path& run, bool quiet,
+                               std::string& file) {
+  const auto mode = data::parse_next_obs(c.next_obs);
+  if (!c.scores.empty()) {
+    file = c.scores;
+    return algo::load_checked_scores(c.scores, d.source, mode);
+  }
+  file = (run / run_files::scores).string();
+  if (fs::exists(file)) {
+    try {
+      return algo::load_checked_scores(file, d.source, mode);
+    } catch (const DataError& e) {
+      std::fprintf(stderr, "otdf train: recomputing %s (%s)\n", file.c_str(), e.what());
+    }
+  }
+  ot::ScoreOptions opt = c.algo == "uotdf" ? ot::ScoreOptions::uotdf_defaults() : ot::ScoreOptions{};
+  if (c.algo == "uotdf" && d.source.obs_dim() == 111) opt.mask_dims = 13;
+  opt.threads = static_cast<int>(c.threads);
+  const auto xs = data::transition_features(d.source, mode);
+  const auto xt = data::transition_features(d.target, mode);
+  Progress progress("score", static_cast<long long>(xs.rows()), !quiet);
+  const auto result = ot::deviation_scores(xs, xt, opt, [&](long long rows) { progress.update(rows); });
+  progress.finish();
+  data::ScoreFile sf;
+  sf.cost = result.score;
+  sf.chunks = result.chunks;
+  sf.settings = opt.describe();
+  sf.settings["next_obs"] = c.next_obs;
+  sf.settings["source_file"] = c.source;
+  sf.settings["target_file"] = c.target;
+  sf.source_rows = xs.rows();
+  sf.target_rows = xt.rows();
+  sf.source_hash = data::feature_hash(xs);
+  sf.target_hash = data::feature_hash(xt);
+  data::write_score_file(sf, file);
+  return {result.score.data(), result.score.data() + result.score.size()};
+}
+
+// Running means of the step losses between two evaluations.
+struct LossMeans {
+  double sum[9] = {};
+  long long n = 0;
+  void add(const algo::StepStats& s) {
+    const double v[9] = {s.losses.q,       s.losses.v,          s.losses.actor,  s.losses.actor_extra,
+                         s.losses.alpha,   s.losses.alpha_loss, s.losses.cql_penalty, s.losses.mean_q,
+                         s.mean_log_prob};
+    for (int k = 0; k < 9; ++k) sum[k] += v[k];
+    sum_kept += static_cast<double>(s.source_kept);
+    ++n;
+  }
+  double sum_kept = 0;
+  [[nodiscard]] double mean(int k) const { return n ? sum[k] / static_cast<double>(n) : io::RunSummary::nan; }
+  [[nodiscard]] double kept() const { return n ? sum_kept / static_cast<double>(n) : io::RunSummary::nan; }
+};
+
+template <class Agent>
+int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> scores, const fs::path& run,
+                io::RunSummary summary, bool quiet) {
+  using Clock = std::chrono::steady_clock;
+  const auto t_start = Clock::now();
+  auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  const bool uses_source = c.algo != "iql";
+  Agent agent(uses_source ? d.source : d.target, d.target, std::move(scores), agent_config<Agent>(c), c.seed);
+
+  // Resume from the newest checkpoint that loads.
+  long long start = -1;
+  for (const auto& [step, path] : list_checkpoints(run)) {
+    try {
+      agent.load(path);
+      start = step;
+      break;
+    } catch (const Error& e) {
+      std::fprintf(stderr, "otdf train: skipping checkpoint %s (%s)\n", path.c_str(), e.what());
+    }
+  }
+  double wall_before = 0, train_before = 0;
+  io::CsvLog log(run / run_files::progress, progress_columns(), start);
+  if (start >= 0) {
+    const auto table = io::read_csv(log.path());
+    if (!table.rows.empty()) {
+      wall_before = table.numbers("wall_s").back();
+      train_before = table.numbers("train_s").back();
+    }
+    const auto steps = table.numbers("step"), target = table.numbers("target_score");
+    for (std::size_t i = 0; i < steps.size(); ++i)  // best score so far, from the kept rows
+      if (!(summary.best_target_score >= target[i])) {
+        summary.best_target_score = target[i];
+        summary.best_step = static_cast<long long>(steps[i]);
+      }
+    std::fprintf(stderr, "otdf train: resuming %s from step %lld\n", run.c_str(), start);
+  }
+
+  double train_s = train_before;
+  LossMeans losses;
+  long long interval_steps = 0;
+  double interval_s = 0;
+  auto evaluate_and_save = [&](long long step) {
+    const Evaluation e = evaluate_agent(agent, c, c.eval_episodes, !quiet);
+    const double wall = wall_before + since(t_start);
+    std::vector<std::string> row = {io::format_number(step)};
+    for (int k = 0; k < 9; ++k) row.push_back(io::format_number(losses.mean(k)));
+    row.push_back(io::format_number(losses.kept()));
+    for (const auto& de : {e.target, e.source}) {
+      row.push_back(io::format_number(de.mean_return));
+      row.push_back(io::format_number(de.std_return));
+      row.push_back(io::format_number(de.score));
+    }
+    row.push_back(io::format_number(wall));
+    row.push_back(io::format_number(train_s));
+    row.push_back(io::format_number(interval_s > 0 ? static_cast<double>(interval_steps) / interval_s : 0.0));
+    // Checkpoint first: a crash between the two re-evaluates this step on resume instead of
+    // leaving a log row the checkpoint cannot reproduce.
+    agent.save(checkpoint_path(run, step));
+    log.append(row);
+    const auto cks = list_checkpoints(run);
+    for (std::size_t i = 2; i < cks.size(); ++i) fs::remove(cks[i].second);
+
+    summary.steps = step;
+    summary.final_target_score = e.target.score;
+    summary.final_source_score = e.source.score;
+    summary.final_target_return = e.target.mean_return;
+    summary.final_source_return = e.source.mean_return;
+    if (!(summary.best_target_score >= e.target.score)) {
+      summary.best_target_score = e.target.score;
+      summary.best_step = step;
+    }
+    summary.wall_time_s = wall;
+    summary.steps_per_second = train_s > 0 ? static_cast<double>(step) / train_s : io::RunSummary::nan;
+    summary.finished = step >= c.max_step;
+    io::write_summary(summary, run / run_files::summary);
+    if (!quiet)
+      std::fprintf(stderr, "otdf train: step %lld  target score %.2f (return %.1f)  source score %.2f\n", step,
+                   e.target.score, e.target.mean_return, e.source.score);
+    losses = {};
+    interval_steps = 0;
+    interval_s = 0;
+  };
+
+  if (start < 0) {
+    if (agent.config().agent.constrained() && c.vae_steps > 0) {
+      Progress p("behavior pre-training", c.vae_steps, !quiet);
+      agent.pretrain_behavior([&](long long done, long long) { p.update(done); });
+      p.finish();
+    }
+    evaluate_and_save(0);
+    start = 0;
+  }
+
+  Progress progress("train", c.max_step - start, !quiet && start < c.max_step);
+  auto t_interval = Clock::now();
+  for (long long step = start + 1; step <= c.max_step; ++step) {
+    losses.add(agent.train_step());
+    if (step % c.eval_freq == 0 || step == c.max_step) {
+      const double dt = since(t_interval);
+      train_s += dt;
+      interval_s = dt;
+      interval_steps = losses.n;
+      progress.update(step - start, "score " + io::format_number(summary.final_target_score));
+      evaluate_and_save(step);
+      t_interval = Clock::now();
+    } else if (step % 50 == 0) {
+      progress.update(step - start);
+    }
+  }
+  progress.finish();
+  summary.finished = true;
+  summary.steps = c.max_step;
+  io::write_summary(summary, run / run_files::summary);
+  std::printf("%s: %s seed %llu, %lld steps, final normalized target score %.2f (best %.2f at step %lld), "
+              "%.1f steps/s\n",
+              run.c_str(), c.algo.c_str(), static_cast<unsigned long long>(c.seed), c.max_step,
+              summary.final_target_score, summary.best_target_score, summary.best_step, summary.steps_per_second);
+  return 0;
+}
+
+int run_train(const TrainArgs& a) {
+  if (a.out.empty()) throw InvalidArgument("--out RUN_DIR is required");
+  const fs::path run = fs::absolute(a.out).lexically_normal();
+  const bool has_run = fs::is_regular_file(run / run_files::config);
+  if (fs::exists(run) && !a.resume)
+    throw InvalidArgument("run directory '" + run.string() + "' exists (use --resume to continue it)");
+  if (fs::exists(run) && !has_run)
+    throw InvalidArgument("'" + run.string() + "' exists but is not a run directory (no " + run_files::config + ")");
+  const bool resuming = a.resume && has_run;
+  const io::TrainConfig c = resolve_config(a, run, resuming);
+
+  if (resuming && fs::exists(run / run_files::summary)) {
+    const auto s = io::read_summary(run / run_files::summary);
+    if (s.finished && s.steps >= c.max_step) {
+      std::printf("%s: already finished (%s seed %llu, %lld steps, final normalized target score %.2f)\n", run.c_str(),
+                  s.algo.c_str(), static_cast<unsigned long long>(s.seed), s.steps, s.final_target_score);
+      return 0;
+    }
+  }
+  const ThreadScope threads(static_cast<int>(c.threads));
+  const RunData d = load_run_data(c);
+  // Refuse a score file from other data before anything is created.
+  if (!c.scores.empty()) (void)algo::load_checked_scores(c.scores, d.source, data::parse_next_obs(c.next_obs));
+  if (!resuming) create_run_dir(run, c);
+
+  io::RunSummary summary;
+  summary.run_dir = run.string();
+  summary.algo = c.algo;
+  summary.backbone = c.backbone;
+  summary.robot = c.robot;
+  summary.shift = c.shift;
+  summary.seed = c.seed;
+  summary.max_step = c.max_step;
+  summary.threads = resolve_threads(static_cast<int>(c.threads));
+  summary.eval_episodes = c.eval_episodes;
+  summary.source_file = c.source;
+  summary.target_file = c.target;
+  summary.source_hash = d.source_hash;
+  summary.target_hash = d.target_hash;
+
+  std::vector<double> scores;
+  if (c.algo == "otdf" || c.algo == "uotdf") scores = run_scores(c, d, run, a.quiet, summary.scores_file);
+  return with_agent_type(c, [&](auto type) {
+    using Agent = typename decltype(type)::type;
+    return train_agent<Agent>(c, d, std::move(scores), run, summary, a.quiet);
+  });
+}
+
+}  // namespace
+
+Command add_train_command(CLI::App& parent) {
+  auto a = std::make_shared<TrainArgs>();
+  auto* app = parent.add_subcommand("train", "Train an offline cross-domain agent (OTDF, UOTDF, IQL, IQL*)");
+  app->add_option("--source", a->source, "Source-domain dataset (D4RL HDF5)");
+  app->add_option("--target", a->target, "Target-domain dataset (D4RL HDF5)");
+  app->add_option("--env", a->robot, "Robot (config key robot)")
+      ->check(CLI::IsMember({"halfcheetah", "hopper", "walker2d", "ant"}));
+  app->add_option("--shift", a->shift, "Target-domain shift (config key shift)")
+      ->check(CLI::IsMember({"kinematic", "morph", "gravity", "none"}));
+  app->add_option("--out", a->out, "Run directory (created; must not exist unless --resume)")->required();
+  app->add_option("--algo", a->algo, "Algorithm [otdf]")->check(CLI::IsMember({"otdf", "uotdf", "iql", "iql-star"}));
+  app->add_option("--backbone", a->backbone, "Offline RL backbone [iql]")->check(CLI::IsMember({"iql", "td3bc", "cql"}));
+  app->add_option("--scores", a->scores, "OT score file from `otdf score` (default: computed into RUN_DIR/scores.hdf5)");
+  app->add_option("--proportion", a->proportion, "Kept fraction xi of each source batch [0.8]");
+  app->add_flag("--no-weight", a->no_weight, "No exp(score) weights on the kept source samples");
+  app->add_option("--reg-weight", a->reg_weight, "Dataset-constraint weight [0.1 HalfCheetah kinematic, else 0.5]");
+  app->add_option("--steps", a->steps, "Gradient steps (config key max_step) [1e6]");
+  app->add_option("--eval-every", a->eval_every, "Evaluate and checkpoint every N steps (eval_freq) [10000]");
+  app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation and domain [10]");
+  app->add_option("--vae-steps", a->vae_steps, "Behavior-model pre-training steps (vae_steps) [10000]");
+  app->add_option("--seed", a->seed, "Seed [0]");
+  app->add_option("--config", a->config, "YAML config (official OTDF key names); flags override it");
+  app->add_flag("--resume", a->resume, "Continue RUN_DIR from its last checkpoint (or start it)");
+  app->add_option("--threads", a->threads, "Threads (0 = all) [0]");
+  app->add_flag("--quiet", a->quiet, "No progress output");
+  return {app, [a] { return run_train(*a); }};
+}
+
+}  // namespace otdf::cli

@@ -1,0 +1,218 @@
+#pragma once
+// What `otdf train`, `otdf eval` and `otdf demo` share: the layout of a run directory, the
+// agent types a config selects, how a TrainConfig becomes the agent's configuration, the
+// evaluation in the target and source environments, and the checkpoint files.
+//
+// RUN_DIR/
+//   config.yaml           fully resolved configuration (written before training starts)
+//   progress.csv          one row per evaluation (step 0 and every eval_freq steps)
+//   checkpoints/step-<12 digits>.ckpt   complete training state (the last two are kept)
+//   scores.hdf5           OT scores computed by train when --scores is not given
+//   summary.json          final/best normalized target score, speed, hashes (updated at every
+//                         evaluation; "finished": true at the end)
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "otdf/algo/otdf.hpp"
+#include "otdf/core/error.hpp"
+#include "otdf/core/progress.hpp"
+#include "otdf/data/dataset.hpp"
+#include "otdf/data/features.hpp"
+#include "otdf/data/hdf5.hpp"
+#include "otdf/env/gym_env.hpp"
+#include "otdf/env/rollout.hpp"
+#include "otdf/env/scores.hpp"
+#include "otdf/io/config.hpp"
+#include "otdf/io/csv.hpp"
+#include "otdf/io/json.hpp"
+#include "otdf/rl/iql.hpp"
+#if __has_include("otdf/rl/td3bc.hpp")
+#include "otdf/rl/td3bc.hpp"
+#define OTDF_CLI_HAVE_TD3BC 1
+#endif
+#if __has_include("otdf/rl/cql.hpp")
+#include "otdf/rl/cql.hpp"
+#define OTDF_CLI_HAVE_CQL 1
+#endif
+
+namespace otdf::cli {
+
+namespace fs = std::filesystem;
+
+namespace run_files {
+inline const char* config = "config.yaml";
+inline const char* progress = "progress.csv";
+inline const char* summary = "summary.json";
+inline const char* scores = "scores.hdf5";
+inline const char* checkpoints = "checkpoints";
+}  // namespace run_files
+
+// progress.csv columns. The last three are timings (they differ between runs); all others
+// are bit-identical for the same seed and thread count, resumed or not.
+inline const std::vector<std::string>& progress_columns() {
+  static const std::vector<std::string> cols = {
+      "step", "q_loss", "v_loss", "actor_loss", "actor_extra", "alpha", "alpha_loss", "cql_penalty", "mean_q",
+      "mean_log_prob", "source_kept", "target_return", "target_return_std", "target_score", "source_return",
+      "source_return_std", "source_score", "wall_s", "train_s", "steps_per_s"};
+  return cols;
+}
+inline constexpr std::size_t timing_columns = 3;
+
+// ---- agents ------------------------------------------------------------------------------
+template <class Backbone>
+struct AgentTypes {
+  using Otdf = algo::OTDF<Backbone>;
+  using Uotdf = algo::UOTDF<Backbone>;
+};
+
+// Calls f(std::type_identity<Agent>{}) with the agent type the config selects.
+template <class F>
+decltype(auto) with_agent_type(const io::TrainConfig& c, F&& f) {
+  auto pick = [&](auto backbone) -> decltype(auto) {
+    using B = typename decltype(backbone)::type;
+    if (c.algo == "uotdf") return f(std::type_identity<typename AgentTypes<B>::Uotdf>{});
+    return f(std::type_identity<typename AgentTypes<B>::Otdf>{});
+  };
+  if (c.backbone == "iql") return pick(std::type_identity<rl::IQL<float>>{});
+#ifdef OTDF_CLI_HAVE_TD3BC
+  if (c.backbone == "td3bc") return pick(std::type_identity<rl::TD3BC<float>>{});
+#endif
+#ifdef OTDF_CLI_HAVE_CQL
+  if (c.backbone == "cql") return pick(std::type_identity<rl::CQL<float>>{});
+#endif
+  throw InvalidArgument("backbone '" + c.backbone + "' is not available in this build");
+}
+
+// Backbone hyper-parameters from the official key names; a backbone takes the ones its
+// config has (IQL: all of them; TD3+BC/CQL: learning rates, gamma, tau, hidden sizes).
+template <class C>
+C backbone_config(const io::TrainConfig& t) {
+  C c{};
+  if constexpr (requires { c.gamma; }) c.gamma = t.gamma;
+  if constexpr (requires { c.tau; }) c.tau = t.tau;
+  if constexpr (requires { c.actor_lr; }) c.actor_lr = t.actor_lr;
+  if constexpr (requires { c.critic_lr; }) c.critic_lr = t.critic_lr;
+  if constexpr (requires { c.q_lr; }) c.q_lr = t.critic_lr;
+  if constexpr (requires { c.value_lr; }) c.value_lr = t.critic_lr;
+  if constexpr (requires { c.expectile; }) c.expectile = t.lam;
+  if constexpr (requires { c.temperature; }) c.temperature = t.temp;
+  if constexpr (requires { c.hidden.width; }) c.hidden.width = static_cast<Eigen::Index>(t.hidden_sizes);
+  if constexpr (requires { c.max_steps; }) c.max_steps = t.max_step;
+  return c;
+}
+
+template <class Agent>
+typename Agent::Config agent_config(const io::TrainConfig& t) {
+  typename Agent::Config c{};
+  auto& a = c.agent;
+  a.algo = algo::parse_algo(t.algo);
+  a.batch = static_cast<Eigen::Index>(t.batch_size);
+  a.proportion = t.proportion;
+  a.weighted = t.weight;
+  a.reg_weight = t.reg_weight.value_or(io::default_reg_weight(t.robot, t.shift));
+  a.source_next_obs = a.target_next_obs = data::parse_next_obs(t.next_obs);
+  a.steps = t.max_step;
+  a.behavior_fit.steps = t.vae_steps;
+  a.behavior_fit.batch = static_cast<Eigen::Index>(t.batch_size);
+  a.behavior_fit.lr = t.vae_lr;
+  c.backbone = backbone_config<typename Agent::Backbone::Config>(t);
+  if constexpr (requires { c.behavior.hidden; }) c.behavior.hidden = static_cast<Eigen::Index>(t.vae_hidden);
+  return c;
+}
+
+// ---- evaluation --------------------------------------------------------------------------
+struct DomainEval {
+  double mean_return = 0, std_return = 0, score = 0;
+};
+struct Evaluation {
+  DomainEval target, source;
+};
+
+// Deterministic policy in the target env (OTDF references) and the source env (D4RL's),
+// `episodes` each, reset streams from Rng(seed + 100) as the official code seeds its eval env.
+template <class Agent>
+Evaluation evaluate_agent(Agent& agent, const io::TrainConfig& c, long long episodes, bool show_progress) {
+  const auto robot = env::robot_from_name(c.robot);
+  auto policy = [&agent](const env::RowMatrixXd& obs) -> env::RowMatrixXd {
+    const nn::Matrix<float> o = obs.cast<float>();
+    return agent.policy_action(o).template cast<double>();
+  };
+  const Rng eval_rng(c.seed + 100);
+  Progress progress("eval", 2, show_progress, 0.0);
+  auto run = [&](const std::string& shift, env::Domain domain) {
+    const env::GymEnv prototype(robot, env::EnvOptions{{env::named_shift(robot, shift)}, env::Inertia::legacy,
+                                                       static_cast<int>(c.eval_horizon)});
+    const auto r = env::evaluate(prototype, policy, domain, static_cast<int>(episodes), eval_rng,
+                                 static_cast<int>(c.threads));
+    return DomainEval{r.mean_return, r.std_return, r.mean_normalized};
+  };
+  Evaluation e;
+  e.target = run(c.shift, env::domain_from_name(c.shift));
+  progress.update(1);
+  e.source = run("none", env::Domain::source);
+  progress.update(2);
+  progress.finish();
+  return e;
+}
+
+// ---- checkpoints -------------------------------------------------------------------------
+inline fs::path checkpoint_path(const fs::path& run, long long step) {
+  char name[40];
+  std::snprintf(name, sizeof name, "step-%012lld.ckpt", step);
+  return run / run_files::checkpoints / name;
+}
+
+// Checkpoints of a run, highest step first.
+inline std::vector<std::pair<long long, fs::path>> list_checkpoints(const fs::path& run) {
+  std::vector<std::pair<long long, fs::path>> out;
+  const fs::path dir = run / run_files::checkpoints;
+  if (!fs::is_directory(dir)) return out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    long long step = -1;
+    if (n.size() == 22 && n.rfind("step-", 0) == 0 && n.ends_with(".ckpt") &&
+        std::sscanf(n.c_str(), "step-%12lld.ckpt", &step) == 1)
+      out.emplace_back(step, e.path());
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  return out;
+}
+
+// ---- data --------------------------------------------------------------------------------
+struct RunData {
+  data::TransitionDataset source, target;
+  std::string source_hash, target_hash;
+};
+
+inline void check_env_dims(const data::TransitionDataset& d, const std::string& what, const std::string& file,
+                           const io::TrainConfig& c) {
+  const auto e = env::make_env(c.robot, "none");
+  if (static_cast<int>(d.obs_dim()) != e.obs_dim() || static_cast<int>(d.act_dim()) != e.act_dim())
+    throw DataError(what + " '" + file + "' has (obs " + std::to_string(d.obs_dim()) + ", act " +
+                    std::to_string(d.act_dim()) + ") dims but robot '" + c.robot + "' (--env) has (obs " +
+                    std::to_string(e.obs_dim()) + ", act " + std::to_string(e.act_dim()) + ")");
+}
+
+// Loads the datasets a config names (the target only for algo iql) and checks them against
+// the robot. Their feature hashes go into summary.json.
+inline RunData load_run_data(const io::TrainConfig& c) {
+  RunData d;
+  const auto mode = data::parse_next_obs(c.next_obs);
+  d.target = data::load_d4rl(c.target);
+  check_env_dims(d.target, "target", c.target, c);
+  d.target_hash = data::feature_hash(data::transition_features(d.target, mode));
+  if (!c.source.empty()) {
+    d.source = data::load_d4rl(c.source);
+    check_env_dims(d.source, "source", c.source, c);
+    d.source_hash = data::feature_hash(data::transition_features(d.source, mode));
+  }
+  return d;
+}
+
+}  // namespace otdf::cli

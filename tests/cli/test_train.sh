@@ -1,0 +1,145 @@
+#!/usr/bin/env bash
+# `otdf train` / `otdf eval` contract on tiny data and networks: run directory layout,
+# summary.json fields, resume after kill -9 bit-identical to an uninterrupted run (parameters
+# and progress.csv), refusal of a score file from other data, exit codes.
+set -uo pipefail
+bin=${OTDF_BIN:?}/otdf
+src_dir=${OTDF_SOURCE_DIR:?}
+py=/usr/bin/python3
+if ! "$bin" train --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no train command)"; exit 0; fi
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail=0
+check() {  # check NAME CONDITION...
+  local name=$1; shift
+  if "$@"; then echo "ok   - $name"; else echo "FAIL - $name"; fail=1; fi
+}
+expect_exit() {  # expect_exit CODE NAME CMD...
+  local code=$1 name=$2; shift 2
+  "$@" > "$work/out.txt" 2> "$work/err.txt"
+  local rc=$?
+  if [ "$rc" = "$code" ]; then echo "ok   - $name (exit $rc)"; else echo "FAIL - $name: exit $rc, expected $code"; cat "$work/err.txt"; fail=1; fi
+}
+tiny="$src_dir/tests/cli/tiny_runs.py"
+$py "$tiny" dataset "$work/src.hdf5" halfcheetah 600 1
+$py "$tiny" dataset "$work/tar.hdf5" halfcheetah 300 2
+$py "$tiny" dataset "$work/other.hdf5" halfcheetah 600 3
+$py "$tiny" config "$work/tiny.yaml"
+common=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --config "$work/tiny.yaml" --threads 1 --quiet)
+
+# 1. a complete run and its files
+expect_exit 0 "train runs" "$bin" train "${common[@]}" --out "$work/a" --seed 3
+check "run directory layout" test -f "$work/a/config.yaml" -a -f "$work/a/progress.csv" -a -f "$work/a/summary.json" -a -f "$work/a/scores.hdf5" -a -f "$work/a/checkpoints/step-000000000060.ckpt"
+check "no temp files left" test -z "$(find "$work" -name '*.tmp*')"
+check "progress.csv: rows at steps 0,20,40,60; finite scores" $py - "$work/a/progress.csv" <<'PY'
+import csv, sys, math
+rows = list(csv.DictReader(open(sys.argv[1])))
+assert [int(r["step"]) for r in rows] == [0, 20, 40, 60], [r["step"] for r in rows]
+for r in rows:
+    for k in ["target_return", "target_score", "source_return", "source_score", "steps_per_s", "wall_s"]:
+        assert math.isfinite(float(r[k])), (k, r[k])
+for r in rows[1:]:
+    for k in ["q_loss", "v_loss", "actor_loss", "actor_extra", "mean_log_prob"]:
+        assert math.isfinite(float(r[k])), (k, r[k])
+    assert float(r["source_kept"]) == 12.0, r["source_kept"]  # floor(16 * 0.8)
+# normalization: target with the OTDF kinematic references, source with D4RL's
+for r in rows:
+    t = 100 * (float(r["target_return"]) + 280.178953) / (7065.03 + 280.178953)
+    s = 100 * (float(r["source_return"]) + 280.178953) / (12135.0 + 280.178953)
+    assert abs(t - float(r["target_score"])) < 1e-9 and abs(s - float(r["source_score"])) < 1e-9
+PY
+check "summary.json fields" $py - "$work/a/summary.json" "$work/a/progress.csv" <<'PY'
+import csv, json, sys
+s = json.load(open(sys.argv[1])); rows = list(csv.DictReader(open(sys.argv[2])))
+for k in ["otdf_version", "run_dir", "algo", "backbone", "robot", "shift", "seed", "steps", "max_step", "finished",
+          "final_target_score", "best_target_score", "best_step", "final_source_score", "steps_per_second",
+          "wall_time_s", "source_hash", "target_hash", "threads", "eval_episodes"]:
+    assert k in s, k
+assert s["finished"] and s["steps"] == 60 and s["seed"] == 3 and s["algo"] == "otdf" and s["threads"] == 1
+assert s["final_target_score"] == float(rows[-1]["target_score"])
+assert s["best_target_score"] == max(float(r["target_score"]) for r in rows)
+assert len(s["source_hash"]) == 16 and len(s["target_hash"]) == 16 and s["steps_per_second"] > 0
+PY
+check "config.yaml is resolved (reg_weight 0.1 for HalfCheetah kinematic, absolute paths)" \
+  grep -q "^reg_weight: 0.1$" "$work/a/config.yaml"
+check "config.yaml keeps the config file's values" grep -q "^hidden_sizes: 16$" "$work/a/config.yaml"
+expect_exit 0 "re-running a finished run with --resume does nothing" "$bin" train "${common[@]}" --out "$work/a" --seed 3 --resume
+check "... and says so" grep -q "already finished" "$work/out.txt"
+
+# 2. same seed, same threads: bit-identical; another seed differs
+expect_exit 0 "second identical run" "$bin" train "${common[@]}" --out "$work/b" --seed 3
+check "same seed -> identical checkpoint" cmp -s "$work/a/checkpoints/step-000000000060.ckpt" "$work/b/checkpoints/step-000000000060.ckpt"
+strip() { cut -d, -f1-17 "$1"; }  # drop the timing columns wall_s, train_s, steps_per_s
+check "same seed -> identical progress.csv (timings aside)" cmp -s <(strip "$work/a/progress.csv") <(strip "$work/b/progress.csv")
+expect_exit 0 "other seed" "$bin" train "${common[@]}" --out "$work/c" --seed 4
+check "other seed -> other parameters" bash -c "! cmp -s '$work/a/checkpoints/step-000000000060.ckpt' '$work/c/checkpoints/step-000000000060.ckpt'"
+
+# 3. kill -9 mid-run, then --resume: identical to an uninterrupted run
+long=(--steps 3000 --eval-every 100 --seed 5)
+expect_exit 0 "uninterrupted long run" "$bin" train "${common[@]}" "${long[@]}" --out "$work/full"
+"$bin" train "${common[@]}" "${long[@]}" --out "$work/killed" > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do
+  [ -f "$work/killed/checkpoints/step-000000000200.ckpt" ] && break
+  sleep 0.05
+done
+kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null
+check "the run was interrupted before its end" bash -c "! grep -q '\"finished\": true' '$work/killed/summary.json'"
+check "the interrupted log has rows" test "$(wc -l < "$work/killed/progress.csv")" -ge 2
+expect_exit 0 "resume after kill -9" "$bin" train "${common[@]}" "${long[@]}" --out "$work/killed" --resume
+check "resumed -> identical final checkpoint" cmp -s "$work/full/checkpoints/step-000000003000.ckpt" "$work/killed/checkpoints/step-000000003000.ckpt"
+check "resumed -> identical progress.csv (timings aside)" cmp -s <(strip "$work/full/progress.csv") <(strip "$work/killed/progress.csv")
+check "resumed -> identical summary scores" $py - "$work/full/summary.json" "$work/killed/summary.json" <<'PY'
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:])
+for k in ["final_target_score", "best_target_score", "best_step", "final_source_score", "steps", "finished"]:
+    assert a[k] == b[k], (k, a[k], b[k])
+PY
+check "only the last two checkpoints are kept" test "$(ls "$work/killed/checkpoints" | wc -l)" = 2
+expect_exit 2 "--resume with a changed setting names the key" "$bin" train "${common[@]}" "${long[@]}" --out "$work/killed" --resume --proportion 0.5
+check "... the key" grep -q "proportion" "$work/err.txt"
+
+# 4. baselines
+expect_exit 0 "iql-star runs without scores" "$bin" train "${common[@]}" --out "$work/star" --algo iql-star
+check "iql-star keeps every source sample and has no constraint" $py - "$work/star/progress.csv" "$work/star/config.yaml" <<'PY'
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+assert all(float(r["source_kept"]) == 16 for r in rows[1:]), [r["source_kept"] for r in rows]
+cfg = open(sys.argv[2]).read()
+assert "proportion: 1\n" in cfg and "weight: false" in cfg and "reg_weight: 0\n" in cfg, cfg
+PY
+check "iql-star computes no scores" test ! -e "$work/star/scores.hdf5"
+expect_exit 0 "iql (target only) runs without --source" "$bin" train --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --config "$work/tiny.yaml" --threads 1 --quiet --out "$work/iql" --algo iql
+check "iql uses no source rows" $py -c "import csv,sys; r=list(csv.DictReader(open('$work/iql/progress.csv'))); assert all(float(x['source_kept'])==0 for x in r[1:])"
+expect_exit 0 "uotdf runs" "$bin" train "${common[@]}" --out "$work/uotdf" --algo uotdf
+
+# 5. scores given explicitly; from other data they are refused
+expect_exit 0 "train with --scores" "$bin" train "${common[@]}" --out "$work/given" --scores "$work/a/scores.hdf5" --seed 3
+check "given scores == computed scores -> same result" cmp -s "$work/a/checkpoints/step-000000000060.ckpt" "$work/given/checkpoints/step-000000000060.ckpt"
+"$bin" score --source "$work/other.hdf5" --target "$work/tar.hdf5" --out "$work/other_scores.hdf5" --quiet
+expect_exit 1 "a score file from other source data is refused" "$bin" train "${common[@]}" --out "$work/refused" --scores "$work/other_scores.hdf5"
+check "... saying so" grep -q "other source data" "$work/err.txt"
+check "... and leaves no run directory" test ! -e "$work/refused"
+
+# 6. eval
+expect_exit 0 "eval --json" "$bin" eval --run "$work/a" --episodes 2 --json --quiet
+check "eval JSON reproduces the final evaluation" $py - "$work/out.txt" "$work/a/summary.json" <<'PY'
+import json, sys
+e = json.load(open(sys.argv[1])); s = json.load(open(sys.argv[2]))
+assert e["step"] == 60 and e["episodes"] == 2
+assert e["target_score"] == s["final_target_score"] and e["source_score"] == s["final_source_score"], (e, s)
+PY
+expect_exit 0 "eval (text)" "$bin" eval --run "$work/a" --quiet
+check "eval prints normalized scores" grep -q "normalized score" "$work/out.txt"
+expect_exit 2 "eval of a non-run directory" "$bin" eval --run "$work"
+expect_exit 2 "eval without --run" "$bin" eval
+
+# 7. exit codes of usage errors
+expect_exit 2 "train without --out" "$bin" train "${common[@]}"
+expect_exit 2 "train into an existing run without --resume" "$bin" train "${common[@]}" --out "$work/a"
+data=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --shift kinematic --config "$work/tiny.yaml" --quiet)
+expect_exit 2 "train with a bad --env" "$bin" train "${data[@]}" --env cheetah --out "$work/x"
+expect_exit 1 "train with a dataset of the wrong robot" "$bin" train "${data[@]}" --env hopper --out "$work/x"
+check "... names the robot" grep -q "hopper" "$work/err.txt"
+check "no run directory after failed setups" test ! -e "$work/x"
+exit $fail
