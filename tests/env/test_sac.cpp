@@ -176,7 +176,7 @@ TEST_CASE("SAC runs are deterministic and resume after an interruption bit for b
   }
   // The stored policies carry their evaluation return.
   Rng init(0);
-  nn::TanhGaussianPolicy<float> pi(1, 1, 1.0f, init);
+  nn::TanhGaussianPolicy<float> pi(1, 1, 1.0f, init, cfg.sac.hidden);
   const auto p = rl::load_policy(resumed.policy_path(600), pi);
   CHECK(p.step == 600);
   CHECK(p.eval_return == full.evals()[2].eval_return);

@@ -1,0 +1,113 @@
+// otdf collect: D4RL-style datasets made with the D4RL recipes (uniform random, or online SAC
+// checkpoints and replay buffer) in a (shifted) Gym robot. Progress on stderr; one JSON
+// summary line on stdout; the output is written atomically (never a partial file).
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <unistd.h>
+
+#include "commands.hpp"
+#include "otdf/data/collect.hpp"
+#include "otdf/data/hdf5.hpp"
+
+namespace otdf::cli {
+namespace {
+
+struct CollectArgs {
+  std::string env, shift = "none", recipe, out, work;
+  long long size = 0, sac_steps = 300000;
+  unsigned long long seed = 0;
+  int threads = 0, hidden = 256;
+  bool quiet = false;
+};
+
+// Removes a temporary work directory on exit.
+struct TempDir {
+  std::filesystem::path path;
+  ~TempDir() {
+    std::error_code ec;
+    if (!path.empty()) std::filesystem::remove_all(path, ec);
+  }
+};
+
+std::string json_array(const data::ExtraArray& a) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < a.numbers.size(); ++i) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%s%.6g", i ? ", " : "", a.numbers[i]);
+    s += b;
+  }
+  return s + "]";
+}
+
+int run_collect(const CollectArgs& a) {
+  data::CollectConfig cfg;
+  cfg.robot = env::robot_from_name(a.env);  // InvalidArgument -> exit 2
+  (void)env::named_shift(cfg.robot, a.shift);
+  cfg.shift = a.shift;
+  cfg.recipe = data::recipe_from_name(a.recipe);
+  if (a.size <= 0) throw InvalidArgument("--size must be positive");
+  if (a.sac_steps <= 0) throw InvalidArgument("--sac-steps must be positive");
+  if (a.hidden <= 0) throw InvalidArgument("--sac-hidden must be positive");
+  cfg.size = static_cast<std::size_t>(a.size);
+  cfg.seed = a.seed;
+  cfg.sac_steps = a.sac_steps;
+  cfg.threads = a.threads;
+  cfg.hidden = a.hidden;
+  cfg.progress = !a.quiet;
+  const std::filesystem::path out(a.out);
+  const auto out_dir = out.has_parent_path() ? out.parent_path() : std::filesystem::path(".");
+  if (!std::filesystem::is_directory(out_dir))
+    throw IoError("cannot write '" + a.out + "': directory '" + out_dir.string() + "' does not exist");
+
+  TempDir temp;
+  if (a.work.empty()) {
+    temp.path = std::filesystem::temp_directory_path() / ("otdf-collect-" + std::to_string(::getpid()));
+    cfg.work = temp.path;
+  } else {
+    cfg.work = a.work;
+  }
+  std::filesystem::create_directories(cfg.work);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const data::TransitionDataset d = data::collect(cfg);
+  data::save_d4rl(d, out);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto& at = d.root_attributes;
+  std::printf(
+      "{\"out\": \"%s\", \"env\": \"%s\", \"shift\": \"%s\", \"recipe\": \"%s\", \"rows\": %zu, \"seed\": %llu, "
+      "\"policy_step\": %s, \"policy_return\": %s, \"policy_return_normalized\": %s, \"data_return\": %.6g, "
+      "\"data_return_normalized\": %.6g, \"seconds\": %.1f}\n",
+      a.out.c_str(), env::robot_name(cfg.robot), cfg.shift.c_str(), data::recipe_name(cfg.recipe), d.size(), a.seed,
+      json_array(at.at("policy_step")).c_str(), json_array(at.at("policy_return")).c_str(),
+      json_array(at.at("policy_return_normalized")).c_str(), at.at("data_return").numbers[0],
+      at.at("data_return_normalized").numbers[0], secs);
+  return 0;
+}
+
+}  // namespace
+
+Command add_collect_command(CLI::App& parent) {
+  auto args = std::make_shared<CollectArgs>();
+  auto* app = parent.add_subcommand(
+      "collect", "Make a D4RL-style dataset (random, medium, medium-replay, expert, medium-expert) with online SAC");
+  app->add_option("--env", args->env, "Robot: halfcheetah, hopper, walker2d, ant")->required();
+  app->add_option("--shift", args->shift, "Domain: none, kinematic, morph, gravity")->capture_default_str();
+  app->add_option("--recipe", args->recipe, "random, medium, medium-replay, expert, medium-expert")->required();
+  app->add_option("--size", args->size, "Rows of the output (exactly)")->required();
+  app->add_option("--out", args->out, "Output D4RL-format HDF5 file")->required();
+  app->add_option("--seed", args->seed, "Seed of the SAC run and of the logging")->capture_default_str();
+  app->add_option("--sac-steps", args->sac_steps, "SAC training budget in environment steps")->capture_default_str();
+  app->add_option("--work", args->work,
+                  "Directory caching SAC runs and checkpoints (created if missing; shared by the recipes of one env "
+                  "and shift; an interrupted run resumes from it). Default: a temporary directory")
+      ->capture_default_str();
+  app->add_option("--threads", args->threads, "Threads (0 = all)")->capture_default_str();
+  app->add_option("--sac-hidden", args->hidden, "Width of SAC's two hidden layers")->capture_default_str();
+  app->add_flag("--quiet", args->quiet, "No progress on stderr");
+  return {app, [args] { return run_collect(*args); }};
+}
+
+}  // namespace otdf::cli
