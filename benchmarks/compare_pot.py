@@ -72,7 +72,10 @@ def run_otdf(bench, pattern):
     out = subprocess.run([bench, "--benchmark_filter=" + pattern, "--benchmark_format=json"],
                          check=True, capture_output=True, text=True).stdout
     result = {}
-    for b in json.loads(out)["benchmarks"]:
+    benchmarks = json.loads(out)["benchmarks"] if out.strip() else []
+    if not benchmarks:
+        sys.stderr.write("compare_pot.py: no otdf benchmark matched '%s'\n" % pattern)
+    for b in benchmarks:
         unit = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b.get("time_unit", "ns")]
         result["otdf:" + b["name"].replace("/real_time", "")] = b["real_time"] * unit
     return result
@@ -86,7 +89,8 @@ def main():
     p.add_argument("--repeat", type=int, default=1, help="runs per case; the minimum is reported")
     p.add_argument("--cases", default=",".join(CASES), help="comma-separated subset of: " + ",".join(CASES))
     p.add_argument("--otdf-bench", help="path to build/bin/otdf_bench to time in the same run")
-    p.add_argument("--otdf-filter", default="^ot/sinkhorn(_f32kernel)?/10000x5000x40$")
+    p.add_argument("--otdf-filter", default="^ot/sinkhorn(_reuse)?(_f32kernel)?/10000x5000x40(/real_time)?$",
+                   help="--benchmark_filter for otdf_bench (UseRealTime names end in /real_time)")
     args = p.parse_args()
 
     inp = make_inputs(args.n, args.m, args.d)
@@ -96,6 +100,7 @@ def main():
         if name not in CASES:
             sys.exit("unknown case '%s' (known: %s)" % (name, ", ".join(CASES)))
         results[name + "/" + shape] = min(CASES[name](inp) for _ in range(args.repeat))
+        sys.stderr.write("%s/%s: %.3f s\n" % (name, shape, results[name + "/" + shape]))
     if args.otdf_bench:
         results.update(run_otdf(args.otdf_bench, args.otdf_filter))
     print(json.dumps(results, indent=2, sort_keys=True))
