@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "otdf/core/parallel.hpp"
 #include "otdf/env/env.hpp"
 
 namespace {
@@ -82,6 +83,7 @@ struct Mlp {
     init(w3, b3, 256, out);
   }
   Mat operator()(const RowMatrixXd& x) const {
+    const otdf::ThreadScope serial(1);  // a 10-row batch is too small for a parallel GEMM
     Mat h1 = ((x * w1).rowwise() + b1).cwiseMax(0.0);
     Mat h2 = ((h1 * w2).rowwise() + b2).cwiseMax(0.0);
     return ((h2 * w3).rowwise() + b3).array().tanh().matrix();

@@ -438,7 +438,6 @@ inline ModelPtr build_model(const ModelDesc& desc, Inertia rule = Inertia::legac
     changed = true;
   }
   std::vector<std::pair<std::string, double>> scales;
-  std::vector<const BodyDesc*> stack;
   auto collect = [&](const auto& self, const std::vector<BodyDesc>& bs) -> void {
     for (const auto& b : bs) {
       if (b.mass_scale != 1.0) {
