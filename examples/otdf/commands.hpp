@@ -16,6 +16,7 @@ struct Command {
 Command add_score_command(CLI::App& parent);
 #ifdef OTDF_HAVE_MUJOCO
 Command add_replay_command(CLI::App& parent);
+Command add_collect_command(CLI::App& parent);
 Command add_train_command(CLI::App& parent);
 Command add_eval_command(CLI::App& parent);
 Command add_demo_command(CLI::App& parent);

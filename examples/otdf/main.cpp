@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   commands.push_back(otdf::cli::add_score_command(app));
 #ifdef OTDF_HAVE_MUJOCO
   commands.push_back(otdf::cli::add_replay_command(app));
+  commands.push_back(otdf::cli::add_collect_command(app));
   commands.push_back(otdf::cli::add_train_command(app));
   commands.push_back(otdf::cli::add_eval_command(app));
   commands.push_back(otdf::cli::add_demo_command(app));
