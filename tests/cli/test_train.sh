@@ -112,6 +112,10 @@ check "iql-star computes no scores" test ! -e "$work/star/scores.hdf5"
 expect_exit 0 "iql (target only) runs without --source" "$bin" train --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --config "$work/tiny.yaml" --threads 1 --quiet --out "$work/iql" --algo iql
 check "iql uses no source rows" $py -c "import csv,sys; r=list(csv.DictReader(open('$work/iql/progress.csv'))); assert all(float(x['source_kept'])==0 for x in r[1:])"
 expect_exit 0 "uotdf runs" "$bin" train "${common[@]}" --out "$work/uotdf" --algo uotdf
+for backbone in td3bc cql; do
+  expect_exit 0 "OTDF on the $backbone backbone runs" "$bin" train "${common[@]}" --out "$work/$backbone" --backbone $backbone
+  check "... and logs its critic loss" $py -c "import csv,math; r=list(csv.DictReader(open('$work/$backbone/progress.csv'))); assert all(math.isfinite(float(x['q_loss'])) for x in r[1:])"
+done
 
 # 5. scores given explicitly; from other data they are refused
 expect_exit 0 "train with --scores" "$bin" train "${common[@]}" --out "$work/given" --scores "$work/a/scores.hdf5" --seed 3
