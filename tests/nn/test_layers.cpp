@@ -172,7 +172,8 @@ TEST_CASE("MLP rejects inputs of the wrong width") {
 
 TEST_CASE("gemm: every operand layout, split over threads, equals Eigen's product") {
   Rng rng(13);
-  const Mat a = random_matrix(70, 40, rng), b = random_matrix(40, 90, rng);
+  // 200 x 100 x 150 is large enough to be split over 2 and 3 threads.
+  const Mat a = random_matrix(200, 100, rng), b = random_matrix(100, 150, rng);
   const Mat at = a.transpose(), bt = b.transpose();
   const Mat ref = a * b;
   GemmContext<double> ctx;
@@ -182,16 +183,16 @@ TEST_CASE("gemm: every operand layout, split over threads, equals Eigen's produc
       CAPTURE(layout);
       const auto A = layout & 1 ? operand<double>(at).transposed() : operand<double>(a);
       const auto B = layout & 2 ? operand<double>(bt).transposed() : operand<double>(b);
-      Mat c = Mat::Constant(70, 90, 5.0);
+      Mat c = Mat::Constant(200, 150, 5.0);
       gemm(ctx, A, B, c, false, threads);
       CHECK((c - ref).cwiseAbs().maxCoeff() < 1e-12);
       gemm(ctx, A, B, c, true, threads);
       CHECK((c - 2 * ref).cwiseAbs().maxCoeff() < 1e-12);
     }
   // Blocks of a larger matrix (outer stride != cols) as operands and destination.
-  Mat big = random_matrix(80, 60, rng), out = Mat::Zero(70, 100);
-  Eigen::Ref<Mat> dst = out.block(0, 5, 70, 50);
-  gemm(ctx, operand<double>(a), operand<double>(big.block(10, 3, 40, 50)), dst, false, 2);
-  CHECK((out.block(0, 5, 70, 50) - a * big.block(10, 3, 40, 50)).cwiseAbs().maxCoeff() < 1e-12);
+  Mat big = random_matrix(120, 60, rng), out = Mat::Zero(200, 100);
+  Eigen::Ref<Mat> dst = out.block(0, 5, 200, 50);
+  gemm(ctx, operand<double>(a), operand<double>(big.block(10, 3, 100, 50)), dst, false, 2);
+  CHECK((out.block(0, 5, 200, 50) - a * big.block(10, 3, 100, 50)).cwiseAbs().maxCoeff() < 1e-12);
   CHECK(out.col(0).isZero());
 }

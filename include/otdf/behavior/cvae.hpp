@@ -60,7 +60,7 @@ struct CvaeConfig {
   Eigen::Index latent = 0;         // 0 means 2 * action_dim
   int samples = 10;                // M of dataset_prob
   double beta = 0.4;               // decoder variance beta / 4
-  Eigen::Index tile_states = 12;   // states per parallel decoder tile in log_prob
+  Eigen::Index tile_states = 48;   // states per parallel decoder tile in log_prob (fewer tiles = fewer weight packings)
   int threads = 0;                 // 0: all OpenMP threads
 };
 
@@ -205,6 +205,7 @@ class CVAE {
     Matrix<T> dout;    // d log_prob / d(decoder output), one row per (state, sample)
     Matrix<T> weight;  // softmax weights of the samples, one row per state
     Vector<T> term;
+    nn::RowVector<T> diff, dz;  // per-sample scratch rows
   };
 
   Eigen::Index check_batch(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions) const {
@@ -264,6 +265,8 @@ class CVAE {
     if (grad) {
       nn::ensure_shape(tile.dout, rows, A_);
       nn::ensure_shape(tile.weight, i1 - i0, M);
+      nn::ensure_shape(tile.diff, 1, A_);
+      nn::ensure_shape(tile.dz, 1, L_);
     }
     nn::ensure_shape(tile.term, M, 1);
     for (Eigen::Index i = i0; i < i1; ++i) {
@@ -284,9 +287,9 @@ class CVAE {
       da_direct_.row(i).setZero();
       for (int k = 0; k < M; ++k) {
         const T g = std::exp(tile.term[k] - lse);  // d log_prob / d term_k (softmax weight)
-        const auto diff = (actions.row(i).array() - max_action_ * out.row(r0 + k).array()).eval();
-        tile.dout.row(r0 + k) = (g * inv_var * max_action_) * diff;  // d/d(decoder output)
-        da_direct_.row(i).array() -= (g * inv_var) * diff;
+        tile.diff = actions.row(i) - max_action_ * out.row(r0 + k);
+        tile.dout.row(r0 + k) = (g * inv_var * max_action_) * tile.diff;  // d/d(decoder output)
+        da_direct_.row(i) -= (g * inv_var) * tile.diff;
         tile.weight(i - i0, k) = g;
       }
     }
@@ -299,10 +302,10 @@ class CVAE {
       dmu.setZero();
       dls.setZero();
       for (int k = 0; k < M; ++k) {
-        auto dz = dx.row(r0 + k).tail(L_).array().eval();
-        if (wp != T(0)) dz -= wp * tile.weight(i - i0, k) * in.row(r0 + k).tail(L_).array();  // d log p(z)/dz = -z
-        dmu.array() += dz;
-        dls.array() += dz * eps.row(i * M + k).array();
+        tile.dz = dx.row(r0 + k).tail(L_);
+        if (wp != T(0)) tile.dz -= (wp * tile.weight(i - i0, k)) * in.row(r0 + k).tail(L_);  // d log p(z)/dz = -z
+        dmu += tile.dz;
+        dls += tile.dz.cwiseProduct(eps.row(i * M + k));
       }
       // through z = mu + sigma * eps, and log q's total derivative -1 w.r.t. log_std
       dls = ((dls.array() * std_.row(i).array() - wq) * mask_.row(i).array()).matrix();

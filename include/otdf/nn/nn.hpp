@@ -2,6 +2,7 @@
 // Umbrella header of the neural-network layer.
 #include "otdf/nn/activations.hpp"
 #include "otdf/nn/checkpoint.hpp"
+#include "otdf/nn/gemm.hpp"
 #include "otdf/nn/linear.hpp"
 #include "otdf/nn/mlp.hpp"
 #include "otdf/nn/optim.hpp"

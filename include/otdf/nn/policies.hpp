@@ -116,14 +116,16 @@ class TanhGaussianPolicy {
   // ---- gradients of a loss, collected per head -------------------------------------
   // dL/d(sampled action): through tanh into mean and (via eps * std) log_std.
   void add_grad_sample(const ConstMatrixRef<T>& d_action) {
-    const auto dpre = (d_action.array() * max_action_ * (T(1) - tanh_pre_.array().square())).eval();
-    add_pre_grad(dpre);
+    ensure_shape(dpre_, d_action.rows(), action_dim_);
+    dpre_ = (d_action.array() * max_action_ * (T(1) - tanh_pre_.array().square())).matrix();
+    add_pre_grad(dpre_.array());
   }
   // dL/d(log_prob) per row. With eps fixed, d logp/d pre = 2 tanh(pre), d logp/d log_std = -1 directly.
   void add_grad_log_prob(const Eigen::Ref<const Vector<T>>& d_logp) {
     const auto g = d_logp.array().replicate(1, action_dim_);
-    const auto dpre = (g * T(2) * tanh_pre_.array()).eval();
-    add_pre_grad(dpre);
+    ensure_shape(dpre_, d_logp.size(), action_dim_);
+    dpre_ = (g * T(2) * tanh_pre_.array()).matrix();
+    add_pre_grad(dpre_.array());
     head_grad_.rightCols(action_dim_).array() -= g * clamp_mask_.array();
   }
   // dL/d(deterministic action max_action * tanh(mean)).
@@ -171,7 +173,7 @@ class TanhGaussianPolicy {
   MLP<T> net_;
   Eigen::Index action_dim_;
   T max_action_;
-  Matrix<T> mean_, log_std_, std_, clamp_mask_, det_, eps_, pre_, tanh_pre_, action_, head_grad_, diff_;
+  Matrix<T> mean_, log_std_, std_, clamp_mask_, det_, eps_, pre_, tanh_pre_, action_, head_grad_, diff_, dpre_;
   Vector<T> logp_;
 };
 
