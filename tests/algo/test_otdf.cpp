@@ -11,7 +11,9 @@
 #include "algo_test_util.hpp"
 #include "otdf/algo/otdf.hpp"
 #include "otdf/algo/scores.hpp"
+#include "otdf/rl/cql.hpp"
 #include "otdf/rl/iql.hpp"
+#include "otdf/rl/td3bc.hpp"
 
 using namespace otdf;
 using namespace otdf::algo;
@@ -256,4 +258,34 @@ TEST_CASE("default_reg_weight") {
   CHECK(default_reg_weight("hopper", "kinematic") == 0.5);
   CHECK(parse_algo("iql-star") == Algo::iql_star);
   CHECK_THROWS_AS(parse_algo("sac"), InvalidArgument);
+}
+
+TEST_CASE_TEMPLATE("OTDF wraps every backbone: constraint term, resume", B, rl::TD3BC<float>, rl::CQL<float>) {
+  using Agent = OTDF<B, behavior::GaussianBehavior<float>>;
+  const auto src = random_dataset(200, 3, 2, 21), tar = random_dataset(80, 3, 2, 22);
+  const auto scores = random_scores(200, 23);
+  typename Agent::Config c;
+  c.agent.batch = 16;
+  c.agent.behavior_fit.steps = 20;
+  c.backbone.hidden = {12, 2};
+  c.behavior = nn::HiddenLayers{8, 2};
+  Agent a(src, tar, scores, c, 5);
+  a.pretrain_behavior();
+  bool saw_extra = false;
+  for (int t = 0; t < 4; ++t) {
+    const auto st = a.train_step();
+    CHECK(st.source_kept == 12);  // floor(16 * 0.8)
+    CHECK(std::isfinite(st.losses.q));
+    saw_extra = saw_extra || std::isfinite(st.losses.actor_extra);
+  }
+  CHECK(saw_extra);  // the dataset constraint reached the actor loss
+  nn::Checkpoint ck;
+  a.save(ck);
+  Agent b(src, tar, scores, c, 6);
+  b.load(ck);
+  for (int t = 0; t < 3; ++t) {
+    a.train_step();
+    b.train_step();
+  }
+  CHECK(same_params(a.backbone().parameters(), b.backbone().parameters()));
 }
