@@ -1,0 +1,161 @@
+#!/usr/bin/env bash
+# `otdf collect` contract: every recipe's shapes, keys, metadata, timeouts and terminals on
+# short runs (small SAC), replay of the collected data in its env at float round-off, shifted
+# envs, exit codes, no partial output, and resume after kill -9 giving the same file content
+# as an uninterrupted run.
+set -uo pipefail
+bin=${OTDF_BIN:?}/otdf
+py=/usr/bin/python3
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail=0
+check() {  # check NAME CONDITION...
+  local name=$1; shift
+  if "$@"; then echo "ok   - $name"; else echo "FAIL - $name"; fail=1; fi
+}
+expect_exit() {  # expect_exit CODE NAME CMD...
+  local code=$1 name=$2; shift 2
+  "$@" > "$work/out.txt" 2> "$work/err.txt"
+  local rc=$?
+  if [ "$rc" = "$code" ]; then echo "ok   - $name (exit $rc)"; else echo "FAIL - $name: exit $rc, expected $code"; cat "$work/err.txt"; fail=1; fi
+}
+small=(--sac-steps 2500 --sac-hidden 32 --threads 1 --seed 3 --quiet)
+
+# 1. every recipe on hopper (terminations) sharing one SAC run
+for r in random medium medium-replay expert medium-expert; do
+  expect_exit 0 "hopper $r" "$bin" collect --env hopper --recipe $r --size 1500 --out "$work/hopper-$r.hdf5" \
+    --work "$work/w" "${small[@]}"
+done
+check "one SAC run serves all recipes" test "$(ls "$work/w" | wc -l)" = 1
+check "the run has checkpoints, a learning curve (csv + svg) and replay segments" \
+  bash -c "ls '$work'/w/*/policies/*.ckpt >/dev/null && test -s '$work'/w/*/curve.csv && grep -q '<svg' '$work'/w/*/curve.svg && ls '$work'/w/*/replay/*.ckpt >/dev/null"
+# halfcheetah random: 1000-step episodes end in timeouts
+expect_exit 0 "halfcheetah random" "$bin" collect --env halfcheetah --recipe random --size 2500 --out "$work/hc-random.hdf5" --seed 1 --quiet
+
+check "layout, metadata, exact sizes, episodes, timeouts and terminals" $py - "$work" <<'PY'
+import sys, h5py, numpy as np
+w = sys.argv[1]
+dims = {"hopper": (11, 3, 6, 6), "halfcheetah": (17, 6, 9, 9)}
+def load(name):
+    return h5py.File(f"{w}/{name}.hdf5", "r")
+def episodes(f):
+    end = f["terminals"][()] | f["timeouts"][()]
+    starts = np.r_[0, np.nonzero(end)[0][:-1] + 1]
+    return list(zip(starts, np.nonzero(end)[0]))
+for name, env, n in [(f"hopper-{r}", "hopper", 1500) for r in
+                     ["random", "medium", "medium-replay", "expert", "medium-expert"]] + [("hc-random", "halfcheetah", 2500)]:
+    f = load(name); o, a, nq, nv = dims[env]; recipe = name.split("-", 1)[1]
+    shapes = {"observations": (n, o), "actions": (n, a), "rewards": (n,), "next_observations": (n, o),
+              "terminals": (n,), "timeouts": (n,), "infos/qpos": (n, nq), "infos/qvel": (n, nv),
+              "infos/action_log_probs": (n,)}
+    for k, s in shapes.items():
+        assert f[k].shape == s, (name, k, f[k].shape, s)
+    assert f["terminals"].dtype == bool and f["timeouts"].dtype == bool, name
+    assert f["observations"].dtype == np.float32 and f["infos/qpos"].dtype == np.float64
+    at = f.attrs
+    assert at["env"] == env and at["shift"] == "none" and at["recipe"] == recipe, (name, dict(at))
+    assert at["library_version"].startswith("otdf ") and "seed" in at
+    for k in ["policy_return", "policy_return_normalized", "policy_step", "data_return", "data_return_normalized"]:
+        assert k in at, (name, k)
+    t, to = f["terminals"][()], f["timeouts"][()]
+    assert not np.any(t & to), name
+    assert to[-1] or t[-1], f"{name}: the last (cut) episode must end in a timeout or terminal"
+    obs, nxt = f["observations"][()], f["next_observations"][()]
+    for s, e in episodes(f):
+        assert e - s + 1 <= 1000, (name, s, e)
+        # timeouts only at the time limit or where the row budget cut the episode
+        if to[e] and e != n - 1 and not (recipe == "medium-expert"):
+            assert e - s + 1 == 1000, (name, s, e)
+        assert np.array_equal(nxt[s:e], obs[s + 1:e + 1]), name
+    # the robot's initial state (Gym reset noise around qpos0) starts every episode
+    qpos = f["infos/qpos"][()]
+    starts = [s for s, _ in episodes(f)]
+    if env == "hopper":
+        assert np.all(np.abs(qpos[starts, 1] - 1.25) <= 5e-3 + 1e-9), name
+    assert np.allclose(qpos[:, 1:], obs[:, :nq - 1], atol=1e-6), name  # obs = qpos[1:], qvel
+    lp = f["infos/action_log_probs"][()]
+    assert np.all(np.isfinite(lp)), name
+    if recipe == "random":
+        assert np.allclose(lp, -a * np.log(2.0)), name
+        assert np.all(np.abs(f["actions"][()]) <= 1), name
+hop_t = load("hopper-random")["terminals"][()]
+assert hop_t.sum() > 5, "random hopper falls"
+hc = load("hc-random")
+assert list(np.nonzero(hc["timeouts"][()])[0]) == [999, 1999, 2499] and not hc["terminals"][()].any()
+# medium-replay: the SAC run's buffer from step 0 (uniform actions first)
+mr = load("hopper-medium-replay")
+assert np.allclose(mr["infos/action_log_probs"][:1000], -3 * np.log(2.0))
+assert mr.attrs["policy_step"] >= 1500
+# medium-expert: medium up to its last complete episode within the first half, then expert
+m, me, ex = load("hopper-medium"), load("hopper-medium-expert"), load("hopper-expert")
+ends = np.nonzero(m["terminals"][:750] | m["timeouts"][:750])[0]
+k = ends[-1] + 1
+assert np.array_equal(me["observations"][:k], m["observations"][:k])
+assert np.array_equal(me["observations"][k:], ex["observations"][:1500 - k])
+assert list(me.attrs["policy_step"]) == [m.attrs["policy_step"], ex.attrs["policy_step"]]
+assert ex.attrs["policy_step"] >= 2500  # the final policy
+PY
+
+# 2. replay of collected data in the env it came from: float round-off
+for f in hopper-medium hopper-medium-replay hc-random; do
+  env=${f%%-*}; [ "$env" = hc ] && env=halfcheetah
+  "$bin" replay --env $env --data "$work/$f.hdf5" --json > "$work/replay.json"
+  check "replay of $f at float round-off" $py -c "
+import json; r = json.load(open('$work/replay.json'))
+# float32 observations: the same bounds as the official-data replay tests (max: contacts amplify)
+assert r['state_err_median'] <= 2e-6 and r['state_err_p90'] <= 1e-5 and r['state_err_max'] < 1e-3, r
+assert r['reward_err_median'] <= 1e-5 and r['terminal_mismatches'] == 0 and r['used'] > 0.9 * r['rows'], r"
+done
+
+# 3. shifted env: target-domain data replays in its own env, not in the source env
+expect_exit 0 "halfcheetah morph random" "$bin" collect --env halfcheetah --shift morph --recipe random --size 800 --out "$work/hc-morph.hdf5" --quiet
+"$bin" replay --env halfcheetah --shift morph --data "$work/hc-morph.hdf5" --json > "$work/r_own.json"
+"$bin" replay --env halfcheetah --data "$work/hc-morph.hdf5" --json > "$work/r_src.json"
+check "morph data: round-off in morph, not in the source env" $py -c "
+import json, h5py; a = json.load(open('$work/r_own.json')); b = json.load(open('$work/r_src.json'))
+assert a['state_err_median'] <= 2e-6 and a['state_err_p90'] <= 1e-5 and b['state_err_median'] >= 1e4 * a['state_err_median'], (a, b)
+assert h5py.File('$work/hc-morph.hdf5').attrs['shift'] == 'morph'"
+
+# 4. usage errors (2), runtime errors (1), never a partial output
+expect_exit 2 "unknown env" "$bin" collect --env cartpole --recipe random --size 10 --out "$work/x.hdf5"
+expect_exit 2 "unknown recipe" "$bin" collect --env hopper --recipe best --size 10 --out "$work/x.hdf5"
+expect_exit 2 "unknown shift" "$bin" collect --env hopper --shift wind --recipe random --size 10 --out "$work/x.hdf5"
+expect_exit 2 "missing --size" "$bin" collect --env hopper --recipe random --out "$work/x.hdf5"
+expect_exit 2 "--size 0" "$bin" collect --env hopper --recipe random --size 0 --out "$work/x.hdf5"
+expect_exit 1 "missing output directory" "$bin" collect --env hopper --recipe random --size 10 --out "$work/no/x.hdf5"
+expect_exit 1 "medium-replay larger than the buffer up to the medium policy" "$bin" collect --env hopper \
+  --recipe medium-replay --size 100000 --out "$work/x.hdf5" --work "$work/w" "${small[@]}"
+check "no partial output" bash -c "! ls '$work'/x.hdf5* 2>/dev/null"
+
+# 5. kill -9 during SAC training, resume, compare with an uninterrupted run
+loud=(--env halfcheetah --recipe medium --size 1200 --sac-steps 6000 --sac-hidden 64 --threads 1 --seed 5)
+resume=("${loud[@]}" --quiet)
+"$bin" collect "${resume[@]}" --out "$work/full.hdf5" --work "$work/wa" > /dev/null
+"$bin" collect "${resume[@]}" --out "$work/resumed.hdf5" --work "$work/wb" > /dev/null 2>&1 &
+pid=$!
+killed=0
+for _ in $(seq 1 600); do
+  if [ "$(ls "$work"/wb/*/policies 2>/dev/null | wc -l)" -ge 3 ]; then kill -9 $pid 2>/dev/null && killed=1; break; fi
+  sleep 0.05
+done
+wait $pid 2>/dev/null
+check "the run was killed mid-training (kill -9)" test $killed = 1
+check "no output after the kill" test ! -e "$work/resumed.hdf5"
+"$bin" collect "${loud[@]}" --out "$work/resumed.hdf5" --work "$work/wb" > /dev/null 2> "$work/resume_err.txt"
+check "the second call resumed the run" grep -q "resumed" "$work/resume_err.txt"
+check "resumed output == uninterrupted output" $py - "$work/full.hdf5" "$work/resumed.hdf5" <<'PY'
+import sys, h5py, numpy as np
+a, b = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
+keys = []
+a.visititems(lambda k, v: keys.append(k) if isinstance(v, h5py.Dataset) else None)
+assert len(keys) == 9, keys
+for k in keys:
+    assert np.array_equal(a[k][()], b[k][()]), k
+assert dict(a.attrs).keys() == dict(b.attrs).keys()
+for k in a.attrs:
+    assert np.array_equal(a.attrs[k], b.attrs[k]), k
+PY
+check "resumed learning curve == uninterrupted one" bash -c \
+  "diff <(cut -d, -f1-4 '$work'/wa/*/curve.csv) <(cut -d, -f1-4 '$work'/wb/*/curve.csv)"
+
+exit $fail
