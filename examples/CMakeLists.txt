@@ -13,3 +13,9 @@ if(TARGET otdf_hdf5)
     target_compile_definitions(otdf_cli PRIVATE OTDF_HAVE_MUJOCO=1)
   endif()
 endif()
+
+# Library examples (no MuJoCo, no HDF5): custom cost, swapped backbone/solver, user data.
+foreach(_ex custom_cost swap_backbone user_data)
+  add_executable(example_${_ex} ${CMAKE_CURRENT_SOURCE_DIR}/${_ex}.cpp)
+  target_link_libraries(example_${_ex} PRIVATE otdf otdf_build_flags)
+endforeach()
