@@ -279,32 +279,60 @@ struct KernelSweep : SweepBase<G> {
   bool healthy = true;
 
   // One pass over K: optionally u_i = (a_i / (K v)_i)^tau_a, then parts(b) = Σ_{i∈b} u_i K_i.
-  // Plain loops with `omp simd` reductions: the summation order is fixed by the code, not by
-  // the thread count, and mixed storage (float K, double v) vectorises.
+  // Rows go in groups of 4 (one load of v for 4 dot products, one read-modify-write of the
+  // block's column accumulator per 4 rows), which matters because the sweep is memory bound.
+  // Plain loops with `omp simd` reductions: the summation order is fixed by the code and the
+  // block structure, not by the thread count, and mixed storage (float K, double v) vectorises.
   void sweep(bool update_rows) {
-    const auto& a = prob.a();
-    const S* vp = v.data();
     for_each_block(n, threads, [&](Index b, Index r0, Index rows) {
       RowMatrix<S> cbuf;
       std::vector<KS> kbuf;
       const KS* kb = kernel.get(r0, rows, cbuf, kbuf);
       S* acc = parts.row(b).data();
       std::fill(acc, acc + m, S(0));
-      for (Index i = 0; i < rows; ++i) {
-        const KS* k = kb + i * m;
-        if (update_rows) {
-          S si = 0;
-#pragma omp simd reduction(+ : si)
-          for (Index j = 0; j < m; ++j) si += static_cast<S>(k[j]) * vp[j];
-          s[r0 + i] = si;
-          const S ui = a[r0 + i] / si;
-          u[r0 + i] = tau_a == S(1) ? ui : std::pow(ui, tau_a);
-        }
-        const S ui = u[r0 + i];
-#pragma omp simd
-        for (Index j = 0; j < m; ++j) acc[j] += ui * static_cast<S>(k[j]);
-      }
+      Index i = 0;
+      for (; i + 4 <= rows; i += 4) rows4(kb + i * m, r0 + i, acc, update_rows);
+      for (; i < rows; ++i) row1(kb + i * m, r0 + i, acc, update_rows);
     });
+  }
+  S scaling(Index i, S kv) const {
+    const S ui = prob.a()[i] / kv;
+    return tau_a == S(1) ? ui : std::pow(ui, tau_a);
+  }
+  void rows4(const KS* k0, Index i0, S* acc, bool update_rows) {
+    const KS *k1 = k0 + m, *k2 = k1 + m, *k3 = k2 + m;
+    if (update_rows) {
+      const S* vp = v.data();
+      S s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+#pragma omp simd reduction(+ : s0, s1, s2, s3)
+      for (Index j = 0; j < m; ++j) {
+        const S vj = vp[j];
+        s0 += static_cast<S>(k0[j]) * vj;
+        s1 += static_cast<S>(k1[j]) * vj;
+        s2 += static_cast<S>(k2[j]) * vj;
+        s3 += static_cast<S>(k3[j]) * vj;
+      }
+      s[i0] = s0, s[i0 + 1] = s1, s[i0 + 2] = s2, s[i0 + 3] = s3;
+      for (Index q = 0; q < 4; ++q) u[i0 + q] = scaling(i0 + q, s[i0 + q]);
+    }
+    const S u0 = u[i0], u1 = u[i0 + 1], u2 = u[i0 + 2], u3 = u[i0 + 3];
+#pragma omp simd
+    for (Index j = 0; j < m; ++j)
+      acc[j] += u0 * static_cast<S>(k0[j]) + u1 * static_cast<S>(k1[j]) + u2 * static_cast<S>(k2[j]) +
+                u3 * static_cast<S>(k3[j]);
+  }
+  void row1(const KS* k, Index i, S* acc, bool update_rows) {
+    if (update_rows) {
+      const S* vp = v.data();
+      S si = 0;
+#pragma omp simd reduction(+ : si)
+      for (Index j = 0; j < m; ++j) si += static_cast<S>(k[j]) * vp[j];
+      s[i] = si;
+      u[i] = scaling(i, si);
+    }
+    const S ui = u[i];
+#pragma omp simd
+    for (Index j = 0; j < m; ++j) acc[j] += ui * static_cast<S>(k[j]);
   }
   // v = (b / Σ_b parts(b))^tau_b; also the column marginal v_cur ⊙ (Kᵀu).
   void next_v(bool marginals) {
