@@ -11,6 +11,7 @@
 // [source_kept ; target] and add -reg_weight * mean log beta_hat(pi~(s)|s) to the actor loss.
 // The paper's baselines and ablations are configurations of the same agent (AgentConfig::algo,
 // proportion, weighted, reg_weight), not copies.
+#include <algorithm>
 #include <concepts>
 #include <cstdint>
 #include <filesystem>

@@ -10,9 +10,11 @@
 #include <concepts>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include "otdf/core/random.hpp"
 #include "otdf/nn/checkpoint.hpp"
+#include "otdf/nn/parameter.hpp"
 #include "otdf/rl/replay.hpp"
 
 namespace otdf::rl {
@@ -28,6 +30,17 @@ struct StepLosses {
   double alpha_loss = none;
   double cql_penalty = none; // CQL(H) penalty, summed over the twin Qs, times alpha_cql
   double mean_q = none;      // mean Q1(s, a) over the batch
+
+  // Calls f(name, value) for every field a backbone filled (logging).
+  template <class F>
+  void for_each(F&& f) const {
+    const std::pair<const char*, double> fields[] = {{"q_loss", q},          {"v_loss", v},
+                                                     {"actor_loss", actor},  {"actor_extra", actor_extra},
+                                                     {"alpha", alpha},       {"alpha_loss", alpha_loss},
+                                                     {"cql_penalty", cql_penalty}, {"mean_q", mean_q}};
+    for (const auto& [name, value] : fields)
+      if (!std::isnan(value)) f(name, value);
+  }
 };
 
 // An extra actor-loss term L(s, a) (a = the policy's action at s). Returns its value and
