@@ -354,6 +354,11 @@ TEST_CASE("replay of self-generated data: float32 round-off, Ant lag rule, clipp
       obs = s.done() ? Eigen::VectorXd(env.reset(rng)) : Eigen::VectorXd(s.obs);
     }
     const ReplayReport rep = replay(env, ds, 2);
+    // rows are independent: the result does not depend on the thread count
+    const ReplayReport rep1 = replay(env, ds, 1);
+    CHECK(rep1.state_err_median == rep.state_err_median);
+    CHECK(rep1.state_err_max == rep.state_err_max);
+    CHECK(rep1.reward_err_max == rep.reward_err_max);
     CHECK(rep.rows == n);
     CHECK(rep.skipped == clipped);
     CHECK(rep.used + rep.skipped == n);

@@ -147,7 +147,7 @@ class GymEnv {
     const mjModel* m = model_.get();
     mjData* d = data_.get();
     if (obs.size() != spec_->obs_dim) throw_dims("observation", obs.size(), spec_->obs_dim);
-    mj_resetData(m, d);
+    clear_carried_state();
     const int k = spec_->qpos_skip, npos = m->nq - k;
     for (int i = 0; i < k; ++i) d->qpos[i] = 0.0;
     bool exact = true;
@@ -196,6 +196,20 @@ class GymEnv {
   [[noreturn]] void throw_dims(const char* what, Eigen::Index got, int expected) const {
     throw InvalidArgument(std::string(spec_->name) + ": " + what + " has " + std::to_string(got) +
                           " values, expected " + std::to_string(expected));
+  }
+
+  // Everything mj_step carries from one step to the next besides qpos/qvel; zeroing it
+  // makes a restored step equal to one from mj_resetData, without mj_resetData's memset of
+  // the whole mjData buffer (a tenth of a replay row's cost).
+  void clear_carried_state() {
+    const mjModel* m = model_.get();
+    mjData* d = data_.get();
+    d->time = 0;
+    mju_zero(d->qacc_warmstart, m->nv);
+    mju_zero(d->ctrl, m->nu);
+    mju_zero(d->act, m->na);
+    mju_zero(d->qfrc_applied, m->nv);
+    mju_zero(d->xfrc_applied, 6 * m->nbody);
   }
 
   Eigen::Map<const Eigen::VectorXd> settle() {
