@@ -9,7 +9,7 @@
 namespace {
 
 void BM_sac_update(benchmark::State& state) {
-  const Eigen::Index B = state.range(0), S = 17, A = 6;
+  const Eigen::Index B = 256, S = 17, A = 6;
   const otdf::ThreadScope threads(1);
   otdf::Rng rng(1);
   otdf::rl::Sac<float> agent(S, A, 1.0f, rng);
@@ -27,9 +27,8 @@ void BM_sac_update(benchmark::State& state) {
     const auto st = agent.update(batch, rng);
     benchmark::DoNotOptimize(st.q_loss);
   }
-  // Forward + backward GEMMs: target (pi, 2 Q), critics (2 Q fwd+bwd), policy (pi fwd+bwd, 2 Q fwd + input grad).
   state.counters["updates/s"] = benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
 }
-BENCHMARK(BM_sac_update)->Name("rl/sac_update/256")->Arg(256)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_sac_update)->Name("rl/sac_update/256")->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -268,12 +268,16 @@ class StochasticPolicy {
   nn::Matrix<float> row_;
 };
 
-// The evaluation point closest to the medium level (earliest on ties).
+// The medium policy: among the evaluation points up to and including the first one that
+// reaches the medium level (where D4RL stopped training early), the one closest to the
+// level (earliest on ties). The choice does not depend on how far the run went afterwards.
 inline const rl::EvalPoint& select_medium(const std::vector<rl::EvalPoint>& evals, double level) {
   detail::require(!evals.empty(), "select_medium: no evaluation points");
   const rl::EvalPoint* best = &evals.front();
-  for (const auto& e : evals)
+  for (const auto& e : evals) {
     if (std::abs(e.eval_normalized - level) < std::abs(best->eval_normalized - level)) best = &e;
+    if (e.eval_normalized >= level) break;
+  }
   return *best;
 }
 
@@ -321,6 +325,9 @@ inline TransitionDataset collect(const CollectConfig& cfg) {
   rl::SacRunConfig rc = sac_run_config(cfg);
   std::vector<rl::EvalPoint> evals;
   std::unique_ptr<rl::SacRun<env::GymEnv>> run;
+  const double level = medium_level(cfg.robot);
+  if (cfg.recipe == Recipe::medium || cfg.recipe == Recipe::medium_replay)
+    rc.stop_when = [level](const rl::EvalPoint& p) { return p.eval_normalized >= level; };
   if (cfg.recipe != Recipe::random) {
     run = std::make_unique<rl::SacRun<env::GymEnv>>(proto, rc);
     run->run();
@@ -333,7 +340,6 @@ inline TransitionDataset collect(const CollectConfig& cfg) {
     policy_step.push_back(static_cast<double>(p.step));
     policy_return.push_back(p.eval_return);
   };
-  const double level = medium_level(cfg.robot);
   switch (cfg.recipe) {
     case Recipe::random: {
       Rng rng = base.fork(10);

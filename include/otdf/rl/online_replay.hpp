@@ -55,8 +55,9 @@ class OnlineReplay {
     obs_.insert(obs_.end(), obs, obs + dims_.obs);
     act_.insert(act_.end(), act, act + dims_.act);
     next_obs_.insert(next_obs_.end(), next_obs, next_obs + dims_.obs);
-    if (dims_.qpos) qpos_.insert(qpos_.end(), qpos, qpos + dims_.qpos);
-    if (dims_.qvel) qvel_.insert(qvel_.end(), qvel, qvel + dims_.qvel);
+    detail::require((qpos || !dims_.qpos) && (qvel || !dims_.qvel), "OnlineReplay::add: missing qpos/qvel");
+    if (qpos && dims_.qpos) qpos_.insert(qpos_.end(), qpos, qpos + dims_.qpos);
+    if (qvel && dims_.qvel) qvel_.insert(qvel_.end(), qvel, qvel + dims_.qvel);
     reward_.push_back(reward);
     terminal_.push_back(terminal ? 1.0f : 0.0f);
     timeout_.push_back(timeout ? 1.0f : 0.0f);

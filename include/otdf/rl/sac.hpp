@@ -9,6 +9,7 @@
 // update per environment step, evaluations with checkpoints along the way, and resume from
 // the last checkpoint after an interruption (kill -9 included) with the same RNG stream, so
 // an interrupted-and-resumed run equals an uninterrupted one bit for bit.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -242,6 +243,9 @@ struct SacRunConfig {
   // Called after each checkpoint with the step count; returning false stops the run there
   // (used by tests to simulate an interruption).
   std::function<bool(long long)> after_checkpoint;
+  // Training ends early once an evaluation point satisfies this (D4RL's medium policies:
+  // "training stopped early at medium performance"); also checked on the resumed history.
+  std::function<bool(const EvalPoint&)> stop_when;
 };
 
 template <OnlineEnv Env, class T = float>
@@ -266,6 +270,7 @@ class SacRun {
       checkpoint();  // step-0 evaluation of the initial policy
       if (stopped_early()) return false;
     }
+    if (reached_stop()) return true;
     Progress bar("sac", cfg_.total_steps, cfg_.progress);
     const auto t0 = Clock::now();
     const double wall0 = wall_;
@@ -275,6 +280,7 @@ class SacRun {
       if (step_ >= next_eval() || step_ >= cfg_.total_steps) {
         checkpoint();
         if (stopped_early()) return false;
+        if (reached_stop()) break;
       }
     }
     bar.finish(status());
@@ -338,6 +344,9 @@ class SacRun {
   long long next_eval() const { return (evals_.back().step / cfg_.eval_every + 1) * cfg_.eval_every; }
   bool stopped_early() {
     return cfg_.after_checkpoint && !cfg_.after_checkpoint(step_);
+  }
+  bool reached_stop() const {
+    return cfg_.stop_when && std::any_of(evals_.begin(), evals_.end(), cfg_.stop_when);
   }
   std::string status() const {
     char s[160];
