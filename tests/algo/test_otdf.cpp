@@ -156,6 +156,18 @@ TEST_CASE("UOTDF batch: keeps source rows with weight > 1, clamps at 5, target w
     }
     for (Index r = st.source_kept; r < b.rows(); ++r) CHECK(b.weights[r] == 1.0f);
   }
+  SUBCASE("the official broadcasting quirk: every row gets the batch's mean weight") {
+    auto c = small_config<U>(Algo::uotdf);
+    c.agent.broadcast_mean_weight = true;
+    U quirk(src, tar, scores, c, 3);
+    quirk.train_step();
+    const auto kept = quirk.last_kept_rows();
+    double sum = static_cast<double>(quirk.last_batch().rows() - static_cast<Index>(kept.size()));  // target: 1
+    for (auto r : kept) sum += std::min(scores[static_cast<std::size_t>(r)], 5.0);
+    const double mean = sum / static_cast<double>(quirk.last_batch().rows());
+    for (Index r = 0; r < quirk.last_batch().rows(); ++r)
+      CHECK(quirk.last_batch().weights[r] == doctest::Approx(mean).epsilon(1e-6));
+  }
 }
 
 TEST_CASE("dataset constraint: -reg * mean log beta(a|s) and its action gradient (CVAE, double)") {

@@ -81,6 +81,9 @@ struct AgentConfig {
   bool weighted = true;       // exp(normalized score) weights on the kept source rows
   double reg_weight = 0.5;    // see default_reg_weight
   double uotdf_threshold = 1.0, uotdf_clamp = 5.0;  // ThresholdClampFilter
+  // Reproduces the official UOTDF broadcasting quirk: every row gets the batch's mean weight
+  // (its (2B,1,1) weight times (2B,1) errors averages to mean(w) * mean(err^2)). Off: per sample.
+  bool broadcast_mean_weight = false;
   double max_action = 1.0;
   data::NextObs source_next_obs = data::NextObs::stored;
   data::NextObs target_next_obs = data::NextObs::stored;  // shifted: the official target loader
@@ -253,6 +256,7 @@ class OTDF {
     batch_.resize(n_src + c.batch, target_.state_dim(), target_.action_dim());
     if (n_src) source_.gather(kept_rows_, kept_weights_, batch_, 0);
     target_.gather(tar_rows_, {}, batch_, n_src);
+    if (c.broadcast_mean_weight) batch_.weights.setConstant(batch_.weights.mean());
 
     constraint_ = {&model_, &rng_, c.constrained() ? static_cast<T>(c.reg_weight) : T(0), T(0), model_threads_};
     {
