@@ -177,7 +177,10 @@ class CVAE {
     const int nt = resolve_threads(cfg_.threads);
     const Eigen::Index n_tiles = tile_count(B, nt);
     if (static_cast<Eigen::Index>(tiles_.size()) != n_tiles) tiles_.resize(static_cast<std::size_t>(n_tiles));
-#pragma omp parallel for num_threads(nt) schedule(static)
+    // Each tile has its own workspace and runs sequential products, so its result does not
+    // depend on which thread takes it: dynamic scheduling stays bit-reproducible and lets a
+    // thread that is not descheduled take over the remaining tiles.
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 1)
     for (Eigen::Index t = 0; t < n_tiles; ++t)
       decode_tile(states, actions, eps, t * B / n_tiles, (t + 1) * B / n_tiles, grad, tiles_[static_cast<std::size_t>(t)]);
 
