@@ -22,6 +22,9 @@ namespace otdf::ot {
 struct BatchSelection {
   std::vector<int> kept;        // positions in the sampled batch, in batch order
   std::vector<double> weights;  // one per kept position
+  // Work space of the rules; reused across steps so selecting allocates nothing.
+  std::vector<double> normalized;
+  std::vector<int> order;
   void clear() {
     kept.clear();
     weights.clear();
@@ -43,17 +46,22 @@ inline void normalize_batch(std::span<const double> c, std::span<double> out) {
   for (std::size_t i = 0; i < c.size(); ++i) out[i] = range > 0 ? (c[i] - *hi) / range : 0.0;
 }
 
-// Positions of the k largest values, ties broken by the lower position (deterministic),
-// returned in increasing position order.
-inline std::vector<int> top_k(std::span<const double> values, std::size_t k) {
-  otdf::detail::require(k <= values.size(), "top_k: k = " + std::to_string(k) + " exceeds the batch size " +
-                                  std::to_string(values.size()));
-  std::vector<int> idx(values.size());
+// Positions of the k largest values into `idx`, ties broken by the lower position
+// (deterministic), in increasing position order.
+inline void top_k(std::span<const double> values, std::size_t k, std::vector<int>& idx) {
+  if (k > values.size())
+    throw InvalidArgument("top_k: k = " + std::to_string(k) + " exceeds the batch size " +
+                          std::to_string(values.size()));
+  idx.resize(values.size());
   std::iota(idx.begin(), idx.end(), 0);
   auto better = [&](int a, int b) { return values[a] > values[b] || (values[a] == values[b] && a < b); };
   std::nth_element(idx.begin(), idx.begin() + static_cast<std::ptrdiff_t>(k), idx.end(), better);
   idx.resize(k);
   std::sort(idx.begin(), idx.end());
+}
+inline std::vector<int> top_k(std::span<const double> values, std::size_t k) {
+  std::vector<int> idx;
+  top_k(values, k, idx);
   return idx;
 }
 
@@ -72,10 +80,10 @@ struct TopFractionFilter {
 
   void select(std::span<const double> scores, BatchSelection& out) const {
     out.clear();
-    std::vector<double> normalized(scores.size());
-    normalize_batch(scores, normalized);
-    out.kept = top_k(normalized, kept_count(scores.size()));
-    for (int i : out.kept) out.weights.push_back(weighted ? std::exp(normalized[i]) : 1.0);
+    out.normalized.resize(scores.size());
+    normalize_batch(scores, out.normalized);
+    top_k(out.normalized, kept_count(scores.size()), out.kept);
+    for (int i : out.kept) out.weights.push_back(weighted ? std::exp(out.normalized[i]) : 1.0);
   }
 };
 
