@@ -32,8 +32,8 @@ namespace {
 
 struct DemoArgs {
   std::string shared, work = "otdf-demo";
-  long long steps = 5000, eval_every = 1000, eval_episodes = 5, vae_steps = 2000;
-  long long sac_steps = 20000, source_size = 20000, target_size = 5000;
+  long long steps = 4000, eval_every = 1000, eval_episodes = 5, vae_steps = 2000;
+  long long sac_steps = 15000, source_size = 20000, target_size = 5000;
   long long seed = 0, threads = 0;
   std::string config;  // extra train config (e.g. smaller networks for a smoke test)
 };
@@ -56,9 +56,15 @@ void run_otdf(const std::vector<std::string>& args) {
   std::vector<char*> argv;
   for (auto& a : full) argv.push_back(a.data());
   argv.push_back(nullptr);
+  std::fflush(stdout);
+  // The children's stdout goes to stderr: the demo's stdout is its table alone.
+  posix_spawn_file_actions_t io;
+  posix_spawn_file_actions_init(&io);
+  posix_spawn_file_actions_adddup2(&io, STDERR_FILENO, STDOUT_FILENO);
   pid_t pid = 0;
-  if (posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0)
-    throw IoError("cannot start '" + exe + "'");
+  const int rc = posix_spawn(&pid, exe.c_str(), &io, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&io);
+  if (rc != 0) throw IoError("cannot start '" + exe + "'");
   int status = 0;
   if (waitpid(pid, &status, 0) < 0) throw IoError("waitpid failed for: " + shown);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
