@@ -433,7 +433,6 @@ struct LogSweep : SweepBase<G> {
     rowmarg = (fv.array() / eps + lse.array()).exp().matrix();
   }
   void advance() { gv.swap(g_next); }
-  [[nodiscard]] bool healthy_state() const { return true; }
   [[nodiscard]] Vec f() const { return fv; }
   [[nodiscard]] Vec g() const { return gv; }
 };
