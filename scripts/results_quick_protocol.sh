@@ -19,7 +19,7 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bin=${OTDF_BIN:-$root/build/bin}/otdf
 work=$(realpath -m "${1:-results-quick}")
-shared=${SHARED:-$root/../shared}
+shared=$(realpath -m "${SHARED:-$root/../shared}")
 target=$shared/data/otdf-target/halfcheetah_kinematic_medium.hdf5
 steps=${STEPS:-50000}
 eval_every=${EVAL_EVERY:-5000}
