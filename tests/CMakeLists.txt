@@ -20,7 +20,9 @@ function(otdf_add_test_dir dir)
       OTDF_BINARY_DIR="${CMAKE_BINARY_DIR}")
     set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
     add_test(NAME ${exe} COMMAND ${exe})
-    set_tests_properties(${exe} PROPERTIES TIMEOUT 900)
+    # ctest -j2 runs two multi-threaded tests on 2 cores: passive OpenMP waiting keeps
+    # oversubscribed threads from spinning away each other's time slices.
+    set_tests_properties(${exe} PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
   endforeach()
 endfunction()
 
@@ -50,7 +52,7 @@ foreach(script IN LISTS _cli)
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli_${name} COMMAND bash ${script})
   set_tests_properties(cli_${name} PROPERTIES TIMEOUT 900 ENVIRONMENT
-    "OTDF_BIN=${CMAKE_BINARY_DIR}/bin;OTDF_SOURCE_DIR=${OTDF_SOURCE_DIR};OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};OTDF_BINARY_DIR=${CMAKE_BINARY_DIR}")
+    "OMP_WAIT_POLICY=PASSIVE;OTDF_BIN=${CMAKE_BINARY_DIR}/bin;OTDF_SOURCE_DIR=${OTDF_SOURCE_DIR};OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};OTDF_BINARY_DIR=${CMAKE_BINARY_DIR}")
 endforeach()
 
 add_test(NAME consumer_find_package

@@ -21,6 +21,7 @@ namespace {
 struct ScoreArgs {
   std::string source, target, out;
   std::string cost = "cosine", solver = "sinkhorn", scale = "max_cost", next_obs = "stored", rule = "otdf";
+  std::string kernel = "double";
   std::optional<double> epsilon;
   bool relative_epsilon = false;
   int max_iterations = 100;
@@ -50,6 +51,7 @@ int run_score(const ScoreArgs& a) {
   if (otdf_rule || a.given("--tau-b")) opt.tau_b = a.tau_b;
   opt.chunk = a.chunk;
   opt.threads = a.threads;
+  opt.kernel_precision = a.kernel == "float" ? ot::KernelPrecision::single : ot::KernelPrecision::scalar;
   opt.validate();
   const auto mode = data::parse_next_obs(a.next_obs);
 
@@ -123,6 +125,10 @@ Command add_score_command(CLI::App& parent) {
   app->add_option("--rule", args->rule,
                   "Scoring rule: otdf (-sum_j P_ij C_ij) or uotdf (plan row marginal / mean; sets UOTDF's defaults)")
       ->check(CLI::IsMember({"otdf", "uotdf"}))
+      ->capture_default_str();
+  app->add_option("--kernel-precision", args->kernel,
+                  "Storage of the Sinkhorn kernel exp(-C/eps): double, or float (half the memory traffic)")
+      ->check(CLI::IsMember({"double", "float"}))
       ->capture_default_str();
   app->add_option("--threads", args->threads, "Threads (0 = all)")->capture_default_str();
   app->add_flag("--quiet", args->quiet, "No progress output");

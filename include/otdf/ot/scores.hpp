@@ -99,6 +99,9 @@ struct ScoreOptions {
   // UOTDF feature mask: keep the first `mask_dims` feature columns (0 = half of them, the
   // UOTDF rule for every robot but the Ant, which uses 13).
   long long mask_dims = 0;
+  // Storage of the Sinkhorn kernel: scalar (double, the default) or single (float: half the
+  // memory traffic per iteration; plans within ~1e-7 relative of the double ones).
+  KernelPrecision kernel_precision = KernelPrecision::scalar;
 
   // UOTDF's published settings: euclidean cost on z-scored masked features, max-cost scaling,
   // absolute epsilon 0.01, KL weights lambda_src 0.05 and lambda_tar 0.5 as ott taus,
@@ -157,6 +160,7 @@ struct ScoreOptions {
     m["tau_b"] = tau_b;
     m["chunk"] = static_cast<double>(chunk);
     m["features"] = std::string("[s, a, s']");
+    m["kernel_precision"] = std::string(kernel_precision == KernelPrecision::single ? "float" : "double");
     if (rule == ScoreRule::uotdf) m["mask_dims"] = static_cast<double>(mask_dims);
     return m;
   }
@@ -188,55 +192,68 @@ inline void uotdf_features(const RowMatrix<double>& xs, const RowMatrix<double>&
   zt = ((xt.rowwise() - mean).array().rowwise() * inv_std.array()).leftCols(keep);
 }
 
-// One chunk against the whole target: fills score[r0 .. r0+rows) and returns its report.
+// Builds the geometry of one chunk. Sinkhorn on the stored-kernel path needs no stored cost
+// (the solver keeps K = exp(-C~/eps)), so the chunk geometry is online there; the log path and
+// the exact solver read the cost every iteration, so they get it stored.
 template <class Cost>
-ChunkReport score_chunk(const RowMatrix<double>& xs, Index r0, Index rows, const RowMatrix<double>& xt,
-                              const ScoreOptions& opt, Eigen::VectorXd& score) {
+PointCloud<Cost, double> chunk_geometry(const RowMatrix<double>& xs, Index r0, Index rows,
+                                        const RowMatrix<double>& xt, const ScoreOptions& opt, Storage storage) {
   GeometryOptions g;
   g.scale = opt.scale;
   g.epsilon = opt.geometry_epsilon();
   g.threads = opt.threads;
   g.source_row_offset = r0;
-  const ConstRowMap<double> xb(xs.data() + r0 * xs.cols(), rows, xs.cols(), Eigen::OuterStride<>(xs.cols()));
-  const PointCloud<Cost, double> geom(xb, as_map(xt), g);
-  ChunkReport report;
-  report.begin = r0;
-  report.rows = rows;
-  report.epsilon = geom.epsilon();
+  g.storage = storage;
+  return PointCloud<Cost, double>(row_block(xs, r0, rows), as_map(xt), g);
+}
 
-  if (opt.solver == SolverKind::exact) {
-    const RowMatrix<double> c = cost_matrix(geom, CostView::scaled);
-    const Eigen::VectorXd a = Eigen::VectorXd::Constant(rows, 1.0 / static_cast<double>(rows));
-    const Eigen::VectorXd b = Eigen::VectorXd::Constant(xt.rows(), 1.0 / static_cast<double>(xt.rows()));
-    const ExactOutput out = solve_exact(c, a, b);
-    if (!out.converged())
-      throw Error("exact OT solve of source rows " + std::to_string(r0) + ".." + std::to_string(r0 + rows - 1) +
-                  " ended with status " + to_string(out.status));
-    score.segment(r0, rows) = -out.row_costs(c) / geom.inv_scale();
-    report.iterations = out.iterations;
-    report.error = (out.col_marginal() - b).lpNorm<1>();
-    report.converged = true;
-    return report;
-  }
+template <class Cost>
+ChunkReport exact_chunk(const PointCloud<Cost, double>& geom, Index r0, Eigen::VectorXd& score) {
+  const Index rows = geom.n();
+  const RowMatrix<double> c = cost_matrix(geom, CostView::scaled);
+  const Eigen::VectorXd a = Eigen::VectorXd::Constant(rows, 1.0 / static_cast<double>(rows));
+  const Eigen::VectorXd b = Eigen::VectorXd::Constant(geom.m(), 1.0 / static_cast<double>(geom.m()));
+  const ExactOutput out = solve_exact(c, a, b);
+  if (!out.converged())
+    throw Error("exact OT solve of source rows " + std::to_string(r0) + ".." + std::to_string(r0 + rows - 1) +
+                " ended with status " + to_string(out.status));
+  score.segment(r0, rows) = -out.row_costs(c) / geom.inv_scale();
+  return {r0, rows, out.iterations, (out.col_marginal() - b).lpNorm<1>(), true, geom.epsilon()};
+}
 
+template <class Cost>
+ChunkReport sinkhorn_chunk(const PointCloud<Cost, double>& geom, Index r0, const ScoreOptions& opt,
+                           SinkhornWorkspace& workspace, Eigen::VectorXd& score) {
   SinkhornOptions so;
   so.max_iterations = opt.max_iterations;
   so.threshold = opt.threshold;
   so.threads = opt.threads;
+  so.kernel_precision = opt.kernel_precision;
   const LinearProblem<PointCloud<Cost, double>> prob(geom, {}, {}, opt.tau_a, opt.tau_b);
-  const auto out = sinkhorn(prob, so);
+  const auto out = sinkhorn(prob, so, &workspace);
   if (opt.rule == ScoreRule::otdf) {
-    score.segment(r0, rows) = -out.row_transport_cost(CostView::unscaled);
+    score.segment(r0, geom.n()) = -out.row_transport_cost(CostView::unscaled);
   } else {
     Eigen::VectorXd marg = out.row_marginal();
     for (Index i = 0; i < marg.size(); ++i)
       if (!std::isfinite(marg[i])) marg[i] = 0.0;  // UOTDF's nan_to_num
-    score.segment(r0, rows) = marg;
+    score.segment(r0, geom.n()) = marg;
   }
-  report.iterations = out.iterations;
-  report.error = out.error;
-  report.converged = out.converged;
-  return report;
+  return {r0, geom.n(), out.iterations, out.error, out.converged, geom.epsilon()};
+}
+
+// One chunk against the whole target: fills score[r0 .. r0+rows) and returns its report.
+template <class Cost>
+ChunkReport score_chunk(const RowMatrix<double>& xs, Index r0, Index rows, const RowMatrix<double>& xt,
+                        const ScoreOptions& opt, SinkhornWorkspace& workspace, Eigen::VectorXd& score) {
+  if (opt.solver == SolverKind::exact)
+    return exact_chunk(chunk_geometry<Cost>(xs, r0, rows, xt, opt, Storage::automatic), r0, score);
+  const auto online = chunk_geometry<Cost>(xs, r0, rows, xt, opt, Storage::online);
+  const bool kernel = opt.kernel_precision == KernelPrecision::single
+                          ? kernel_is_safe<float>(online.max_scaled_cost(), online.min_scaled_cost(), online.epsilon())
+                          : kernel_is_safe<double>(online.max_scaled_cost(), online.min_scaled_cost(), online.epsilon());
+  if (kernel) return sinkhorn_chunk(online, r0, opt, workspace, score);
+  return sinkhorn_chunk(chunk_geometry<Cost>(xs, r0, rows, xt, opt, Storage::automatic), r0, opt, workspace, score);
 }
 
 template <class Cost>
@@ -246,9 +263,10 @@ ScoreResult scores_with_cost(const RowMatrix<double>& xs, const RowMatrix<double
   const Index chunk = opt.chunk > 0 ? static_cast<Index>(opt.chunk) : n;
   ScoreResult r;
   r.score.resize(n);
+  SinkhornWorkspace workspace;  // one kernel buffer for all chunks
   for (Index r0 = 0; r0 < n; r0 += chunk) {
     const Index rows = std::min(chunk, n - r0);
-    r.chunks.push_back(score_chunk<Cost>(xs, r0, rows, xt, opt, r.score));
+    r.chunks.push_back(score_chunk<Cost>(xs, r0, rows, xt, opt, workspace, r.score));
     if (progress) progress(static_cast<long long>(r0 + rows));
   }
   return r;
