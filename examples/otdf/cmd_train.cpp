@@ -221,10 +221,10 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
     row.push_back(io::format_number(wall));
     row.push_back(io::format_number(train_s));
     row.push_back(io::format_number(interval_s > 0 ? static_cast<double>(interval_steps) / interval_s : 0.0));
-    // Checkpoint first: a crash between the two re-evaluates this step on resume instead of
-    // leaving a log row the checkpoint cannot reproduce.
-    agent.save(checkpoint_path(run, step));
+    // Log row first, checkpoint second: after a crash between the two, --resume starts from
+    // the previous checkpoint, drops this row and writes it again identically.
     log.append(row);
+    agent.save(checkpoint_path(run, step));
     const auto cks = list_checkpoints(run);
     for (std::size_t i = 2; i < cks.size(); ++i) fs::remove(cks[i].second);
 
