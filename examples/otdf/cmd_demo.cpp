@@ -47,7 +47,9 @@ std::string quote(const std::string& s) {
 
 // Runs `otdf ARGS...` (this executable) and fails unless it exits 0.
 void run_otdf(const std::vector<std::string>& args) {
-  const std::string exe = fs::read_symlink("/proc/self/exe").string();
+  // /proc/self/exe (not the path it links to): the same program even if the file on disk
+  // is replaced (rebuilt) while the demo runs.
+  const std::string exe = "/proc/self/exe";
   std::string shown = "otdf";
   for (const auto& a : args) shown += " " + quote(a);
   std::fprintf(stderr, "\n$ %s\n", shown.c_str());
