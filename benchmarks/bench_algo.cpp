@@ -5,6 +5,8 @@
 // The behavior model is not pre-trained (its cost does not depend on its weights).
 #include <benchmark/benchmark.h>
 
+#include "bench_util.hpp"
+
 #include <xtensor/xbuilder.hpp>
 
 #include "otdf/algo/otdf.hpp"
@@ -67,10 +69,11 @@ double iql_flop(double rows) {
   return 2 * q + 3 * v + v + 2 * 3 * q + 3 * pi;
 }
 
-void report(benchmark::State& state, double flop) {
-  state.counters["steps/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+// Rates from the loop's wall time (the step is multi-threaded).
+void report(otdf::bench::WallRate& wall, benchmark::State& state, double flop) {
+  wall.set("steps/s", 1.0);
+  wall.set("GFLOP/s", flop * 1e-9);
   state.counters["GFLOP"] = flop * 1e-9;
-  state.counters["GFLOP/s"] = benchmark::Counter(flop * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
 }
 
 template <class Agent>
@@ -78,18 +81,19 @@ void run_agent(benchmark::State& state, typename Agent::Config cfg, double flop)
   const auto& src = source_data();
   Agent agent(src, target_data(), random_scores(src.size()), cfg, 7);
   for (int warm = 0; warm < 2; ++warm) agent.train_step();  // workspaces reach their shapes
+  otdf::bench::WallRate wall(state);
   for (auto _ : state) {
     auto st = agent.train_step();
     benchmark::DoNotOptimize(st);
   }
-  report(state, flop);
+  report(wall, state, flop);
 }
 
 void BM_otdf_iql_step(benchmark::State& state) {
   using Agent = otdf::OTDF<otdf::rl::IQL<float>, otdf::behavior::CVAE<float>>;
   run_agent<Agent>(state, {}, iql_flop(230) + cvae_logprob_grad_flop(230));
 }
-BENCHMARK(BM_otdf_iql_step)->Name("algo/otdf_iql_step/halfcheetah")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_otdf_iql_step)->Name("algo/otdf_iql_step/halfcheetah")->Unit(benchmark::kMillisecond);
 
 // The same step without the dataset constraint (reg_weight 0): the backbone's share.
 void BM_iql_step(benchmark::State& state) {
@@ -98,7 +102,7 @@ void BM_iql_step(benchmark::State& state) {
   c.agent.reg_weight = 0;
   run_agent<Agent>(state, c, iql_flop(230));
 }
-BENCHMARK(BM_iql_step)->Name("algo/iql_step/halfcheetah")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_iql_step)->Name("algo/iql_step/halfcheetah")->Unit(benchmark::kMillisecond);
 
 #if __has_include("otdf/rl/td3bc.hpp")
 void BM_td3bc_step(benchmark::State& state) {
@@ -110,7 +114,7 @@ void BM_td3bc_step(benchmark::State& state) {
   const double q = mlp_flop(230, S + A, 1), pi = mlp_flop(230, S, A);
   run_agent<Agent>(state, c, pi + 2 * q + 2 * 3 * q + 0.5 * (3 * pi + 2 * q));
 }
-BENCHMARK(BM_td3bc_step)->Name("algo/td3bc_step/halfcheetah")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_td3bc_step)->Name("algo/td3bc_step/halfcheetah")->Unit(benchmark::kMillisecond);
 #endif
 
 #if __has_include("otdf/rl/cql.hpp")
@@ -123,7 +127,7 @@ void BM_cql_step(benchmark::State& state) {
   const double q = mlp_flop(230, S + A, 1, 256, 3), pi = mlp_flop(230, S, 2 * A, 256, 3);
   run_agent<Agent>(state, c, 3 * pi + 2 * 2 * q + pi + 20 * pi + 2 * q + 2 * 3 * q + 2 * 3 * 30 * q);
 }
-BENCHMARK(BM_cql_step)->Name("algo/cql_step/halfcheetah")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_cql_step)->Name("algo/cql_step/halfcheetah")->Unit(benchmark::kMillisecond);
 #endif
 
 }  // namespace

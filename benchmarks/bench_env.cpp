@@ -100,7 +100,7 @@ void BM_eval_10_episodes(benchmark::State& state) {
     benchmark::DoNotOptimize(r.mean_return);
   }
 }
-BENCHMARK(BM_eval_10_episodes)->Name("env/eval_10_episodes/halfcheetah")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_eval_10_episodes)->Name("env/eval_10_episodes/halfcheetah")->Unit(benchmark::kMillisecond);
 
 }  // namespace
 #endif

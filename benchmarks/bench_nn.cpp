@@ -2,6 +2,8 @@
 // its action gradient (the dominant cost of an OTDF step), and an MLP training step.
 #include <benchmark/benchmark.h>
 
+#include "bench_util.hpp"
+
 #include "otdf/behavior/cvae.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/nn/mlp.hpp"
@@ -17,9 +19,9 @@ Matrix<float> random_matrix(Eigen::Index r, Eigen::Index c, otdf::Rng& rng, doub
   return m;
 }
 
-void set_gflops(benchmark::State& state, double flop_per_iteration) {
-  state.counters["GFLOP/s"] =
-      benchmark::Counter(flop_per_iteration * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+// GFLOP/s from the loop's wall time (all threads work; the main thread's CPU time would not do).
+void set_gflops(otdf::bench::WallRate& wall, benchmark::State& state, double flop_per_iteration) {
+  wall.set("GFLOP/s", flop_per_iteration * 1e-9);
   state.counters["GFLOP"] = flop_per_iteration * 1e-9;
 }
 
@@ -28,14 +30,15 @@ void BM_gemm_probe(benchmark::State& state) {
   otdf::Rng rng(1);
   const Matrix<float> a = random_matrix(2300, 750, rng), b = random_matrix(750, 750, rng);
   Matrix<float> c(2300, 750);
+  otdf::bench::WallRate wall(state);
   for (auto _ : state) {
     c.noalias() = a * b.transpose();
     benchmark::DoNotOptimize(c.data());
     benchmark::ClobberMemory();
   }
-  set_gflops(state, 2.0 * 2300 * 750 * 750);
+  set_gflops(wall, state, 2.0 * 2300 * 750 * 750);
 }
-BENCHMARK(BM_gemm_probe)->Name("nn/gemm_probe/2300x750x750")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_gemm_probe)->Name("nn/gemm_probe/2300x750x750")->Unit(benchmark::kMillisecond);
 
 // dataset_prob + d/da for 230 (s, a) pairs, M = 10, HalfCheetah dims (17, 6).
 void BM_cvae_logprob_grad(benchmark::State& state) {
@@ -44,6 +47,7 @@ void BM_cvae_logprob_grad(benchmark::State& state) {
   otdf::behavior::CVAE<float> cvae(S, A, 1.0f, rng);
   const Matrix<float> s = random_matrix(B, S, rng), a = random_matrix(B, A, rng, -0.9, 0.9);
   Matrix<float> da;
+  otdf::bench::WallRate wall(state);
   for (auto _ : state) {
     benchmark::DoNotOptimize(cvae.log_prob(s, a, rng, &da).data());
     benchmark::ClobberMemory();
@@ -51,9 +55,9 @@ void BM_cvae_logprob_grad(benchmark::State& state) {
   const double L = 2 * A, H = 750, N = B * 10;
   const double encoder = 2.0 * B * ((S + A) * H + H * H + 2 * H * L) * 2;  // forward + input gradient
   const double decoder = 2.0 * N * ((S + L) * H + H * H + H * A) * 2;
-  set_gflops(state, encoder + decoder);
+  set_gflops(wall, state, encoder + decoder);
 }
-BENCHMARK(BM_cvae_logprob_grad)->Name("nn/cvae_logprob_grad/230x10")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_cvae_logprob_grad)->Name("nn/cvae_logprob_grad/230x10")->Unit(benchmark::kMillisecond);
 
 // Forward + backward (weight gradients) + Adam of a 256 -> 256 -> 256 -> 256 MLP, batch 256.
 void BM_mlp_train_step(benchmark::State& state) {
@@ -62,6 +66,7 @@ void BM_mlp_train_step(benchmark::State& state) {
   otdf::nn::Adam<float> opt(net.parameters(), otdf::nn::AdamConfig{3e-4});
   const Matrix<float> x = random_matrix(256, 256, rng);
   Matrix<float> dy(256, 256);
+  otdf::bench::WallRate wall(state);
   for (auto _ : state) {
     const Matrix<float>& y = net.forward(x);
     dy = y * (2.0f / static_cast<float>(y.size()));  // d mean(y^2) / dy
@@ -71,8 +76,8 @@ void BM_mlp_train_step(benchmark::State& state) {
     benchmark::ClobberMemory();
   }
   // 3 forward GEMMs, 3 weight-gradient GEMMs, 2 input-gradient GEMMs.
-  set_gflops(state, 8 * 2.0 * 256 * 256 * 256);
+  set_gflops(wall, state, 8 * 2.0 * 256 * 256 * 256);
 }
-BENCHMARK(BM_mlp_train_step)->Name("nn/mlp_train_step/256x256x256")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_mlp_train_step)->Name("nn/mlp_train_step/256x256x256")->Unit(benchmark::kMillisecond);
 
 }  // namespace

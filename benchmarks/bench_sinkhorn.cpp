@@ -55,8 +55,8 @@ void score_float(benchmark::State& state, Variant v) { score_chunk<float>(state,
 
 // The target case (double, all threads, kernel path, K stored in double).
 BENCHMARK_CAPTURE(score_double, main, Variant{})
-    ->Name("ot/sinkhorn/10000x5000x40")
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Name("ot/sinkhorn/10000x5000x40")  // no UseRealTime: it would append "/real_time" to the name
+    ->Unit(benchmark::kMillisecond);
 // K stored in float (half the memory traffic per iteration; plan within ~1e-7 relative).
 BENCHMARK_CAPTURE(score_double, f32kernel, Variant{.precision = KernelPrecision::single})
     ->Name("ot/sinkhorn_f32kernel/10000x5000x40")
