@@ -6,19 +6,7 @@
 set -uo pipefail
 bin=${OTDF_BIN:?}/otdf
 py=/usr/bin/python3
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail=0
-check() {  # check NAME CONDITION...
-  local name=$1; shift
-  if "$@"; then echo "ok   - $name"; else echo "FAIL - $name"; fail=1; fi
-}
-expect_exit() {  # expect_exit CODE NAME CMD...
-  local code=$1 name=$2; shift 2
-  "$@" > "$work/out.txt" 2> "$work/err.txt"
-  local rc=$?
-  if [ "$rc" = "$code" ]; then echo "ok   - $name (exit $rc)"; else echo "FAIL - $name: exit $rc, expected $code"; cat "$work/err.txt"; fail=1; fi
-}
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 small=(--sac-steps 2500 --sac-hidden 32 --threads 1 --seed 3 --quiet)
 
 # 1. every recipe on hopper (terminations) sharing one SAC run
