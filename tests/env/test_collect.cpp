@@ -24,6 +24,11 @@ TEST_CASE("medium selection: closest to the level up to the first point reaching
   e[1].eval_normalized = 46.0;
   e[2].eval_normalized = 40.5;
   CHECK(data::select_medium(e, 40.5).step == 1000);
+  // medium-replay of N rows: only points at or after step N count (the buffer must hold N).
+  CHECK(data::select_medium(e, 40.5, 1500).step == 2000);  // 40.5 at 2000 reaches the level
+  CHECK(data::select_medium(e, 50.0, 2500).step == 3000);  // 42 (off by 8) beats 60 (off by 10)
+  CHECK(data::select_medium(e, 40.5, 4000).step == 4000);
+  CHECK_THROWS_AS(data::select_medium(e, 40.5, 4001), InvalidArgument);
   CHECK(data::medium_level(env::Robot::halfcheetah) >= 40.0);
   CHECK(data::medium_level(env::Robot::halfcheetah) <= 45.0);
 }

@@ -268,16 +268,21 @@ class StochasticPolicy {
   nn::Matrix<float> row_;
 };
 
-// The medium policy: among the evaluation points up to and including the first one that
-// reaches the medium level (where D4RL stopped training early), the one closest to the
-// level (earliest on ties). The choice does not depend on how far the run went afterwards.
-inline const rl::EvalPoint& select_medium(const std::vector<rl::EvalPoint>& evals, double level) {
-  detail::require(!evals.empty(), "select_medium: no evaluation points");
-  const rl::EvalPoint* best = &evals.front();
+// The medium policy: among the evaluation points at or after `min_step` (0 for `medium`)
+// up to and including the first one that reaches the medium level (where D4RL stopped
+// training early), the one closest to the level (earliest on ties). The choice does not
+// depend on how far the run went afterwards. medium-replay passes min_step = its size, so
+// the buffer up to its policy holds the requested rows even when SAC reaches the level
+// sooner than D4RL's agent did (a 10^5-row HalfCheetah medium-replay, medium at 85k steps).
+inline const rl::EvalPoint& select_medium(const std::vector<rl::EvalPoint>& evals, double level,
+                                          long long min_step = 0) {
+  const rl::EvalPoint* best = nullptr;
   for (const auto& e : evals) {
-    if (std::abs(e.eval_normalized - level) < std::abs(best->eval_normalized - level)) best = &e;
+    if (e.step < min_step) continue;
+    if (!best || std::abs(e.eval_normalized - level) < std::abs(best->eval_normalized - level)) best = &e;
     if (e.eval_normalized >= level) break;
   }
+  detail::require(best != nullptr, "select_medium: no evaluation point at or after step " + std::to_string(min_step));
   return *best;
 }
 
@@ -326,8 +331,12 @@ inline TransitionDataset collect(const CollectConfig& cfg) {
   std::vector<rl::EvalPoint> evals;
   std::unique_ptr<rl::SacRun<env::GymEnv>> run;
   const double level = medium_level(cfg.robot);
+  // medium-replay needs its policy at or after `size` steps (see select_medium).
+  const long long replay_min_step = cfg.recipe == Recipe::medium_replay ? static_cast<long long>(cfg.size) : 0;
   if (cfg.recipe == Recipe::medium || cfg.recipe == Recipe::medium_replay)
-    rc.stop_when = [level](const rl::EvalPoint& p) { return p.eval_normalized >= level; };
+    rc.stop_when = [level, replay_min_step](const rl::EvalPoint& p) {
+      return p.eval_normalized >= level && p.step >= replay_min_step;
+    };
   if (cfg.recipe != Recipe::random) {
     run = std::make_unique<rl::SacRun<env::GymEnv>>(proto, rc);
     run->run();
@@ -361,11 +370,12 @@ inline TransitionDataset collect(const CollectConfig& cfg) {
       break;
     }
     case Recipe::medium_replay: {
-      const rl::EvalPoint& m = select_medium(evals, level);
-      const auto avail = static_cast<std::size_t>(m.step);
+      const auto avail = static_cast<std::size_t>(run->replay().size());
       if (cfg.size > avail)
-        throw DataError("the SAC run has " + std::to_string(avail) + " transitions up to its medium policy (step " +
-                        std::to_string(m.step) + "); use --size <= " + std::to_string(avail));
+        throw DataError("the SAC run ended with " + std::to_string(avail) + " transitions (--sac-steps " +
+                        std::to_string(cfg.sac_steps) + "); medium-replay --size " + std::to_string(cfg.size) +
+                        " needs a larger --sac-steps");
+      const rl::EvalPoint& m = select_medium(evals, level, replay_min_step);
       out.add_replay(run->replay(), 0, cfg.size);
       out.close_last_episode();
       policy_step.push_back(static_cast<double>(m.step));
