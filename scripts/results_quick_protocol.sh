@@ -50,8 +50,9 @@ scores=$work/data/scores_${source_size}.hdf5
 extra=()
 [ -n "${EXTRA_CONFIG:-}" ] && extra=(--config "$(realpath "$EXTRA_CONFIG")")
 dirs=()
-for method in $methods; do
-  for seed in $seeds; do
+# seed-major, so an interrupted script leaves every method with the same number of seeds
+for seed in $seeds; do
+  for method in $methods; do
     dir=$work/runs/$method-seed$seed
     args=(train --target "$target" --env halfcheetah --shift kinematic --algo "$method" --out "$dir"
           --steps "$steps" --eval-every "$eval_every" --eval-episodes "$eval_episodes" --vae-steps "$vae_steps"

@@ -279,4 +279,33 @@ class Checkpoint {
   std::string source_;
 };
 
+// Objects that list their checkpointed state once: obj.visit_state(f) calls f(".suffix",
+// part) for every part, where a part has save(ck, key) / load(ck, key) or is an arithmetic
+// scalar (integers are stored as int64). One list serves saving and loading, so the two
+// cannot drift apart.
+template <class Obj>
+void save_state(Obj& obj, Checkpoint& ck, const std::string& prefix) {
+  obj.visit_state([&](const char* suffix, auto& part) {
+    using P = std::remove_cvref_t<decltype(part)>;
+    if constexpr (std::is_integral_v<P>)
+      ck.put_scalar(prefix + suffix, static_cast<std::int64_t>(part));
+    else if constexpr (std::is_floating_point_v<P>)
+      ck.put_scalar(prefix + suffix, part);
+    else
+      part.save(ck, prefix + suffix);
+  });
+}
+template <class Obj>
+void load_state(Obj& obj, const Checkpoint& ck, const std::string& prefix) {
+  obj.visit_state([&](const char* suffix, auto& part) {
+    using P = std::remove_cvref_t<decltype(part)>;
+    if constexpr (std::is_integral_v<P>)
+      part = static_cast<P>(ck.get_scalar<std::int64_t>(prefix + suffix));
+    else if constexpr (std::is_floating_point_v<P>)
+      part = ck.get_scalar<P>(prefix + suffix);
+    else
+      part.load(ck, prefix + suffix);
+  });
+}
+
 }  // namespace otdf::nn

@@ -28,6 +28,7 @@
 #include <Eigen/Core>
 
 #include "otdf/core/error.hpp"
+#include "otdf/core/memory.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/ot/detail/blocks.hpp"
 #include "otdf/ot/geometry.hpp"
@@ -61,12 +62,12 @@ struct SinkhornOptions {
 };
 
 // Caller-owned buffers for the stored kernel, reused across solves (e.g. the chunks of
-// `otdf score`): a fresh n·m allocation pays the OS page-fault cost again, which on this
-// class of machine is comparable to tens of Sinkhorn sweeps. Not thread-safe: one workspace
-// per concurrent solve. Results do not depend on whether a workspace is used.
+// `otdf score`): a fresh n·m allocation pays the OS page faults again (few with huge pages,
+// see core/memory.hpp, but not none). Not thread-safe: one workspace per concurrent solve.
+// Results do not depend on whether a workspace is used.
 struct SinkhornWorkspace {
   template <class T>
-  using Buffer = std::vector<T, Eigen::aligned_allocator<T>>;
+  using Buffer = std::vector<T, HugePageAllocator<T>>;
   Buffer<double> kernel_double;
   Buffer<float> kernel_float;
 

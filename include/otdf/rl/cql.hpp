@@ -214,25 +214,19 @@ class CQL {
 
   const Matrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
 
-  void save(nn::Checkpoint& ck, const std::string& p) {
-    actor_.save(ck, p + ".actor");
-    q_.save(ck, p + ".q");
-    q_target_.save(ck, p + ".q_target");
-    actor_opt_.save(ck, p + ".actor_adam");
-    q_opt_.save(ck, p + ".q_adam");
-    alpha_opt_.save(ck, p + ".alpha_adam");
-    ck.put_scalar(p + ".log_alpha", log_alpha_);
-    ck.put_scalar(p + ".steps", static_cast<std::int64_t>(steps_));
-  }
-  void load(const nn::Checkpoint& ck, const std::string& p) {
-    actor_.load(ck, p + ".actor");
-    q_.load(ck, p + ".q");
-    q_target_.load(ck, p + ".q_target");
-    actor_opt_.load(ck, p + ".actor_adam");
-    q_opt_.load(ck, p + ".q_adam");
-    alpha_opt_.load(ck, p + ".alpha_adam");
-    log_alpha_ = ck.get_scalar<T>(p + ".log_alpha");
-    steps_ = ck.get_scalar<std::int64_t>(p + ".steps");
+  void save(nn::Checkpoint& ck, const std::string& p) { nn::save_state(*this, ck, p); }
+  void load(const nn::Checkpoint& ck, const std::string& p) { nn::load_state(*this, ck, p); }
+  // The checkpointed state (nn::save_state / load_state): f(key suffix, part).
+  template <class F>
+  void visit_state(F&& f) {
+    f(".actor", actor_);
+    f(".q", q_);
+    f(".q_target", q_target_);
+    f(".actor_adam", actor_opt_);
+    f(".q_adam", q_opt_);
+    f(".alpha_adam", alpha_opt_);
+    f(".log_alpha", log_alpha_);
+    f(".steps", steps_);
   }
 
   nn::TanhGaussianPolicy<T>& actor() { return actor_; }

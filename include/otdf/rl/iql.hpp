@@ -136,27 +136,20 @@ class IQL {
   const Matrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
 
   // ---- state -----------------------------------------------------------------------------
-  void save(nn::Checkpoint& ck, const std::string& p) {
-    actor_.save(ck, p + ".actor");
-    q_.save(ck, p + ".q");
-    q_target_.save(ck, p + ".q_target");
-    v_.save(ck, p + ".v");
-    actor_opt_.save(ck, p + ".actor_adam");
-    q_opt_.save(ck, p + ".q_adam");
-    v_opt_.save(ck, p + ".v_adam");
-    schedule_.save(ck, p + ".actor_cosine");
-    ck.put_scalar(p + ".steps", static_cast<std::int64_t>(steps_));
-  }
-  void load(const nn::Checkpoint& ck, const std::string& p) {
-    actor_.load(ck, p + ".actor");
-    q_.load(ck, p + ".q");
-    q_target_.load(ck, p + ".q_target");
-    v_.load(ck, p + ".v");
-    actor_opt_.load(ck, p + ".actor_adam");
-    q_opt_.load(ck, p + ".q_adam");
-    v_opt_.load(ck, p + ".v_adam");
-    schedule_.load(ck, p + ".actor_cosine");
-    steps_ = ck.get_scalar<std::int64_t>(p + ".steps");
+  void save(nn::Checkpoint& ck, const std::string& p) { nn::save_state(*this, ck, p); }
+  void load(const nn::Checkpoint& ck, const std::string& p) { nn::load_state(*this, ck, p); }
+  // The checkpointed state (nn::save_state / load_state): f(key suffix, part).
+  template <class F>
+  void visit_state(F&& f) {
+    f(".actor", actor_);
+    f(".q", q_);
+    f(".q_target", q_target_);
+    f(".v", v_);
+    f(".actor_adam", actor_opt_);
+    f(".q_adam", q_opt_);
+    f(".v_adam", v_opt_);
+    f(".actor_cosine", schedule_);
+    f(".steps", steps_);
   }
 
   nn::TanhGaussianPolicy<T>& actor() { return actor_; }

@@ -164,23 +164,18 @@ class Sac {
     return policy_act(pi_, obs, rng, logp, obs_row_);
   }
 
-  void save(nn::Checkpoint& ck, const std::string& prefix) {
-    pi_.save(ck, prefix + ".pi");
-    q_.save(ck, prefix + ".q");
-    q_targ_.save(ck, prefix + ".q_targ");
-    pi_opt_.save(ck, prefix + ".pi_opt");
-    q_opt_.save(ck, prefix + ".q_opt");
-    alpha_opt_.save(ck, prefix + ".alpha_opt");
-    ck.put_scalar(prefix + ".log_alpha", log_alpha_);
-  }
-  void load(const nn::Checkpoint& ck, const std::string& prefix) {
-    pi_.load(ck, prefix + ".pi");
-    q_.load(ck, prefix + ".q");
-    q_targ_.load(ck, prefix + ".q_targ");
-    pi_opt_.load(ck, prefix + ".pi_opt");
-    q_opt_.load(ck, prefix + ".q_opt");
-    alpha_opt_.load(ck, prefix + ".alpha_opt");
-    log_alpha_ = ck.get_scalar<T>(prefix + ".log_alpha");
+  void save(nn::Checkpoint& ck, const std::string& prefix) { nn::save_state(*this, ck, prefix); }
+  void load(const nn::Checkpoint& ck, const std::string& prefix) { nn::load_state(*this, ck, prefix); }
+  // The checkpointed state (nn::save_state / load_state): f(key suffix, part).
+  template <class F>
+  void visit_state(F&& f) {
+    f(".pi", pi_);
+    f(".q", q_);
+    f(".q_targ", q_targ_);
+    f(".pi_opt", pi_opt_);
+    f(".q_opt", q_opt_);
+    f(".alpha_opt", alpha_opt_);
+    f(".log_alpha", log_alpha_);
   }
 
  private:

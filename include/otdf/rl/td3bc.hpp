@@ -143,29 +143,21 @@ class TD3BC {
   const Matrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
   [[nodiscard]] const Matrix<T>& target_noise() const { return noise_; }
 
-  void save(nn::Checkpoint& ck, const std::string& p) {
-    actor_.save(ck, p + ".actor");
-    actor_target_.save(ck, p + ".actor_target");
-    q1_.save(ck, p + ".q1");
-    q2_.save(ck, p + ".q2");
-    q1_target_.save(ck, p + ".q1_target");
-    q2_target_.save(ck, p + ".q2_target");
-    actor_opt_.save(ck, p + ".actor_adam");
-    q1_opt_.save(ck, p + ".q1_adam");
-    q2_opt_.save(ck, p + ".q2_adam");
-    ck.put_scalar(p + ".steps", static_cast<std::int64_t>(steps_));
-  }
-  void load(const nn::Checkpoint& ck, const std::string& p) {
-    actor_.load(ck, p + ".actor");
-    actor_target_.load(ck, p + ".actor_target");
-    q1_.load(ck, p + ".q1");
-    q2_.load(ck, p + ".q2");
-    q1_target_.load(ck, p + ".q1_target");
-    q2_target_.load(ck, p + ".q2_target");
-    actor_opt_.load(ck, p + ".actor_adam");
-    q1_opt_.load(ck, p + ".q1_adam");
-    q2_opt_.load(ck, p + ".q2_adam");
-    steps_ = ck.get_scalar<std::int64_t>(p + ".steps");
+  void save(nn::Checkpoint& ck, const std::string& p) { nn::save_state(*this, ck, p); }
+  void load(const nn::Checkpoint& ck, const std::string& p) { nn::load_state(*this, ck, p); }
+  // The checkpointed state (nn::save_state / load_state): f(key suffix, part).
+  template <class F>
+  void visit_state(F&& f) {
+    f(".actor", actor_);
+    f(".actor_target", actor_target_);
+    f(".q1", q1_);
+    f(".q2", q2_);
+    f(".q1_target", q1_target_);
+    f(".q2_target", q2_target_);
+    f(".actor_adam", actor_opt_);
+    f(".q1_adam", q1_opt_);
+    f(".q2_adam", q2_opt_);
+    f(".steps", steps_);
   }
 
   nn::DeterministicActor<T>& actor() { return actor_; }
