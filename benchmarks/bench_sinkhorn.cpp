@@ -3,9 +3,15 @@
 // reduction Σ_j P_ij·C_ij with the unscaled cost. Only making the input arrays is excluded.
 // Inputs: i.i.d. standard normal features from otdf::Rng(seed 7), X first (row-major), then Y
 // (benchmarks/compare_pot.py documents the same recipe for POT, using numpy's generator).
+//
+// The contract case runs the very function `otdf score` calls for each chunk
+// (ot::detail::score_chunk) with one SinkhornWorkspace kept across iterations, as otdf score
+// keeps it across chunks: the steady state of scoring a large source. `_cold` variants give
+// every solve a fresh workspace (a first solve pays the OS page faults of the n·m kernel).
 #include <benchmark/benchmark.h>
 
 #include "otdf/core/random.hpp"
+#include "otdf/ot/scores.hpp"
 #include "otdf/ot/sinkhorn.hpp"
 
 namespace {
@@ -28,45 +34,63 @@ struct Variant {
   SinkhornPath path = SinkhornPath::automatic;
   KernelPrecision precision = KernelPrecision::scalar;
   std::size_t kernel_budget = std::size_t(2) << 30;
-  bool reuse = false;  // steady state of a chunk loop: the kernel buffer of a previous solve is reused
 };
 
+// Variants through the solver API directly (fresh kernel buffer per solve).
 template <class S>
-void score_chunk(benchmark::State& state, Variant v) {
+void solve_variant(benchmark::State& state, Variant v) {
   const Inputs<S> in(v.n, v.m, v.d);
+  // as otdf score's sinkhorn_chunk sets them (row_costs: the score from the stored kernel)
   SinkhornOptions opt{.threshold = 0.0, .path = v.path, .kernel_memory_budget_bytes = v.kernel_budget,
-                      .kernel_precision = v.precision};
-  SinkhornWorkspace ws;
-  auto solve = [&] {
+                      .kernel_precision = v.precision, .row_costs = true};
+  for (auto _ : state) {
     const PointCloud<Cosine, S> geom(in.x, in.y, {.storage = v.storage});
-    const auto out = sinkhorn(LinearProblem(geom), opt, v.reuse ? &ws : nullptr);
+    const auto out = sinkhorn(LinearProblem(geom), opt);
     const auto scores = out.row_transport_cost(CostView::unscaled);
     benchmark::DoNotOptimize(scores.data());
-    return out.iterations;
-  };
-  if (v.reuse) solve();  // the previous chunk (untimed)
-  for (auto _ : state) state.counters["iterations"] = solve();
+    state.counters["iterations"] = out.iterations;
+  }
 }
 
-void score_double(benchmark::State& state, Variant v) { score_chunk<double>(state, v); }
-void score_float(benchmark::State& state, Variant v) { score_chunk<float>(state, v); }
+void score_double(benchmark::State& state, Variant v) { solve_variant<double>(state, v); }
+void score_float(benchmark::State& state, Variant v) { solve_variant<float>(state, v); }
+
+// One chunk of `otdf score` (10000 source rows against 5000 target rows), official defaults.
+void otdf_score_chunk(benchmark::State& state, bool cold, KernelPrecision precision) {
+  const Inputs<double> in(10000, 5000, 40);
+  ScoreOptions opt;  // cosine, max_cost, ε = 0.05 · mean(C̃), 100 iterations
+  opt.threshold = 0.0;
+  opt.chunk = 10000;
+  opt.kernel_precision = precision;
+  Eigen::VectorXd score(in.x.rows());
+  SinkhornWorkspace kept;
+  auto solve = [&] {
+    SinkhornWorkspace fresh;
+    return detail::score_chunk<Cosine>(in.x, 0, in.x.rows(), in.y, opt, cold ? fresh : kept, score).iterations;
+  };
+  if (!cold) solve();  // the previous chunk (untimed)
+  for (auto _ : state) {
+    state.counters["iterations"] = solve();
+    benchmark::DoNotOptimize(score.data());
+  }
+}
 
 }  // namespace
 
-// The target case (double, all threads, kernel path, K stored in double).
-BENCHMARK_CAPTURE(score_double, main, Variant{})
+// The contract case: double, all threads, K stored in double, otdf score's chunk steady state.
+BENCHMARK_CAPTURE(otdf_score_chunk, main, false, KernelPrecision::scalar)
     ->Name("ot/sinkhorn/10000x5000x40")  // no UseRealTime: it would append "/real_time" to the name
     ->Unit(benchmark::kMillisecond);
+// A fresh kernel buffer for every solve (one 10000-row call of otdf score).
+BENCHMARK_CAPTURE(otdf_score_chunk, cold, true, KernelPrecision::scalar)
+    ->Name("ot/sinkhorn_cold/10000x5000x40")
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 // K stored in float (half the memory traffic per iteration; plan within ~1e-7 relative).
-BENCHMARK_CAPTURE(score_double, f32kernel, Variant{.precision = KernelPrecision::single})
+BENCHMARK_CAPTURE(otdf_score_chunk, f32kernel, false, KernelPrecision::single)
     ->Name("ot/sinkhorn_f32kernel/10000x5000x40")
     ->Unit(benchmark::kMillisecond)->UseRealTime();
-// Chunk-loop steady state: the kernel buffer of the previous chunk is reused (no fresh pages).
-BENCHMARK_CAPTURE(score_double, reuse, Variant{.reuse = true})
-    ->Name("ot/sinkhorn_reuse/10000x5000x40")
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(score_double, reuse_f32kernel, Variant{.precision = KernelPrecision::single, .reuse = true})
-    ->Name("ot/sinkhorn_reuse_f32kernel/10000x5000x40")
+BENCHMARK_CAPTURE(otdf_score_chunk, cold_f32kernel, true, KernelPrecision::single)
+    ->Name("ot/sinkhorn_cold_f32kernel/10000x5000x40")
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 // Dense geometry (C̃ stored as well as K).
 BENCHMARK_CAPTURE(score_double, dense, Variant{.storage = Storage::dense})

@@ -89,7 +89,7 @@ def main():
     p.add_argument("--repeat", type=int, default=1, help="runs per case; the minimum is reported")
     p.add_argument("--cases", default=",".join(CASES), help="comma-separated subset of: " + ",".join(CASES))
     p.add_argument("--otdf-bench", help="path to build/bin/otdf_bench to time in the same run")
-    p.add_argument("--otdf-filter", default="^ot/sinkhorn(_reuse)?(_f32kernel)?/10000x5000x40(/real_time)?$",
+    p.add_argument("--otdf-filter", default="^ot/sinkhorn(_cold)?(_f32kernel)?/10000x5000x40(/real_time)?$",
                    help="--benchmark_filter for otdf_bench (UseRealTime names end in /real_time)")
     args = p.parse_args()
 

@@ -352,6 +352,38 @@ TEST_CASE("sinkhorn: score helpers agree with the dense plan and cost matrices")
   CHECK(out.row_transport_cost().maxCoeff() <= cu.maxCoeff() / 130 + 1e-15);
 }
 
+TEST_CASE("sinkhorn: row costs from inside the solve (stored K, C = -eps log K) equal the plan's") {
+  otdf::Rng rng(47);
+  const Mat x = gaussian(140, 6, rng), y = gaussian(85, 6, rng);
+  const Vec a = random_weights(140, rng), b = random_weights(85, rng);
+  for (auto storage : {Storage::online, Storage::dense}) {
+    const PointCloud<> geom(x, y, {.storage = storage});
+    const LinearProblem prob(geom, a, b);
+    SinkhornOptions o = with_path(exact100, SinkhornPath::kernel);
+    const auto plain = sinkhorn(prob, o);
+    REQUIRE(plain.row_costs.size() == 0);
+    const Mat plan = plain.plan();
+    const Vec direct = plan.cwiseProduct(cost_matrix(geom, CostView::unscaled)).rowwise().sum();
+    o.row_costs = true;
+    const auto inside = sinkhorn(prob, o);
+    REQUIRE(inside.row_costs.size() == 140);
+    CHECK(rel_diff(inside.row_costs, direct) < 1e-12);
+    CHECK(rel_diff(inside.row_transport_cost(), direct) < 1e-12);
+    CHECK(rel_diff(inside.row_transport_cost(CostView::scaled), Vec(direct * geom.inv_scale())) < 1e-12);
+    CHECK((inside.f - plain.f).cwiseAbs().maxCoeff() == 0.0);  // the solve itself is unchanged
+    // float kernel storage: log of a float K, still close to the double plan's costs
+    o.kernel_precision = KernelPrecision::single;
+    CHECK(rel_diff(sinkhorn(prob, o).row_costs, direct) < 1e-5);
+    // kernel not stored (budget too small) or log path: computed afterwards, same values
+    o.kernel_precision = KernelPrecision::scalar;
+    o.kernel_memory_budget_bytes = 1;
+    const auto recomputed = sinkhorn(prob, o);
+    CHECK(recomputed.row_costs.size() == 0);
+    CHECK(rel_diff(recomputed.row_transport_cost(), direct) < 1e-12);
+    CHECK(sinkhorn(prob, with_path(o, SinkhornPath::log)).row_costs.size() == 0);
+  }
+}
+
 TEST_CASE("sinkhorn: float scalar follows double") {
   otdf::Rng rng(47);
   const Mat x = gaussian(90, 6, rng), y = gaussian(60, 6, rng);

@@ -156,9 +156,11 @@ class PointCloud {
   Stats pass(Pass kind, Scalar inv) {
     const Index nb = detail::block_count(n());
     std::vector<Stats> parts(static_cast<std::size_t>(nb));
+    detail::ThreadScratch<Matrix> scratch(opt_.threads);
     detail::for_each_block(n(), opt_.threads, [&](Index b, Index r0, Index rows) {
       const bool in_place = kind == Pass::fill_unscaled || kind == Pass::scale_stored;
-      Matrix buffer(in_place ? 0 : rows, in_place ? 0 : m());
+      Matrix& buffer = scratch.local();
+      if (!in_place) buffer.resize(rows, m());
       MutMap blk(in_place ? stored_.data() + r0 * m() : buffer.data(), rows, m(), Eigen::OuterStride<>(m()));
       if (kind == Pass::fill_unscaled || kind == Pass::online_unscaled || kind == Pass::online_scaled)
         unscaled_rows(r0, blk);
@@ -170,6 +172,13 @@ class PointCloud {
     return total;
   }
 
+  static Stats scaled(const Stats& raw, Scalar inv) {
+    Stats s;
+    s.max = raw.max * inv;
+    s.min = raw.min * inv;
+    s.sum = raw.sum * static_cast<double>(inv);
+    return s;
+  }
   Scalar median_of_stored() const {
     std::vector<Scalar> v(stored_.data(), stored_.data() + stored_.size());
     const std::size_t k = v.size() / 2;
@@ -205,10 +214,11 @@ class PointCloud {
     if (!online_) stored_.resize(n(), m());
 
     // Unscaled statistics, when the scaling needs them.
+    Stats raw;
     double inv = 1.0;
     if (kind == CostScale::Kind::constant) inv = 1.0 / opt_.scale.value;
     if (kind == CostScale::Kind::max_cost || kind == CostScale::Kind::mean || kind == CostScale::Kind::median) {
-      const Stats raw = pass(online_ ? Pass::online_unscaled : Pass::fill_unscaled, Scalar(1));
+      raw = pass(online_ ? Pass::online_unscaled : Pass::fill_unscaled, Scalar(1));
       double s = 0.0;
       if (kind == CostScale::Kind::max_cost) s = raw.max;
       if (kind == CostScale::Kind::mean) s = raw.sum / (static_cast<double>(n()) * static_cast<double>(m()));
@@ -225,7 +235,18 @@ class PointCloud {
     }
     inv_scale_ = static_cast<Scalar>(inv);
 
-    const Stats st = pass(online_ ? Pass::online_scaled : Pass::scale_stored, inv_scale_);
+    // With the raw statistics at hand, the scaled ones are derived rather than recomputed:
+    // online mode saves a second pass over all n·m costs, and both storage modes give the
+    // same ε bit for bit (max and min commute with a positive scaling exactly; the mean
+    // differs from the mean of the scaled entries only by summation round-off).
+    const bool have_raw = kind == CostScale::Kind::max_cost || kind == CostScale::Kind::mean ||
+                          kind == CostScale::Kind::median;
+    Stats st;
+    if (!online_)
+      st = pass(Pass::scale_stored, inv_scale_);  // scales the stored matrix in place
+    else if (!have_raw)
+      st = pass(Pass::online_scaled, inv_scale_);
+    if (have_raw) st = scaled(raw, inv_scale_);
     cmax_ = st.max;
     cmin_ = st.min;
     cmean_ = static_cast<Scalar>(st.sum / (static_cast<double>(n()) * static_cast<double>(m())));

@@ -229,6 +229,7 @@ ChunkReport sinkhorn_chunk(const PointCloud<Cost, double>& geom, Index r0, const
   so.threshold = opt.threshold;
   so.threads = opt.threads;
   so.kernel_precision = opt.kernel_precision;
+  so.row_costs = opt.rule == ScoreRule::otdf;  // the score, straight from the stored kernel
   const LinearProblem<PointCloud<Cost, double>> prob(geom, {}, {}, opt.tau_a, opt.tau_b);
   const auto out = sinkhorn(prob, so, &workspace);
   if (opt.rule == ScoreRule::otdf) {

@@ -59,6 +59,10 @@ struct SinkhornOptions {
   // fits in this many bytes; otherwise it recomputes kernel blocks every iteration.
   std::size_t kernel_memory_budget_bytes = std::size_t(2) << 30;
   KernelPrecision kernel_precision = KernelPrecision::scalar;
+  // Also compute Σ_j P_ij·C_ij per row (SinkhornOutput::row_costs, the OTDF score) while a
+  // stored kernel is still at hand: P = u K v and C̃ = −ε log K, one read of K instead of a
+  // cost recomputation plus an exp per entry afterwards.
+  bool row_costs = false;
 };
 
 // Caller-owned buffers for the stored kernel, reused across solves (e.g. the chunks of
@@ -101,6 +105,9 @@ struct SinkhornOutput {
   SinkhornPath path = SinkhornPath::log;  // path actually used (kernel or log)
   const G* geometry = nullptr;          // the solved geometry (must outlive this output)
   int threads = 0;
+  // Σ_j P_ij·C_ij (unscaled C) from inside the solve when SinkhornOptions::row_costs was set
+  // and the kernel was stored; empty otherwise. row_transport_cost(unscaled) returns it.
+  Vec row_costs;
 
   // P_ij = exp((f_i + g_j − C̃_ij)/ε), dense n×m.
   [[nodiscard]] Matrix plan() const {
@@ -130,6 +137,8 @@ struct SinkhornOutput {
   // For every row i: Σ_j P_ij·D_ij with D = C (unscaled, the default: OTDF's score is
   // −this) or D = C̃. O(n + m) extra memory (blockwise), any storage mode.
   [[nodiscard]] Vec row_transport_cost(CostView view = CostView::unscaled) const {
+    if (row_costs.size() == geometry->n())
+      return view == CostView::unscaled ? row_costs : Vec(row_costs * geometry->inv_scale());
     Vec r(geometry->n());
     const Scalar to_view = view == CostView::unscaled ? Scalar(1) / geometry->inv_scale() : Scalar(1);
     for_each_plan_block([&](Index, Index r0, const RowMap<Scalar>& pb, const ConstRowMap<Scalar>& cb) {
@@ -149,8 +158,13 @@ struct SinkhornOutput {
     const Index m = geometry->m();
     const Scalar inv_eps = Scalar(1) / epsilon;
     const Matrix* stored = geometry->stored_cost();
+    struct Buffers {
+      Matrix c, p;
+    };
+    detail::ThreadScratch<Buffers> scratch(threads);
     detail::for_each_block(geometry->n(), threads, [&](Index b, Index r0, Index rows) {
-      Matrix cbuf, pbuf(rows, m);
+      auto& [cbuf, pbuf] = scratch.local();
+      pbuf.resize(rows, m);
       const Scalar* cp = stored ? stored->data() + r0 * m : nullptr;
       if (!cp) {
         cbuf.resize(rows, m);
@@ -203,9 +217,9 @@ class KernelBlocks {
     // resize keeps the capacity of a reused buffer; every entry is overwritten below
     kernel_.resize(static_cast<std::size_t>(geom.n() * geom.m()));
     const Index m = geom.m();
+    ThreadScratch<RowMatrix<S>> scratch(threads);
     for_each_block(geom.n(), threads, [&](Index, Index r0, Index rows) {
-      RowMatrix<S> buf;
-      fill(costs_.get(r0, rows, buf), rows * m, kernel_.data() + r0 * m);
+      fill(costs_.get(r0, rows, scratch.local()), rows * m, kernel_.data() + r0 * m);
     });
   }
   [[nodiscard]] bool stored() const { return stored_; }
@@ -272,11 +286,17 @@ struct KernelSweep : SweepBase<G> {
   using SweepBase<G>::tau_a, SweepBase<G>::tau_b, SweepBase<G>::eps, SweepBase<G>::rowmarg, SweepBase<G>::colmarg;
 
   KernelSweep(const LinearProblem<G>& p, int t, std::size_t budget, SinkhornWorkspace::Buffer<KS>* reuse)
-      : SweepBase<G>(p, t), kernel(p.geometry(), budget, t, reuse), u(Vec::Ones(n)), v(m), v_next(m), s(n), parts(nb, m) {}
+      : SweepBase<G>(p, t), kernel(p.geometry(), budget, t, reuse), u(Vec::Ones(n)), v(m), v_next(m), s(n), parts(nb, m),
+        scratch(t) {}
 
   KernelBlocks<G, KS> kernel;
   Vec u, v, v_next, s;
   RowMatrix<S> parts;
+  struct Buffers {  // per-thread scratch for recomputed (not stored) kernel blocks
+    RowMatrix<S> c;
+    std::vector<KS> k;
+  };
+  mutable ThreadScratch<Buffers> scratch;
   bool healthy = true;
 
   // One pass over K: optionally u_i = (a_i / (K v)_i)^tau_a, then parts(b) = Σ_{i∈b} u_i K_i.
@@ -286,8 +306,7 @@ struct KernelSweep : SweepBase<G> {
   // block structure, not by the thread count, and mixed storage (float K, double v) vectorises.
   void sweep(bool update_rows) {
     for_each_block(n, threads, [&](Index b, Index r0, Index rows) {
-      RowMatrix<S> cbuf;
-      std::vector<KS> kbuf;
+      auto& [cbuf, kbuf] = scratch.local();
       const KS* kb = kernel.get(r0, rows, cbuf, kbuf);
       S* acc = parts.row(b).data();
       std::fill(acc, acc + m, S(0));
@@ -361,6 +380,24 @@ struct KernelSweep : SweepBase<G> {
     healthy = healthy && u.allFinite() && v_next.allFinite() && s.minCoeff() > S(0) && v_next.minCoeff() > S(0);
   }
   void advance() { v.swap(v_next); }
+  // Σ_j P_ij·C_ij per row for the current (u, v), from the stored K: P_ij = u_i K_ij v_j,
+  // C_ij = −ε log(K_ij) / inv_scale (an entry that underflowed to 0 carries no mass).
+  [[nodiscard]] Vec row_costs(S inv_scale) const {
+    Vec r(n);
+    const S to_cost = -eps / inv_scale;
+    for_each_block(n, threads, [&](Index, Index r0, Index rows) {
+      auto& [cbuf, kbuf] = scratch.local();
+      const KS* kb = kernel.get(r0, rows, cbuf, kbuf);
+      Eigen::Array<S, 1, Eigen::Dynamic> k(m);
+      for (Index i = 0; i < rows; ++i) {
+        k = Eigen::Map<const Eigen::Array<KS, 1, Eigen::Dynamic>>(kb + i * m, m).template cast<S>();
+        // max(k, tiny) keeps 0·log 0 = 0 without a (non-vectorising) select
+        const S klogk_v = (k * k.max(std::numeric_limits<S>::min()).log() * v.transpose().array()).sum();
+        r[r0 + i] = to_cost * u[r0 + i] * klogk_v;
+      }
+    });
+    return r;
+  }
   [[nodiscard]] Vec f() const { return eps * u.array().log().matrix(); }
   [[nodiscard]] Vec g() const { return eps * v.array().log().matrix(); }
 };
@@ -374,18 +411,19 @@ struct LogSweep : SweepBase<G> {
 
   LogSweep(const LinearProblem<G>& p, int t)
       : SweepBase<G>(p, t), costs(p.geometry()), fv(Vec::Zero(n)), gv(m), g_next(m), lse(n),
-        log_a(p.a().array().log()), log_b(p.b().array().log()), pmax(nb, m), psum(nb, m) {}
+        log_a(p.a().array().log()), log_b(p.b().array().log()), pmax(nb, m), psum(nb, m),
+        scratch(t) {}
 
   CostBlocks<G> costs;
   Vec fv, gv, g_next, lse;
   Vec log_a, log_b;
   RowMatrix<S> pmax, psum;  // per-block column max and shifted sums of (f_i − C̃_ij)/ε
+  ThreadScratch<RowMatrix<S>> scratch;  // recomputed cost blocks (online geometry)
 
   void sweep(bool update_rows) {
     const S inv_eps = S(1) / eps;
     for_each_block(n, threads, [&](Index b, Index r0, Index rows) {
-      RowMatrix<S> buf;
-      const S* cb = costs.get(r0, rows, buf);
+      const S* cb = costs.get(r0, rows, scratch.local());
       auto mx = pmax.row(b);
       auto sm = psum.row(b);
       mx.setConstant(-std::numeric_limits<S>::infinity());
@@ -518,14 +556,19 @@ SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& 
     const bool fallback = opt.path == SinkhornPath::automatic;
     bool ok;
     out.path = SinkhornPath::kernel;
+    auto solve = [&](auto& sw) {
+      const bool done = detail::run_sinkhorn(prob, opt, sw, out, fallback);
+      if (done && opt.row_costs && sw.kernel.stored()) out.row_costs = sw.row_costs(geom.inv_scale());
+      return done;
+    };
     if (opt.kernel_precision == KernelPrecision::single && !std::is_same_v<S, float>) {
       detail::KernelSweep<G, float> sw(prob, threads, opt.kernel_memory_budget_bytes,
                                        workspace ? &workspace->kernel<float>() : nullptr);
-      ok = detail::run_sinkhorn(prob, opt, sw, out, fallback);
+      ok = solve(sw);
     } else {
       detail::KernelSweep<G, S> sw(prob, threads, opt.kernel_memory_budget_bytes,
                                    workspace ? &workspace->kernel<S>() : nullptr);
-      ok = detail::run_sinkhorn(prob, opt, sw, out, fallback);
+      ok = solve(sw);
     }
     if (ok) return out;
     out = SinkhornOutput<G>{};  // automatic: the kernel path lost precision, redo in log form

@@ -4,6 +4,7 @@
 // per block, and combines block results in block order. That makes every result
 // independent of the number of threads and of the OpenMP schedule.
 #include <algorithm>
+#include <vector>
 
 #include <Eigen/Core>
 #include <omp.h>
@@ -32,6 +33,19 @@ void for_each_block(Index n, int threads, F&& fn, Index block = kBlockRows) {
     fn(b, r0, std::min(block, n - r0));
   }
 }
+
+// Scratch matrices for blockwise passes, one per OpenMP thread, reused from block to block:
+// a fresh multi-MB buffer per block makes glibc map (or grow) and trim memory every time,
+// and those page faults cost as much as the arithmetic of the pass.
+template <class M>
+class ThreadScratch {
+ public:
+  explicit ThreadScratch(int threads) : bufs_(static_cast<std::size_t>(std::max(1, resolve_threads(threads)))) {}
+  M& local() { return bufs_[static_cast<std::size_t>(omp_get_thread_num())]; }
+
+ private:
+  std::vector<M> bufs_;
+};
 
 // fn(first_col, col_count) over fixed column chunks, in parallel (for per-column reductions).
 template <class F>
