@@ -308,4 +308,11 @@ void load_state(Obj& obj, const Checkpoint& ck, const std::string& prefix) {
   });
 }
 
+// Base for classes whose state is listed in visit_state(f): provides save/load (CRTP).
+template <class Derived>
+struct StateCheckpoint {
+  void save(Checkpoint& ck, const std::string& prefix) { save_state(static_cast<Derived&>(*this), ck, prefix); }
+  void load(const Checkpoint& ck, const std::string& prefix) { load_state(static_cast<Derived&>(*this), ck, prefix); }
+};
+
 }  // namespace otdf::nn

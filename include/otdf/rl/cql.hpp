@@ -41,7 +41,7 @@ struct CqlConfig {
 };
 
 template <class T = float>
-class CQL {
+class CQL : public nn::StateCheckpoint<CQL<T>> {
  public:
   using Scalar = T;
   using Config = CqlConfig;
@@ -214,9 +214,7 @@ class CQL {
 
   const Matrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
 
-  void save(nn::Checkpoint& ck, const std::string& p) { nn::save_state(*this, ck, p); }
-  void load(const nn::Checkpoint& ck, const std::string& p) { nn::load_state(*this, ck, p); }
-  // The checkpointed state (nn::save_state / load_state): f(key suffix, part).
+  // The checkpointed state (save/load via nn::StateCheckpoint): f(key suffix, part).
   template <class F>
   void visit_state(F&& f) {
     f(".actor", actor_);

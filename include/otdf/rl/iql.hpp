@@ -35,7 +35,7 @@ struct IqlConfig {
 };
 
 template <class T = float>
-class IQL {
+class IQL : public nn::StateCheckpoint<IQL<T>> {
  public:
   using Scalar = T;
   using Config = IqlConfig;
@@ -136,9 +136,7 @@ class IQL {
   const Matrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
 
   // ---- state -----------------------------------------------------------------------------
-  void save(nn::Checkpoint& ck, const std::string& p) { nn::save_state(*this, ck, p); }
-  void load(const nn::Checkpoint& ck, const std::string& p) { nn::load_state(*this, ck, p); }
-  // The checkpointed state (nn::save_state / load_state): f(key suffix, part).
+  // The checkpointed state (save/load via nn::StateCheckpoint): f(key suffix, part).
   template <class F>
   void visit_state(F&& f) {
     f(".actor", actor_);

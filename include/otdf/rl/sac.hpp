@@ -66,7 +66,7 @@ const nn::Matrix<T>& policy_act(nn::TanhGaussianPolicy<T>& pi, const Obs& obs, R
 }
 
 template <class T = float>
-class Sac {
+class Sac : public nn::StateCheckpoint<Sac<T>> {
  public:
   using Scalar = T;
 
@@ -164,9 +164,7 @@ class Sac {
     return policy_act(pi_, obs, rng, logp, obs_row_);
   }
 
-  void save(nn::Checkpoint& ck, const std::string& prefix) { nn::save_state(*this, ck, prefix); }
-  void load(const nn::Checkpoint& ck, const std::string& prefix) { nn::load_state(*this, ck, prefix); }
-  // The checkpointed state (nn::save_state / load_state): f(key suffix, part).
+  // The checkpointed state (save/load via nn::StateCheckpoint): f(key suffix, part).
   template <class F>
   void visit_state(F&& f) {
     f(".pi", pi_);

@@ -31,7 +31,7 @@ struct Td3bcConfig {
 };
 
 template <class T = float>
-class TD3BC {
+class TD3BC : public nn::StateCheckpoint<TD3BC<T>> {
  public:
   using Scalar = T;
   using Config = Td3bcConfig;
@@ -143,9 +143,7 @@ class TD3BC {
   const Matrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
   [[nodiscard]] const Matrix<T>& target_noise() const { return noise_; }
 
-  void save(nn::Checkpoint& ck, const std::string& p) { nn::save_state(*this, ck, p); }
-  void load(const nn::Checkpoint& ck, const std::string& p) { nn::load_state(*this, ck, p); }
-  // The checkpointed state (nn::save_state / load_state): f(key suffix, part).
+  // The checkpointed state (save/load via nn::StateCheckpoint): f(key suffix, part).
   template <class F>
   void visit_state(F&& f) {
     f(".actor", actor_);
