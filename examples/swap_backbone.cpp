@@ -37,7 +37,6 @@ int main(int argc, char** argv) {
   // 2. the backbone: TD3+BC (small networks for the example)
   Agent::Config cfg;
   cfg.agent.batch = 64;
-  cfg.agent.steps = steps;
   cfg.agent.reg_weight = 0.1;
   cfg.agent.behavior_fit.steps = 300;
   cfg.behavior.hidden = 64;

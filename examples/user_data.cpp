@@ -45,7 +45,6 @@ int main(int argc, char** argv) {
     Agent::Config cfg;
     cfg.agent.algo = algo;
     cfg.agent.batch = 64;
-    cfg.agent.steps = steps;
     cfg.agent.reg_weight = 0.5;
     cfg.agent.behavior_fit.steps = 500;
     cfg.behavior.hidden = 64;

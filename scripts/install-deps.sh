@@ -8,4 +8,4 @@ $SUDO apt-get install -y -qq --no-install-recommends \
   build-essential cmake pkg-config \
   libeigen3-dev xtensor-dev libxtensor-dev xtl-dev doctest-dev libcli11-dev libyaml-cpp-dev nlohmann-json3-dev \
   libhdf5-dev hdf5-tools libmujoco-dev libbenchmark-dev liblemon-dev \
-  python3 python3-numpy python3-h5py python3-pot > /dev/null
+  python3 python3-numpy python3-h5py python3-pot python3-yaml python3-torch > /dev/null

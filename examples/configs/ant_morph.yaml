@@ -13,7 +13,9 @@ tau: 0.005
 lam: 0.7             # IQL expectile
 temp: 3.0            # IQL advantage inverse temperature
 hidden_sizes: 256
-max_step: 1.0e+6     # gradient steps (also the cosine actor-LR horizon)
+steps: 1.0e+6        # gradient steps of the run (official --steps)
+max_step: 1.0e+6     # T_max of the cosine actor-LR schedule (official yaml; not the run length)
+actor_weighting: batch_mean  # official: mean(exp_adv) x uniform BC (per_sample: the IQL paper's AWR)
 eval_freq: 10000
 eval_episodes: 10
 proportion: 0.8      # the argparse default overrides the yaml's dead 0.25

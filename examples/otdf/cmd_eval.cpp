@@ -23,7 +23,7 @@ int run_eval(const EvalArgs& a) {
   const fs::path run = fs::absolute(a.run).lexically_normal();
   if (!fs::is_regular_file(run / run_files::config))
     throw InvalidArgument("--run: '" + run.string() + "' is not a run directory (no " + run_files::config + ")");
-  io::TrainConfig c = io::load_config(run / run_files::config, {}, nullptr);
+  io::TrainConfig c = io::load_run_config(run / run_files::config, nullptr);
   io::validate(c);
   if (a.threads) c.threads = *a.threads;
   const long long episodes = a.episodes.value_or(c.eval_episodes);

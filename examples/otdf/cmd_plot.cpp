@@ -48,7 +48,7 @@ Run read_run(const fs::path& dir, const std::string& column) {
   r.dir = dir;
   if (!fs::is_regular_file(dir / "config.yaml") || !fs::is_regular_file(dir / "progress.csv"))
     throw DataError("'" + dir.string() + "' is not a run directory (needs config.yaml and progress.csv)");
-  r.config = io::load_config(dir / "config.yaml", {}, nullptr);
+  r.config = io::load_run_config(dir / "config.yaml", nullptr);
   const auto t = io::read_csv(dir / "progress.csv");
   const std::string where = (dir / "progress.csv").string();
   r.steps = t.numbers("step", where);

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <functional>
 #include <cstdio>
 #include <memory>
 #include <optional>
@@ -15,6 +16,7 @@
 #include "otdf/core/parallel.hpp"
 #include "otdf/data/score_file.hpp"
 #include "otdf/ot/scores.hpp"
+#include "trace.hpp"
 #include "training.hpp"
 
 namespace otdf::cli {
@@ -22,9 +24,9 @@ namespace otdf::cli {
 namespace {
 
 struct TrainArgs {
-  std::string source, target, robot, shift, out, algo, backbone, scores, config;
+  std::string source, target, robot, shift, out, algo, backbone, scores, config, trace;
   std::optional<double> proportion, reg_weight;
-  std::optional<long long> steps, eval_every, eval_episodes, threads, vae_steps;
+  std::optional<long long> steps, eval_every, eval_episodes, threads, vae_steps, trace_steps;
   std::optional<std::uint64_t> seed;
   bool no_weight = false, resume = false, quiet = false;
 };
@@ -43,7 +45,7 @@ void apply_flags(io::TrainConfig& c, const TrainArgs& a) {
   if (a.proportion) c.proportion = *a.proportion;
   if (a.reg_weight) c.reg_weight = *a.reg_weight;
   if (a.no_weight) c.weight = false;
-  if (a.steps) c.max_step = *a.steps;
+  if (a.steps) c.steps = *a.steps;
   if (a.eval_every) c.eval_freq = *a.eval_every;
   if (a.eval_episodes) c.eval_episodes = *a.eval_episodes;
   if (a.seed) c.seed = *a.seed;
@@ -65,7 +67,7 @@ void require_file(const std::string& path, const std::string& key, const std::st
 // breaks bit-identity with the interrupted part, so it warns).
 io::TrainConfig resolve_config(const TrainArgs& a, const fs::path& run, bool resuming) {
   io::TrainConfig base;
-  if (resuming) base = io::load_config(run / run_files::config, {}, nullptr);
+  if (resuming) base = io::load_run_config(run / run_files::config, nullptr);
   io::TrainConfig c = a.config.empty() ? base : io::load_config(a.config, base);
   apply_flags(c, a);
   if (c.robot.empty()) throw InvalidArgument("config key 'robot' (--env) is required");
@@ -168,7 +170,7 @@ struct LossMeans {
 
 template <class Agent>
 int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> scores, const fs::path& run,
-                io::RunSummary summary, bool quiet) {
+                io::RunSummary summary, bool quiet, TrainTrace* trace) {
   using Clock = std::chrono::steady_clock;
   const auto t_start = Clock::now();
   auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
@@ -201,6 +203,18 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
         summary.best_step = static_cast<long long>(steps[i]);
       }
     std::fprintf(stderr, "otdf train: resuming %s from step %lld\n", run.c_str(), start);
+  }
+
+  constexpr bool traceable = std::is_same_v<typename Agent::Backbone, rl::IQL<float>>;
+  if constexpr (traceable) {
+    if (trace && start >= 0) throw InvalidArgument("--trace records a new run from step 0, but '" + run.string() +
+                                                   "' has a checkpoint at step " + std::to_string(start));
+    if (trace) {
+      trace->record_attributes(agent, c);
+      trace->snapshot(agent, "init", true, true);
+    }
+  } else if (trace) {
+    throw InvalidArgument("--trace needs backbone iql (the official OTDF code's backbone)");
   }
 
   double train_s = train_before;
@@ -239,7 +253,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
     }
     summary.wall_time_s = wall;
     summary.steps_per_second = train_s > 0 ? static_cast<double>(step) / train_s : io::RunSummary::nan;
-    summary.finished = step >= c.max_step;
+    summary.finished = step >= c.steps;
     io::write_summary(summary, run / run_files::summary);
     if (!quiet)
       std::fprintf(stderr, "otdf train: step %lld  target score %.2f (return %.1f)  source score %.2f\n", step,
@@ -252,18 +266,32 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   if (start < 0) {
     if (agent.config().agent.constrained() && c.vae_steps > 0) {
       Progress p("behavior pre-training", c.vae_steps, !quiet);
-      agent.pretrain_behavior([&](long long done, long long) { p.update(done); });
+      std::function<void(long long, double)> on_step;
+      if constexpr (traceable)
+        if (trace) on_step = [&](long long t, double loss) { trace->on_pretrain_step(agent, t, loss); };
+      agent.pretrain_behavior([&](long long done, long long) { p.update(done); }, on_step);
       p.finish();
     }
+    if constexpr (traceable)
+      if (trace && agent.config().agent.constrained()) trace->snapshot(agent, "train_init", false, true);
     evaluate_and_save(0);
     start = 0;
   }
 
-  Progress progress("train", c.max_step - start, !quiet && start < c.max_step);
+  Progress progress("train", c.steps - start, !quiet && start < c.steps);
   auto t_interval = Clock::now();
-  for (long long step = start + 1; step <= c.max_step; ++step) {
-    losses.add(agent.train_step());
-    if (step % c.eval_freq == 0 || step == c.max_step) {
+  for (long long step = start + 1; step <= c.steps; ++step) {
+    const algo::StepStats st = agent.train_step();
+    losses.add(st);
+    if constexpr (traceable)
+      if (trace && step <= trace->steps()) {
+        trace->on_train_step(agent, step, st);
+        if (step == trace->steps()) {
+          trace->write();
+          if (!quiet) std::fprintf(stderr, "otdf train: wrote the trace of steps 1-%lld\n", step);
+        }
+      }
+    if (step % c.eval_freq == 0 || step == c.steps) {
       const double dt = since(t_interval);
       train_s += dt;
       interval_s = dt;
@@ -277,11 +305,11 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   }
   progress.finish();
   summary.finished = true;
-  summary.steps = c.max_step;
+  summary.steps = c.steps;
   io::write_summary(summary, run / run_files::summary);
   std::printf("%s: %s seed %llu, %lld steps, final normalized target score %.2f (best %.2f at step %lld), "
               "%.1f steps/s\n",
-              run.c_str(), c.algo.c_str(), static_cast<unsigned long long>(c.seed), c.max_step,
+              run.c_str(), c.algo.c_str(), static_cast<unsigned long long>(c.seed), c.steps,
               summary.final_target_score, summary.best_target_score, summary.best_step, summary.steps_per_second);
   return 0;
 }
@@ -296,10 +324,25 @@ int run_train(const TrainArgs& a) {
     throw InvalidArgument("'" + run.string() + "' exists but is not a run directory (no " + run_files::config + ")");
   const bool resuming = a.resume && has_run;
   const io::TrainConfig c = resolve_config(a, run, resuming);
+  std::unique_ptr<TrainTrace> trace;
+  if (!a.trace.empty() || a.trace_steps) {
+    if (a.trace.empty()) throw InvalidArgument("--trace-steps needs --trace FILE");
+    const long long k = a.trace_steps.value_or(20);
+    if (k < 1 || k > c.steps)
+      throw InvalidArgument("--trace-steps must be in [1, steps = " + std::to_string(c.steps) + "], got " + std::to_string(k));
+    if (c.algo != "otdf" && c.algo != "iql-star")
+      throw InvalidArgument("--trace supports algo otdf and iql-star (what the official OTDF code runs), got '" + c.algo + "'");
+    if (c.backbone != "iql") throw InvalidArgument("--trace needs backbone iql (the official OTDF code's backbone)");
+    if (resuming) throw InvalidArgument("--trace records a new run from step 0; '" + run.string() + "' exists");
+    const fs::path tp = fs::absolute(a.trace);
+    if (!fs::is_directory(tp.parent_path()))
+      throw InvalidArgument("--trace: directory '" + tp.parent_path().string() + "' does not exist");
+    trace = std::make_unique<TrainTrace>(tp, k);
+  }
 
   if (resuming && fs::exists(run / run_files::summary)) {
     const auto s = io::read_summary(run / run_files::summary);
-    if (s.finished && s.steps >= c.max_step) {
+    if (s.finished && s.steps >= c.steps) {
       std::printf("%s: already finished (%s seed %llu, %lld steps, final normalized target score %.2f)\n", run.c_str(),
                   s.algo.c_str(), static_cast<unsigned long long>(s.seed), s.steps, s.final_target_score);
       return 0;
@@ -318,6 +361,7 @@ int run_train(const TrainArgs& a) {
   summary.robot = c.robot;
   summary.shift = c.shift;
   summary.seed = c.seed;
+  summary.run_steps = c.steps;
   summary.max_step = c.max_step;
   summary.threads = resolve_threads(static_cast<int>(c.threads));
   summary.eval_episodes = c.eval_episodes;
@@ -330,7 +374,7 @@ int run_train(const TrainArgs& a) {
   if (c.algo == "otdf" || c.algo == "uotdf") scores = run_scores(c, d, run, a.quiet, summary.scores_file);
   return with_agent_type(c, [&](auto type) {
     using Agent = typename decltype(type)::type;
-    return train_agent<Agent>(c, d, std::move(scores), run, summary, a.quiet);
+    return train_agent<Agent>(c, d, std::move(scores), run, summary, a.quiet, trace.get());
   });
 }
 
@@ -352,7 +396,7 @@ Command add_train_command(CLI::App& parent) {
   app->add_option("--proportion", a->proportion, "Kept fraction xi of each source batch [0.8]");
   app->add_flag("--no-weight", a->no_weight, "No exp(score) weights on the kept source samples");
   app->add_option("--reg-weight", a->reg_weight, "Dataset-constraint weight [0.1 HalfCheetah kinematic, else 0.5]");
-  app->add_option("--steps", a->steps, "Gradient steps (config key max_step) [1e6]");
+  app->add_option("--steps", a->steps, "Gradient steps of the run (config key steps; the LR horizon is max_step) [1e6]");
   app->add_option("--eval-every", a->eval_every, "Evaluate and checkpoint every N steps (eval_freq) [10000]");
   app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation and domain [10]");
   app->add_option("--vae-steps", a->vae_steps, "Behavior-model pre-training steps (vae_steps) [10000]");
@@ -361,6 +405,10 @@ Command add_train_command(CLI::App& parent) {
   app->add_flag("--resume", a->resume, "Continue RUN_DIR from its last checkpoint (or start it)");
   app->add_option("--threads", a->threads, "Threads (0 = all) [0]");
   app->add_flag("--quiet", a->quiet, "No progress output");
+  app->add_option("--trace", a->trace,
+                  "Write an HDF5 trace of the first --trace-steps steps (weights, batches, noise, losses) for "
+                  "tests/reference/check_official.py");
+  app->add_option("--trace-steps", a->trace_steps, "Training (and pre-training) steps the trace records [20]");
   return {app, [a] { return run_train(*a); }};
 }
 

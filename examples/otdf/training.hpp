@@ -103,7 +103,8 @@ C backbone_config(const io::TrainConfig& t) {
   if constexpr (requires { c.expectile; }) c.expectile = t.lam;
   if constexpr (requires { c.temperature; }) c.temperature = t.temp;
   if constexpr (requires { c.hidden.width; }) c.hidden.width = static_cast<Eigen::Index>(t.hidden_sizes);
-  if constexpr (requires { c.max_steps; }) c.max_steps = t.max_step;
+  if constexpr (requires { c.max_steps; }) c.max_steps = t.max_step;  // LR horizon, not the run length
+  if constexpr (requires { c.actor_weighting; }) c.actor_weighting = rl::parse_actor_weighting(t.actor_weighting);
   return c;
 }
 
@@ -117,7 +118,6 @@ typename Agent::Config agent_config(const io::TrainConfig& t) {
   a.weighted = t.weight;
   a.reg_weight = t.reg_weight.value_or(io::default_reg_weight(t.robot, t.shift));
   a.source_next_obs = a.target_next_obs = data::parse_next_obs(t.next_obs);
-  a.steps = t.max_step;
   a.behavior_fit.steps = t.vae_steps;
   a.behavior_fit.batch = static_cast<Eigen::Index>(t.batch_size);
   a.behavior_fit.lr = t.vae_lr;

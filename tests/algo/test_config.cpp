@@ -155,6 +155,56 @@ TEST_CASE("the resolved config round-trips exactly through YAML") {
   CHECK(diff[1] == "reg_weight");
 }
 
+TEST_CASE("run length (steps) and actor-LR horizon (max_step) are two keys; actor_weighting") {
+  const auto dir = temp_dir("steps");
+  TrainConfig c = valid_config();
+  CHECK(c.steps == 1000000);
+  CHECK(c.max_step == 1000000);        // official yaml: CosineAnnealingLR(T_max = max_step)
+  CHECK(c.actor_weighting == "batch_mean");  // what the official code runs
+  c.steps = 50000;
+  const auto back = parse_config(to_yaml(c), "roundtrip", {}, nullptr);
+  CHECK(back.steps == 50000);
+  CHECK(back.max_step == 1000000);
+  // the official yaml's max_step sets the horizon only
+  const auto official = parse_config("max_step: 1000000\n", "official", valid_config(), nullptr);
+  CHECK(official.steps == 1000000);
+  CHECK(parse_config("steps: 20\n", "cfg", valid_config(), nullptr).max_step == 1000000);
+  TrainConfig bad = valid_config();
+  bad.actor_weighting = "mean";
+  CHECK_THROWS_WITH_AS(validate(bad), doctest::Contains("actor_weighting"), otdf::InvalidArgument);
+  bad = valid_config();
+  bad.steps = 0;
+  CHECK_THROWS_WITH_AS(validate(bad), doctest::Contains("'steps'"), otdf::InvalidArgument);
+
+  // a run directory written before the split: max_step was the run length and the horizon,
+  // and the actor used per-sample weights; resuming it keeps both
+  std::string legacy = to_yaml(valid_config());
+  auto drop_line = [&](const std::string& key) {
+    const auto at = legacy.find("\n" + key + ":");
+    REQUIRE(at != std::string::npos);
+    legacy.erase(at, legacy.find('\n', at + 1) - at);
+  };
+  drop_line("steps");
+  drop_line("actor_weighting");
+  const auto at = legacy.find("max_step: 1000000");
+  REQUIRE(at != std::string::npos);
+  legacy.replace(at, 17, "max_step: 5000");
+  {
+    std::ofstream(dir / "legacy.yaml") << legacy;
+  }
+  const auto old = load_run_config(dir / "legacy.yaml", nullptr);
+  CHECK(old.steps == 5000);
+  CHECK(old.max_step == 5000);
+  CHECK(old.actor_weighting == "per_sample");
+  // a current run directory loads as written
+  TrainConfig now = valid_config();
+  now.steps = 5000;
+  save_config(now, dir / "now.yaml");
+  const auto cur = load_run_config(dir / "now.yaml", nullptr);
+  CHECK(cur == now);
+  fs::remove_all(dir);
+}
+
 TEST_CASE("per-task reg_weight and algorithm presets") {
   TrainConfig c = valid_config();
   CHECK(*resolve(c).reg_weight == 0.1);

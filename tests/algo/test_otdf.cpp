@@ -26,7 +26,6 @@ template <class Agent>
 typename Agent::Config small_config(Algo algo = Algo::otdf) {
   typename Agent::Config c;
   c.agent.algo = algo;
-  c.agent.steps = 200;
   c.agent.behavior_fit.steps = 50;
   c.backbone.hidden = {16, 2};
   if constexpr (std::is_same_v<typename Agent::Behavior, behavior::CVAE<float>>) c.behavior.hidden = 16;

@@ -60,7 +60,8 @@ TEST_CASE("toy two-domain MDP: OT ranks mismatched source transitions last; OTDF
   Agent::Config c;
   c.agent.batch = 64;
   c.agent.proportion = 0.5;  // the source batch is 40% mismatched: keep the best half
-  c.agent.steps = 600;
+  constexpr long long steps = 600;
+  c.backbone.max_steps = steps;  // the cosine LR decays to 0 over this short run
   c.agent.behavior_fit.steps = 200;
   c.backbone.hidden = {32, 2};
   c.backbone.q_lr = c.backbone.value_lr = c.backbone.actor_lr = 1e-3;
@@ -69,7 +70,7 @@ TEST_CASE("toy two-domain MDP: OT ranks mismatched source transitions last; OTDF
     c.agent.algo = algo;
     auto agent = std::make_unique<Agent>(src, tar, scores, c, 5);
     agent->pretrain_behavior();
-    for (long long t = 0; t < c.agent.steps; ++t) agent->train_step();
+    for (long long t = 0; t < steps; ++t) agent->train_step();
     return agent;
   };
   const auto otdf_agent = train(Algo::otdf);

@@ -49,13 +49,13 @@ check "no run directory after any error" bash -c "! ls -d '$work'/run* > /dev/nu
 { cat "$work/tiny.yaml"; printf 'alpha: 0.2\nupdate_interval: 2\nstart_steps: 5000\ndevice: cuda\nproportion: 0.25\n'; } > "$work/official.yaml"
 expect_exit 0 "official unused keys are accepted" "$bin" train "${data[@]}" --config "$work/official.yaml" --proportion 0.5 --steps 20 --out "$work/ok"
 check "... with a warning naming them" bash -c "grep -q \"'alpha'\" '$work/err.txt' && grep -q \"'start_steps'\" '$work/err.txt'"
-check "flags override the file (proportion 0.5, max_step 20)" bash -c "grep -q '^proportion: 0.5$' '$work/ok/config.yaml' && grep -q '^max_step: 20$' '$work/ok/config.yaml'"
+check "flags override the file (proportion 0.5, steps 20; the LR horizon max_step stays 1e6)" bash -c "grep -q '^proportion: 0.5$' '$work/ok/config.yaml' && grep -q '^steps: 20$' '$work/ok/config.yaml' && grep -q '^max_step: 1000000$' '$work/ok/config.yaml'"
 check "the resolved config loads back as a config" bash -c "\"$bin\" train --config \"$work/ok/config.yaml\" --out \"$work/ok2\" --quiet > /dev/null"
 for f in "$src_dir"/examples/configs/*.yaml; do
   name=$(basename "$f" .yaml); robot=${name%%_*}
   $py "$tiny" dataset "$work/$robot.hdf5" "$robot" 50 1 2> /dev/null
   # --steps 0 is refused after the config is read, so this checks the file without training
   "$bin" train --config "$f" --source "$work/$robot.hdf5" --target "$work/$robot.hdf5" --steps 0 --out "$work/c-$name" > /dev/null 2> "$work/err.txt"
-  check "shipped $name.yaml loads (only max_step refused)" bash -c "grep -q \"'max_step'\" '$work/err.txt' && ! grep -qi warning '$work/err.txt'"
+  check "shipped $name.yaml loads (only steps refused)" bash -c "grep -q \"'steps'\" '$work/err.txt' && ! grep -qi warning '$work/err.txt'"
 done
 exit $fail

@@ -27,7 +27,7 @@ vae_steps: 20
 vae_hidden: 16
 eval_episodes: 2
 eval_horizon: 25
-max_step: 60
+steps: 60
 eval_freq: 20
 """
 

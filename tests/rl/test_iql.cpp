@@ -4,6 +4,8 @@
 // converges inside the data support toward the best logged action.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <unistd.h>
 
@@ -45,21 +47,53 @@ TEST_CASE("IQL losses: gradients match finite differences (double)") {
     const auto g = flat_grads(ps);
     CHECK(max_param_grad_error(ps, g, [&] { return iql.q_loss(b); }) < 1e-6);
   }
-  SUBCASE("AWR actor loss with an extra term at the reparameterized sample") {
+}
+
+TEST_CASE("IQL actor loss, both weightings: value from first principles and finite-difference gradients") {
+  for (const auto weighting : {ActorWeighting::batch_mean, ActorWeighting::per_sample}) {
+    CAPTURE(to_string(weighting));
+    Rng rng(3);
+    IqlConfig c = small_config();
+    c.actor_weighting = weighting;
+    IQL<double> iql(4, 2, 1.0, c, rng);
+    const auto b = random_batch<double>(9, 4, 2, rng);
     Vector<double> adv(9);
     for (Index i = 0; i < 9; ++i) adv[i] = 0.6 * rng.normal();
     adv[0] = 2.0;  // exp(3 * 2) > 100: clamped, no gradient through the weight anyway
+
+    // value: e_i = min(exp(3 A_i), 100), bc_i = ||tanh(mu(s_i)) - a_i||^2 (max_action 1)
+    NoActorTerm none;
+    Rng rv(1);
+    const double loss = iql.actor_loss(b, adv, rv, none);
+    const Matrix<double> det = iql.actor().deterministic_action();
+    double mean_e = 0, mean_bc = 0, awr = 0;
+    for (Index i = 0; i < 9; ++i) {
+      const double e = std::min(std::exp(3.0 * adv[i]), 100.0), bc = (det.row(i) - b.actions.row(i)).squaredNorm();
+      mean_e += e / 9;
+      mean_bc += bc / 9;
+      awr += e * bc / 9;
+    }
+    // batch_mean is what torch.mean(exp_adv[N,1] * bc[N]) evaluates: the mean of the N x N outer product
+    CHECK(loss == doctest::Approx(weighting == ActorWeighting::batch_mean ? mean_e * mean_bc : awr).epsilon(1e-12));
+    CHECK(std::abs(mean_e * mean_bc - awr) > 1e-3 * std::abs(awr));  // the two forms really differ here
+
     QuadraticTerm extra;
     auto ps = iql.actor().parameters();
     nn::zero_grad(ps);
     Rng r0(11);
     iql.actor_loss(b, adv, r0, extra);
     const auto g = flat_grads(ps);
+    CHECK(g.norm() > 0);
     CHECK(max_param_grad_error(ps, g, [&] {
             Rng r(11);  // same noise every evaluation
             return iql.actor_loss(b, adv, r, extra);
           }) < 1e-6);
   }
+  CHECK(parse_actor_weighting("batch_mean") == ActorWeighting::batch_mean);
+  CHECK(parse_actor_weighting("per_sample") == ActorWeighting::per_sample);
+  CHECK_THROWS_AS(parse_actor_weighting("mean"), InvalidArgument);
+  CHECK(IqlConfig{}.actor_weighting == ActorWeighting::batch_mean);  // the official code's form is the default
+  CHECK(IqlConfig{}.max_steps == 1000000);                           // official max_step
 }
 
 TEST_CASE("IQL: unit weights give exactly the unweighted loss; weights scale per sample") {

@@ -93,7 +93,6 @@ struct AgentConfig {
   // cores are shared, so 1 by default). Results depend only on these counts.
   int threads = 0;
   int backbone_threads = 1;
-  long long steps = 1000000;      // run length; becomes the backbone's LR-schedule horizon
   behavior::FitConfig behavior_fit{};  // 1e4 steps, batch 128, lr 1e-3
 
   [[nodiscard]] bool uses_source() const { return algo != Algo::iql; }
@@ -103,7 +102,6 @@ struct AgentConfig {
     detail::require(batch > 0, "batch must be positive");
     detail::require(proportion > 0 && proportion <= 1, "proportion must be in (0, 1]");
     detail::require(reg_weight >= 0, "reg_weight must be >= 0");
-    detail::require(steps > 0, "steps must be positive");
     detail::require(max_action > 0, "max_action must be positive");
     detail::require(threads >= 0 && backbone_threads >= 0, "thread counts must be >= 0");
   }
@@ -134,13 +132,6 @@ F make_filter_rule(const AgentConfig& c) {
   if constexpr (std::is_same_v<F, ot::TopFractionFilter>) return F{c.proportion, c.weighted};
   else if constexpr (std::is_same_v<F, ot::ThresholdClampFilter>) return F{c.uotdf_threshold, c.uotdf_clamp};
   else return F{};
-}
-
-// Backbone configs that have a learning-rate horizon get the run length.
-template <class C>
-C with_horizon(C c, long long steps) {
-  if constexpr (requires { c.max_steps; }) c.max_steps = steps;
-  return c;
 }
 
 // -reg_weight * mean_i log beta_hat(a_i | s_i) and its gradient w.r.t. a (the dataset
@@ -198,7 +189,7 @@ class OTDF {
                                         : rl::TransitionBuffer<T>()),
         scores_(std::move(scores)),
         backbone_(target_.state_dim(), target_.action_dim(), static_cast<T>(cfg.agent.max_action),
-                  with_horizon(cfg.backbone, cfg.agent.steps), rng_),
+                  cfg.backbone, rng_),
         model_(BehaviorTraits<M>::make(target_.state_dim(), target_.action_dim(), cfg.agent.max_action, rng_,
                                        cfg.behavior)),
         rule_(make_filter_rule<F>(cfg.agent)),
@@ -224,8 +215,10 @@ class OTDF {
   OTDF& operator=(const OTDF&) = delete;
 
   // Pre-trains the behavior model on the target data (skipped when the run has no
-  // constraint). progress(done, total) is called every 100 steps.
-  behavior::FitResult pretrain_behavior(const std::function<void(long long, long long)>& progress = {}) {
+  // constraint). progress(done, total) is called every 100 steps, on_step(step, loss) after
+  // every step (see behavior::FitConfig::on_step).
+  behavior::FitResult pretrain_behavior(const std::function<void(long long, long long)>& progress = {},
+                                        const std::function<void(long long, double)>& on_step = {}) {
     behavior::FitResult r;
     if (!cfg_.agent.constrained()) return r;
     const behavior::FitConfig& fc = cfg_.agent.behavior_fit;
@@ -235,6 +228,7 @@ class OTDF {
     for (long long done = 0; done < fc.steps;) {
       behavior::FitConfig part = fc;
       part.steps = std::min(chunk, fc.steps - done);
+      if (on_step) part.on_step = [&on_step, done](long long t, double loss) { on_step(done + t, loss); };
       r = model_.fit(target_.states(), target_.actions(), rng_, part);
       done += part.steps;
       tail = r.final_loss;
@@ -318,8 +312,11 @@ class OTDF {
   [[nodiscard]] const rl::MixedBatch<T>& last_batch() const { return batch_; }
   [[nodiscard]] std::span<const Index> last_source_rows() const { return src_rows_; }  // sampled, before the filter
   [[nodiscard]] std::span<const Index> last_kept_rows() const { return kept_rows_; }
+  // Positions of the kept rows within the sampled source batch, in batch order.
+  [[nodiscard]] std::span<const Index> last_kept_positions() const { return kept_pos_; }
   [[nodiscard]] std::span<const Index> last_target_rows() const { return tar_rows_; }
   [[nodiscard]] const rl::TransitionBuffer<T>& source() const { return source_; }
+  [[nodiscard]] std::span<const double> scores() const { return scores_; }  // OT score per source row
   [[nodiscard]] const rl::TransitionBuffer<T>& target() const { return target_; }
   [[nodiscard]] const rl::StateNormalizer<T>& normalizer() const { return normalizer_; }
 
@@ -333,9 +330,11 @@ class OTDF {
   Index select_source() {
     kept_rows_.clear();
     kept_weights_.clear();
+    kept_pos_.clear();
     if (!cfg_.agent.filters()) {  // IQL*: every sampled row, weight 1
       kept_rows_.assign(src_rows_.begin(), src_rows_.end());
       kept_weights_.assign(src_rows_.size(), 1.0);
+      for (std::size_t i = 0; i < src_rows_.size(); ++i) kept_pos_.push_back(static_cast<Index>(i));
       return static_cast<Index>(kept_rows_.size());
     }
     batch_scores_.resize(src_rows_.size());
@@ -343,6 +342,7 @@ class OTDF {
     rule_.select(batch_scores_, selection_);
     for (std::size_t j = 0; j < selection_.kept.size(); ++j) {
       kept_rows_.push_back(src_rows_[static_cast<std::size_t>(selection_.kept[j])]);
+      kept_pos_.push_back(static_cast<Index>(selection_.kept[j]));
       kept_weights_.push_back(selection_.weights[j]);
     }
     return static_cast<Index>(kept_rows_.size());
@@ -370,7 +370,7 @@ class OTDF {
   long long steps_ = 0;
   bool behavior_pretrained_ = false;
   // per-step workspaces
-  std::vector<Index> src_rows_, tar_rows_, kept_rows_;
+  std::vector<Index> src_rows_, tar_rows_, kept_rows_, kept_pos_;
   std::vector<double> kept_weights_, batch_scores_;
   ot::BatchSelection selection_;
   rl::MixedBatch<T> batch_;

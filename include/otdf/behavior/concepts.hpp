@@ -3,6 +3,7 @@
 // pre-training on a (target) dataset and a per-sample log-likelihood with its exact gradient
 // with respect to the action (the policy's sampled action is differentiated through it).
 #include <concepts>
+#include <functional>
 
 #include "otdf/core/random.hpp"
 #include "otdf/nn/tensor.hpp"
@@ -19,6 +20,9 @@ struct FitConfig {
   Eigen::Index batch = 128;
   double lr = 1e-3;
   bool progress = false;  // progress bar on stderr
+  // Called after every step with its index (from 0) and its loss (before the step's update),
+  // e.g. to trace pre-training; the model's last batch is readable from it at that point.
+  std::function<void(long long step, double loss)> on_step;
 };
 
 struct FitResult {

@@ -147,6 +147,11 @@ class CVAE {
                                [&](const Matrix<T>& s, const Matrix<T>& a) { return train_step(s, a, rng); });
   }
 
+  // The last pre-training batch and its encoder noise (for traces of the training run).
+  [[nodiscard]] const Matrix<T>& last_fit_states() const { return batch_s_; }
+  [[nodiscard]] const Matrix<T>& last_fit_actions() const { return batch_a_; }
+  [[nodiscard]] const Matrix<T>& last_fit_noise() const { return eps_train_; }
+
   // ---- dataset log-likelihood ---------------------------------------------------------
   // Per-row log-likelihood (B); d_actions (if not null) receives d log_prob_i / d a_i.
   // Draws B * M * L standard normals from rng (row (i, k) = i * M + k).
@@ -156,6 +161,9 @@ class CVAE {
     fill_normal(eps_lp_, rng);
     return log_prob_with_noise(states, actions, eps_lp_, d_actions);
   }
+
+  // The latent noise of the last log_prob call: row i * M + k = state i, sample k.
+  [[nodiscard]] const Matrix<T>& last_log_prob_noise() const { return eps_lp_; }
 
   const Vector<T>& log_prob_with_noise(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions,
                                        const ConstMatrixRef<T>& eps, Matrix<T>* d_actions = nullptr) {

@@ -32,6 +32,7 @@ FitResult fit_loop(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& act
     }
     const double loss = static_cast<double>(step(batch_s, batch_a));
     if (t >= cfg.steps - tail) tail_sum += loss;
+    if (cfg.on_step) cfg.on_step(t, loss);
     progress.update(t + 1);
   }
   progress.finish();

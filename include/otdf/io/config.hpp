@@ -55,13 +55,17 @@ struct TrainConfig {
   double lam = 0.7;   // IQL expectile
   double temp = 3.0;  // IQL advantage inverse temperature
   long long hidden_sizes = 256;
-  long long max_step = 1000000;  // gradient steps of the run (= cosine LR horizon)
+  long long max_step = 1000000;  // T_max of the cosine actor-LR schedule (official: independent of steps)
   long long eval_freq = 10000;   // evaluate (and checkpoint) every this many steps
   double proportion = 0.8;       // xi: kept fraction of each source batch (argparse default)
   std::optional<double> reg_weight;  // unset = per task: 0.1 HalfCheetah kinematic, else 0.5
   bool weight = true;            // exp(normalized score) weights on kept source samples
 
   // ---- ours ----
+  long long steps = 1000000;     // gradient steps of the run (official argparse --steps)
+  // IQL actor weighting: batch_mean = what the official code runs (mean(exp_adv) * mean BC, from
+  // its (N,1) x (N,) broadcast); per_sample = the IQL paper's mean(exp_adv_i * BC_i).
+  std::string actor_weighting = "batch_mean";
   long long eval_episodes = 10;
   long long vae_steps = 10000;   // behavior-model pre-training steps on the target data
   double vae_lr = 1e-3;
@@ -181,7 +185,9 @@ inline const std::vector<KeySpec>& key_specs() {
     s.push_back(number_key("lam", &TrainConfig::lam));
     s.push_back(number_key("temp", &TrainConfig::temp));
     s.push_back(number_key("hidden_sizes", &TrainConfig::hidden_sizes));
+    s.push_back(number_key("steps", &TrainConfig::steps));
     s.push_back(number_key("max_step", &TrainConfig::max_step));
+    s.push_back(string_key("actor_weighting", &TrainConfig::actor_weighting));
     s.push_back(number_key("eval_freq", &TrainConfig::eval_freq));
     s.push_back(number_key("proportion", &TrainConfig::proportion));
     s.push_back({"reg_weight",
@@ -257,14 +263,30 @@ inline TrainConfig parse_config(const std::string& text, const std::string& wher
   return base;
 }
 
-inline TrainConfig load_config(const std::filesystem::path& path, TrainConfig base = {},
-                               const WarningSink& warn = warn_stderr) {
+inline std::string read_config_text(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!std::filesystem::is_regular_file(path) || !in)
     throw InvalidArgument("config file '" + path.string() + "' does not exist or cannot be read");
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse_config(ss.str(), "config '" + path.string() + "'", std::move(base), warn);
+  return ss.str();
+}
+
+inline TrainConfig load_config(const std::filesystem::path& path, TrainConfig base = {},
+                               const WarningSink& warn = warn_stderr) {
+  return parse_config(read_config_text(path), "config '" + path.string() + "'", std::move(base), warn);
+}
+
+// The config.yaml of an existing run directory. Runs written before `steps` and
+// `actor_weighting` existed used max_step as both run length and LR horizon, and per-sample
+// actor weighting: those values are filled in so such a run resumes exactly as it started.
+inline TrainConfig load_run_config(const std::filesystem::path& path, const WarningSink& warn = warn_stderr) {
+  const std::string text = read_config_text(path);
+  TrainConfig c = parse_config(text, "config '" + path.string() + "'", {}, warn);
+  const YAML::Node root = YAML::Load(text);
+  if (root.IsMap() && !root["steps"]) c.steps = c.max_step;
+  if (root.IsMap() && !root["actor_weighting"]) c.actor_weighting = "per_sample";
+  return c;
 }
 
 // The official per-task reg_weight: 0.1 for HalfCheetah kinematic (official run.sh), else
@@ -300,7 +322,9 @@ inline void validate(const TrainConfig& c) {
   need(c.lam > 0 && c.lam < 1, "lam", "must be in (0, 1)");
   need(c.temp >= 0, "temp", "must be >= 0");
   need(c.hidden_sizes >= 1 && c.hidden_sizes <= 65536, "hidden_sizes", "must be in [1, 65536]");
-  need(c.max_step >= 1, "max_step", "must be >= 1 (the run's gradient steps)");
+  need(c.steps >= 1 && c.steps <= 1000000000000LL, "steps", "must be in [1, 1e12] (the run's gradient steps)");
+  need(c.max_step >= 1 && c.max_step <= 1000000000000LL, "max_step", "must be in [1, 1e12] (the cosine actor-LR horizon)");
+  one_of("actor_weighting", c.actor_weighting, {"batch_mean", "per_sample"});
   need(c.eval_freq >= 1, "eval_freq", "must be >= 1");
   need(c.proportion > 0 && c.proportion <= 1, "proportion", "must be in (0, 1]");
   if (c.reg_weight) need(*c.reg_weight >= 0, "reg_weight", "must be >= 0");

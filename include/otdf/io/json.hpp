@@ -26,7 +26,8 @@ struct RunSummary {
   std::string run_dir, algo, backbone, robot, shift;
   std::uint64_t seed = 0;
   long long steps = 0;     // gradient steps completed
-  long long max_step = 0;  // gradient steps configured
+  long long run_steps = 0; // gradient steps configured (config key steps)
+  long long max_step = 0;  // cosine actor-LR horizon (config key max_step)
   bool finished = false;
   long long threads = 0;
   double final_target_score = nan;  // normalized (OTDF target references), last evaluation
@@ -60,6 +61,7 @@ inline json to_json(const RunSummary& s) {
   j["shift"] = s.shift;
   j["seed"] = s.seed;
   j["steps"] = s.steps;
+  j["run_steps"] = s.run_steps;
   j["max_step"] = s.max_step;
   j["finished"] = s.finished;
   j["threads"] = s.threads;
@@ -93,6 +95,7 @@ inline RunSummary summary_from_json(const json& j, const std::string& where = "s
     s.shift = str("shift");
     s.seed = j.contains("seed") ? j.at("seed").get<std::uint64_t>() : 0;
     s.steps = integer("steps");
+    s.run_steps = j.contains("run_steps") ? integer("run_steps") : integer("max_step");  // older runs: max_step
     s.max_step = integer("max_step");
     s.finished = j.contains("finished") && j.at("finished").get<bool>();
     s.threads = integer("threads");

@@ -5,14 +5,19 @@
 //   2. Q step:  y = r + gamma * not_done * V(s') with the UPDATED V;
 //               L_Q = mean(w (Q1 - y)^2) + mean(w (Q2 - y)^2)  (a sum, one shared Adam).
 //   3. Polyak:  Qbar <- tau Q + (1 - tau) Qbar, every step.
-//   4. Policy:  L_pi = mean_i min(exp(temp * A_i), 100) * ||max_action tanh(mu(s_i)) - a_i||^2
-//               + extra(s, pi~(s))   (pi~: reparameterized tanh-Gaussian sample),
-//               Adam step, then one cosine LR step (horizon = the run's step count).
+//   4. Policy:  e_i = min(exp(temp * A_i), 100) (detached), bc_i = ||max_action tanh(mu(s_i)) - a_i||^2,
+//               L_pi = mean(e) * mean_i bc_i + extra(s, pi~(s))          (ActorWeighting::batch_mean)
+//               (the official `torch.mean(exp_adv * bc_loss)` broadcasts (N,1) x (N,) to N x N,
+//               which is exactly this: uniform behaviour cloning scaled by one number per batch),
+//               or L_pi = mean_i e_i bc_i + extra      (ActorWeighting::per_sample: the IQL paper's AWR);
+//               pi~: reparameterized tanh-Gaussian sample. Adam step, then one cosine LR step with
+//               horizon max_steps (official max_step = 1e6, independent of the run length).
 // Differences from CORL's IQL (average of the two Q losses, V(s') before the V step, a
 // state-independent Gaussian actor) are listed in docs/algorithms.md.
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <string_view>
 
 #include "otdf/core/error.hpp"
 #include "otdf/nn/optim.hpp"
@@ -20,6 +25,18 @@
 #include "otdf/rl/backbone.hpp"
 
 namespace otdf::rl {
+
+// How the exp-advantage weights enter the actor's behaviour-cloning term (see the header).
+enum class ActorWeighting { batch_mean, per_sample };
+
+inline ActorWeighting parse_actor_weighting(std::string_view s) {
+  if (s == "batch_mean") return ActorWeighting::batch_mean;
+  if (s == "per_sample") return ActorWeighting::per_sample;
+  throw InvalidArgument("actor_weighting must be batch_mean or per_sample, got '" + std::string(s) + "'");
+}
+inline const char* to_string(ActorWeighting w) {
+  return w == ActorWeighting::batch_mean ? "batch_mean" : "per_sample";
+}
 
 struct IqlConfig {
   double actor_lr = 3e-4;
@@ -30,7 +47,8 @@ struct IqlConfig {
   double expectile = 0.7;      // lam
   double temperature = 3.0;    // AWR inverse temperature (temp)
   double exp_adv_max = 100.0;  // clamp of exp(temp * A)
-  long long max_steps = 1000000;  // cosine LR horizon: the run's step count
+  long long max_steps = 1000000;  // cosine LR horizon T_max (official max_step), not the run length
+  ActorWeighting actor_weighting = ActorWeighting::batch_mean;  // the official code's form
   nn::HiddenLayers hidden{256, 2};
 };
 
@@ -113,13 +131,15 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
     return l;
   }
 
-  // Advantage-weighted BC on tanh(mean) plus the extra term at the reparameterized sample.
+  // Exp-advantage-weighted BC on tanh(mean) (weights per ActorWeighting) plus the extra term
+  // at the reparameterized sample.
   template <ActorLossTerm<T> X>
   T actor_loss(const MixedBatch<T>& b, const Vector<T>& adv, Rng& rng, X& extra, T* extra_value = nullptr) {
     actor_.forward(b.states);
     nn::ensure_shape(exp_adv_, b.rows(), 1);
     const T temp = static_cast<T>(cfg_.temperature), cap = static_cast<T>(cfg_.exp_adv_max);
     exp_adv_ = (temp * adv.array()).exp().min(cap).matrix();
+    if (cfg_.actor_weighting == ActorWeighting::batch_mean) exp_adv_.setConstant(exp_adv_.mean());
     T l = actor_.add_bc_loss(b.actions, exp_adv_);
     if (extra.active()) {
       const Matrix<T>& a = actor_.sample(rng);

@@ -1,0 +1,235 @@
+#pragma once
+// `otdf train --trace FILE --trace-steps K`: a record of the first K steps of a real run that
+// tests/reference/check_official.py replays through the official OTDF PyTorch code.
+//
+// It holds every network's parameters under the official state_dict names and shapes
+// (policy, q_funcs, target_q_funcs, v_func, vae_policy) at construction, the first
+// P = min(K, vae_steps) CVAE pre-training steps (batch, encoder noise, loss) and the CVAE
+// after P steps and after all of pre-training, then for each of the first K training steps the
+// sampled source batch before filtering (with its OT scores), the target batch, where the kept
+// source rows sit in the sampled batch, every random draw the step consumed (policy
+// reparameterization noise, the CVAE's latent noise in dataset_prob) and the step's losses,
+// and finally the parameters after step K. The layout is documented in tests/reference/README.md.
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "otdf/core/atomic_file.hpp"
+#include "otdf/core/error.hpp"
+#include "otdf/data/h5file.hpp"
+#include "otdf/io/config.hpp"
+#include "otdf/rl/iql.hpp"
+
+namespace otdf::cli {
+
+// A float32 array with its shape, appended to step by step.
+struct TraceArray {
+  std::vector<std::size_t> shape;  // without the leading step axis while recording
+  std::vector<float> values;
+};
+
+class TrainTrace {
+ public:
+  TrainTrace(std::filesystem::path path, long long steps) : path_(std::move(path)), steps_(steps) {
+    detail::require(steps_ >= 1, "--trace-steps must be >= 1");
+  }
+
+  [[nodiscard]] long long steps() const { return steps_; }
+
+  // ---- recording -----------------------------------------------------------------------
+  template <class Agent>
+  void record_attributes(Agent& agent, const io::TrainConfig& c) {
+    const auto& a = agent.config().agent;
+    const auto& b = agent.config().backbone;
+    strings_["algo"] = c.algo;
+    strings_["robot"] = c.robot;
+    strings_["shift"] = c.shift;
+    strings_["actor_weighting"] = rl::to_string(b.actor_weighting);
+    ints_["state_dim"] = agent.target().state_dim();
+    ints_["action_dim"] = agent.target().action_dim();
+    ints_["batch_size"] = a.batch;
+    ints_["trace_steps"] = steps_;
+    ints_["vae_steps"] = a.constrained() ? a.behavior_fit.steps : 0;
+    ints_["weight"] = a.filters() && a.weighted;
+    ints_["noreg"] = !a.constrained();
+    ints_["hidden_sizes"] = b.hidden.width;
+    numbers_["max_action"] = a.max_action;
+    numbers_["proportion"] = a.filters() ? a.proportion : 1.0;
+    numbers_["reg_weight"] = a.constrained() ? a.reg_weight : 0.0;
+    numbers_["gamma"] = b.gamma;
+    numbers_["tau"] = b.tau;
+    numbers_["lam"] = b.expectile;
+    numbers_["temp"] = b.temperature;
+    numbers_["actor_lr"] = b.actor_lr;
+    numbers_["critic_lr"] = b.q_lr;
+    numbers_["vae_lr"] = a.behavior_fit.lr;
+    numbers_["max_step"] = static_cast<double>(b.max_steps);
+    ints_["samples"] = agent.behavior_model().config().samples;
+    ints_["latent_dim"] = agent.behavior_model().latent_dim();
+    pretrain_total_ = a.constrained() ? a.behavior_fit.steps : 0;
+  }
+
+  // Parameters of the given networks under group/<official name>.
+  template <class Agent>
+  void snapshot(Agent& agent, const std::string& group, bool backbone, bool behavior) {
+    if (backbone) {
+      auto& bb = agent.backbone();
+      put_mlp(group + "/policy/network.network", bb.actor().net());
+      put_mlp(group + "/q_funcs/network1.network", bb.q().q1.net());
+      put_mlp(group + "/q_funcs/network2.network", bb.q().q2.net());
+      put_mlp(group + "/target_q_funcs/network1.network", bb.q_target().q1.net());
+      put_mlp(group + "/target_q_funcs/network2.network", bb.q_target().q2.net());
+      put_mlp(group + "/v_func/network.network", bb.v().net());
+    }
+    if (behavior) {
+      auto& m = agent.behavior_model();
+      const auto& enc = m.encoder();
+      const Eigen::Index L = m.latent_dim();
+      put_layer(group + "/vae_policy/encoder_shared.0", enc.layer(0), 0, enc.layer(0).out_features());
+      put_layer(group + "/vae_policy/encoder_shared.2", enc.layer(1), 0, enc.layer(1).out_features());
+      put_layer(group + "/vae_policy/mean", enc.layer(2), 0, L);  // our one head = [mean | log_std]
+      put_layer(group + "/vae_policy/log_std", enc.layer(2), L, L);
+      put_mlp(group + "/vae_policy/decoder", m.decoder());
+    }
+  }
+
+  // After pre-training step t (from 0): its batch, noise and loss; the CVAE after step P.
+  template <class Agent>
+  void on_pretrain_step(Agent& agent, long long t, double loss) {
+    if (t >= pretrain_traced()) return;
+    auto& m = agent.behavior_model();
+    append("pretrain/states", m.last_fit_states());
+    append("pretrain/actions", m.last_fit_actions());
+    append("pretrain/noise", m.last_fit_noise());
+    pretrain_loss_.push_back(loss);
+    if (t + 1 == pretrain_traced()) snapshot(agent, "pretrain/params_after", false, true);
+  }
+  [[nodiscard]] long long pretrain_traced() const { return std::min(steps_, pretrain_total_); }
+
+  // After training step `step` (from 1).
+  template <class Agent, class Stats>
+  void on_train_step(Agent& agent, long long step, const Stats& st) {
+    const auto scores = agent.scores();
+    if (step > steps_) return;
+    const auto& src = agent.source();
+    const auto& tar = agent.target();
+    const auto src_rows = agent.last_source_rows();
+    if (!src_rows.empty()) {
+      append_rows("steps/src", src, src_rows);
+      if (!scores.empty())
+        for (auto r : src_rows) src_cost_.push_back(scores[static_cast<std::size_t>(r)]);
+      for (auto p : agent.last_kept_positions()) kept_index_.push_back(p);
+      kept_count_ = static_cast<std::size_t>(agent.last_kept_positions().size());
+    }
+    append_rows("steps/tar", tar, agent.last_target_rows());
+    if (agent.config().agent.constrained()) {
+      append("steps/policy_noise", agent.backbone().actor().noise());
+      const auto& eps = agent.behavior_model().last_log_prob_noise();
+      const std::size_t M = static_cast<std::size_t>(agent.behavior_model().config().samples);
+      append("steps/vae_noise", eps, {static_cast<std::size_t>(eps.rows()) / M, M, static_cast<std::size_t>(eps.cols())});
+    }
+    losses_["steps/v_loss"].push_back(st.losses.v);
+    losses_["steps/q_loss"].push_back(st.losses.q);
+    losses_["steps/actor_loss"].push_back(st.losses.actor);
+    losses_["steps/mean_log_prob"].push_back(st.mean_log_prob);
+    if (step == steps_) snapshot(agent, "final", true, false);
+  }
+
+  // Writes the file (temp file, then rename). Call after step K.
+  void write() const {
+    AtomicFile out(path_);
+    {
+      h5::File f(out.temp_path(), h5::File::Mode::create);
+      for (const auto& [name, a] : arrays_) {
+        std::vector<std::size_t> shape = a.shape;
+        if (is_per_step(name)) shape.insert(shape.begin(), a.values.size() / product(a.shape));
+        f.write(name, a.values.data(), shape);
+      }
+      if (!pretrain_loss_.empty()) f.write("pretrain/loss", pretrain_loss_.data(), {pretrain_loss_.size()});
+      if (!src_cost_.empty()) f.write("steps/src_cost", src_cost_.data(), {src_cost_.size() / kept_batch(), kept_batch()});
+      if (!kept_index_.empty()) f.write("steps/kept_index", kept_index_.data(), {kept_index_.size() / kept_count_, kept_count_});
+      for (const auto& [name, v] : losses_) f.write(name, v.data(), {v.size()});
+      f.set_attribute("/", "format", std::string("otdf-trace-1"));
+      for (const auto& [k, v] : strings_) f.set_attribute("/", k, v);
+      for (const auto& [k, v] : ints_) f.set_attribute("/", k, v);
+      for (const auto& [k, v] : numbers_) f.set_attribute("/", k, v);
+      f.set_attribute("/", "pretrain_steps_traced", static_cast<std::int64_t>(pretrain_loss_.size()));
+    }
+    out.commit();
+  }
+
+ private:
+  static std::size_t product(const std::vector<std::size_t>& s) {
+    std::size_t p = 1;
+    for (auto d : s) p *= d;
+    return p;
+  }
+  // Arrays recorded once per step get a leading step axis; parameter snapshots do not.
+  static bool is_per_step(const std::string& name) {
+    return name.rfind("steps/", 0) == 0 || name == "pretrain/states" || name == "pretrain/actions" ||
+           name == "pretrain/noise";
+  }
+  [[nodiscard]] std::size_t kept_batch() const { return static_cast<std::size_t>(ints_.at("batch_size")); }
+
+  template <class M>
+  void append(const std::string& name, const M& m, std::vector<std::size_t> shape = {}) {
+    if (shape.empty()) shape = {static_cast<std::size_t>(m.rows()), static_cast<std::size_t>(m.cols())};
+    TraceArray& a = arrays_[name];
+    a.shape = shape;
+    for (Eigen::Index i = 0; i < m.rows(); ++i)
+      for (Eigen::Index j = 0; j < m.cols(); ++j) a.values.push_back(static_cast<float>(m(i, j)));
+  }
+
+  template <class Buffer, class Rows>
+  void append_rows(const std::string& prefix, const Buffer& b, const Rows& rows) {
+    auto take = [&](const std::string& name, const auto& m, bool vector) {  // m: a matrix or a column vector
+      TraceArray& a = arrays_[prefix + name];
+      a.shape = vector ? std::vector<std::size_t>{rows.size()}
+                       : std::vector<std::size_t>{rows.size(), static_cast<std::size_t>(m.cols())};
+      for (auto r : rows)
+        for (Eigen::Index j = 0; j < m.cols(); ++j) a.values.push_back(static_cast<float>(m(r, j)));
+    };
+    take("_state", b.states(), false);
+    take("_action", b.actions(), false);
+    take("_next_state", b.next_states(), false);
+    take("_reward", b.rewards(), true);
+    take("_not_done", b.not_done(), true);
+  }
+
+  // Rows [r0, r0 + n) of a layer under prefix.weight / prefix.bias.
+  template <class Layer>
+  void put_layer(const std::string& prefix, const Layer& l, Eigen::Index r0, Eigen::Index n) {
+    TraceArray& w = arrays_[prefix + ".weight"];
+    w.shape = {static_cast<std::size_t>(n), static_cast<std::size_t>(l.in_features())};
+    w.values.clear();
+    for (Eigen::Index i = r0; i < r0 + n; ++i)
+      for (Eigen::Index j = 0; j < l.in_features(); ++j) w.values.push_back(l.weight()(i, j));
+    TraceArray& b = arrays_[prefix + ".bias"];
+    b.shape = {static_cast<std::size_t>(n)};
+    b.values.clear();
+    for (Eigen::Index i = r0; i < r0 + n; ++i) b.values.push_back(l.bias()[i]);
+  }
+  // An MLP as PyTorch's nn.Sequential(Linear, ReLU, Linear, ...): layer l is entry 2 l.
+  template <class Mlp>
+  void put_mlp(const std::string& prefix, const Mlp& m) {
+    for (std::size_t l = 0; l < m.num_layers(); ++l)
+      put_layer(prefix + "." + std::to_string(2 * l), m.layer(l), 0, m.layer(l).out_features());
+  }
+
+  std::filesystem::path path_;
+  long long steps_;
+  long long pretrain_total_ = 0;
+  std::map<std::string, TraceArray> arrays_;
+  std::map<std::string, std::vector<double>> losses_;
+  std::vector<double> pretrain_loss_, src_cost_;
+  std::vector<std::int64_t> kept_index_;
+  std::size_t kept_count_ = 0;
+  std::map<std::string, std::string> strings_;
+  std::map<std::string, std::int64_t> ints_;
+  std::map<std::string, double> numbers_;
+};
+
+}  // namespace otdf::cli
