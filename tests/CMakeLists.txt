@@ -67,3 +67,9 @@ if(TARGET ot_test_exact_lemon AND lemon_FOUND)
   target_link_libraries(ot_test_exact_lemon PRIVATE ${LEMON_LIBRARIES})
   target_compile_definitions(ot_test_exact_lemon PRIVATE OTDF_HAVE_LEMON=1)
 endif()
+
+# The official-code checker's own self-test (tests/reference): traces made by the official
+# PyTorch OTDF pass, traces of wrong forms fail. Skips itself without ../shared.
+add_test(NAME reference_checker_selftest COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reference/test_checker_selftest.sh)
+set_tests_properties(reference_checker_selftest PROPERTIES TIMEOUT 1200 ENVIRONMENT
+  "OMP_NUM_THREADS=1;OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};SELFTEST_MAIN=--steps 8 --pretrain 20")

@@ -1,27 +1,41 @@
-// otdf demo: the README's main job. A complete small cross-domain experiment, run as the
-// sequence of `otdf` commands a user would type (each printed before it runs):
-//   1. source data: a small HalfCheetah `medium` dataset from a short SAC run (otdf collect)
-//   2. target data: the real halfcheetah_kinematic_medium.hdf5 from the shared folder, or,
-//      when there is none, a small dataset collected in the kinematic-shifted env
-//   3. OT scores of the source data against the target data (otdf score)
-//   4. IQL* and OTDF trained briefly, evaluated in the target and source envs (otdf train)
-//   5. learning curves (otdf plot) and a table of normalized target scores read back from
-//      the summary.json files just written.
+// otdf demo: the README's main job. A small cross-domain experiment that shows the two things
+// OTDF is for, each as numbers and a picture, run as the `otdf` commands a user would type
+// (each printed to stderr before it runs):
+//   1. the OT filter separates source data by dynamics: a mixed source of rows with the
+//      TARGET dynamics (HalfCheetah, kinematic shift) and rows of OTHER dynamics is scored
+//      against the target data (otdf score); the demo reports the ROC AUC of the scores
+//      (matching rows = positives), the fraction of each group the per-batch training rule
+//      keeps (xi = 0.8, batches of 128), and draws a histogram of the scores per group;
+//   2. training with the corrected step: IQL* and OTDF on the same mixed source + target
+//      data, same steps and seed, evaluated in the target env (otdf train, otdf plot).
+// Data: with ../shared (--shared, $OTDF_SHARED, else OTDF_SOURCE_DIR/../shared) the real OTDF
+// files (target halfcheetah_kinematic_medium, matching rows halfcheetah_kinematic_expert,
+// other-dynamics rows halfcheetah_morph_medium and halfcheetah_gravity_0.5_medium) plus a
+// HalfCheetah `medium` set the demo collects with SAC in the unshifted env; without it the
+// demo collects the target and matching rows in the kinematic-shifted env itself.
 // Writes only under --work; every step is cached (existing outputs are reused, training
-// resumes), so re-running finishes an interrupted demo or just prints its table.
+// resumes), so re-running finishes an interrupted demo or just prints its report. The report
+// goes to stdout (the children's stdout goes to stderr) and to WORK/report.json.
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
+#include "demo_report.hpp"
+#include "otdf/data/score_file.hpp"
+#include "otdf/io/svg.hpp"
 #include "training.hpp"
 
 extern char** environ;
@@ -32,11 +46,19 @@ namespace {
 
 struct DemoArgs {
   std::string shared, work = "otdf-demo";
-  long long steps = 4000, eval_every = 1000, eval_episodes = 5, vae_steps = 2000;
-  long long sac_steps = 15000, source_size = 20000, target_size = 5000;
+  long long steps = 3000, eval_every = 500, eval_episodes = 5, vae_steps = 2000, vae_hidden = 256;
+  long long sac_steps = 10000, sac_hidden = 128;
+  long long source_size = 10000, target_size = 5000, matching_size = 5000, shifted_size = 5000;
+  long long filter_batches = 20000;
   long long seed = 0, threads = 0;
   std::string config;  // extra train config (e.g. smaller networks for a smoke test)
 };
+
+// The batch rule the demo simulates: the official batch size and xi. The data preparation
+// has fixed seeds (the mixed file depends on its inputs only, not on --seed).
+constexpr long long filter_batch = 128;
+constexpr double filter_proportion = 0.8;
+constexpr std::uint64_t shuffle_seed = 1, filter_seed = 2;
 
 std::string quote(const std::string& s) {
   if (s.find_first_of(" \t'\"\\$") == std::string::npos) return s;
@@ -59,7 +81,7 @@ void run_otdf(const std::vector<std::string>& args) {
   for (auto& a : full) argv.push_back(a.data());
   argv.push_back(nullptr);
   std::fflush(stdout);
-  // The children's stdout goes to stderr: the demo's stdout is its table alone.
+  // The children's stdout goes to stderr: the demo's stdout is its report alone.
   posix_spawn_file_actions_t io;
   posix_spawn_file_actions_init(&io);
   posix_spawn_file_actions_adddup2(&io, STDERR_FILENO, STDOUT_FILENO);
@@ -74,83 +96,431 @@ void run_otdf(const std::vector<std::string>& args) {
                 "): " + shown);
 }
 
-// --shared, else $OTDF_SHARED, else the shared/ folder beside the source tree.
-std::optional<fs::path> find_target(const DemoArgs& a) {
-  std::vector<fs::path> roots;
-  if (!a.shared.empty()) roots.emplace_back(a.shared);
-  else if (const char* env = std::getenv("OTDF_SHARED"); env && *env) roots.emplace_back(env);
-  else roots.emplace_back(fs::path(OTDF_SOURCE_DIR) / ".." / "shared");
-  for (const auto& r : roots) {
-    const fs::path f = r / "data" / "otdf-target" / "halfcheetah_kinematic_medium.hdf5";
-    if (fs::is_regular_file(f)) return fs::absolute(f).lexically_normal();
-    std::fprintf(stderr, "otdf demo: no target data at %s\n", f.c_str());
-  }
+// The shared folder's data/otdf-target/ directory: --shared, else $OTDF_SHARED, else the
+// shared/ folder beside the source tree; only when it holds the target file.
+std::optional<fs::path> find_shared_data(const DemoArgs& a) {
+  fs::path root;
+  if (!a.shared.empty()) root = a.shared;
+  else if (const char* env = std::getenv("OTDF_SHARED"); env && *env) root = env;
+  else root = fs::path(OTDF_SOURCE_DIR) / ".." / "shared";
+  const fs::path dir = root / "data" / "otdf-target";
+  if (fs::is_regular_file(dir / "halfcheetah_kinematic_medium.hdf5")) return fs::absolute(dir).lexically_normal();
+  std::fprintf(stderr, "otdf demo: no target data at %s; the demo collects its own\n",
+               (dir / "halfcheetah_kinematic_medium.hdf5").c_str());
   return std::nullopt;
 }
 
+// ---- the mixed source ----------------------------------------------------------------------
+// One input of the mixed source: the first `rows` rows of `file`, all with group `domain`
+// (1 = target dynamics, 0 = other dynamics).
+struct Part {
+  fs::path file;
+  int domain = 0;
+  std::string name;         // short, for tables ("kinematic expert (real)")
+  std::string description;  // where the rows come from
+  long long rows = 0;
+};
+
+// What the mixed file is made of; stored in it so a cached file made from other inputs is
+// refused instead of silently reused.
+std::string mixed_recipe(const std::vector<Part>& parts, std::uint64_t seed) {
+  std::string s = "shuffle seed " + std::to_string(seed) + "\n";
+  for (std::size_t k = 0; k < parts.size(); ++k)
+    s += std::to_string(k) + ": domain " + std::to_string(parts[k].domain) + ", rows 0.." +
+         std::to_string(parts[k].rows) + " of " + parts[k].file.string() + " (" + parts[k].description + ")\n";
+  return s;
+}
+
+// Concatenates the parts, shuffles the rows (seeded: every OT chunk then holds the same mix)
+// and writes a D4RL file with the per-row labels infos/domain (1 = target dynamics, 0 =
+// other), infos/origin (index of the part) and infos/origin_row (row in that part's file).
+void build_mixed_source(const std::vector<Part>& parts, std::uint64_t seed, const fs::path& out) {
+  std::vector<data::TransitionDataset> in;
+  std::size_t n = 0;
+  for (const auto& p : parts) {
+    in.push_back(data::load_d4rl(p.file));
+    const auto& d = in.back();
+    if (static_cast<long long>(d.size()) < p.rows)
+      throw DataError("'" + p.file.string() + "' has " + std::to_string(d.size()) + " rows, the demo needs " +
+                      std::to_string(p.rows));
+    if (d.obs_dim() != in.front().obs_dim() || d.act_dim() != in.front().act_dim())
+      throw DataError("'" + p.file.string() + "' has other observation/action dims than '" + parts.front().file.string() + "'");
+    n += static_cast<std::size_t>(p.rows);
+  }
+  std::vector<std::pair<std::size_t, std::size_t>> rows;  // (part, row)
+  rows.reserve(n);
+  for (std::size_t k = 0; k < parts.size(); ++k)
+    for (long long i = 0; i < parts[k].rows; ++i) rows.emplace_back(k, static_cast<std::size_t>(i));
+  Rng rng(seed);
+  for (std::size_t i = n; i > 1; --i) std::swap(rows[i - 1], rows[rng.below(i)]);
+
+  const std::size_t od = in.front().obs_dim(), ad = in.front().act_dim();
+  data::TransitionDataset m;
+  m.observations = xt::xtensor<float, 2>::from_shape({n, od});
+  m.next_observations = xt::xtensor<float, 2>::from_shape({n, od});
+  m.actions = xt::xtensor<float, 2>::from_shape({n, ad});
+  m.rewards = xt::xtensor<float, 1>::from_shape({n});
+  m.terminals = xt::xtensor<float, 1>::from_shape({n});
+  m.timeouts = xt::xtensor<float, 1>::from_shape({n});
+  std::vector<double> domain(n), origin(n), origin_row(n);
+  for (std::size_t r = 0; r < n; ++r) {
+    const auto [k, i] = rows[r];
+    const auto& d = in[k];
+    for (std::size_t c = 0; c < od; ++c) {
+      m.observations(r, c) = d.observations(i, c);
+      m.next_observations(r, c) = d.next_observations(i, c);
+    }
+    for (std::size_t c = 0; c < ad; ++c) m.actions(r, c) = d.actions(i, c);
+    m.rewards(r) = d.rewards(i);
+    m.terminals(r) = d.terminals(i);
+    (*m.timeouts)(r) = d.timeouts ? (*d.timeouts)(i) : 0.0f;
+    domain[r] = parts[k].domain;
+    origin[r] = static_cast<double>(k);
+    origin_row[r] = static_cast<double>(i);
+  }
+  using K = data::ExtraArray::Kind;
+  m.extras["infos/domain"] = {K::int64, {n}, domain, {}};
+  m.extras["infos/origin"] = {K::int64, {n}, origin, {}};
+  m.extras["infos/origin_row"] = {K::int64, {n}, origin_row, {}};
+  m.root_attributes["demo_recipe"] = {K::string, {}, {}, mixed_recipe(parts, seed)};
+  m.root_attributes["domain_labels"] = {K::string, {}, {}, "infos/domain: 1 = target dynamics (HalfCheetah kinematic shift), "
+                                                           "0 = other dynamics; infos/origin: index into demo_recipe"};
+  data::save_d4rl(m, out);
+}
+
+// ---- the report --------------------------------------------------------------------------
+std::string fixed(double v, int digits) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+
+void write_text(const fs::path& path, const std::string& text) {
+  AtomicFile out(path);
+  {
+    std::ofstream f(out.temp_path(), std::ios::binary);
+    f << text;
+    if (!f) throw IoError("cannot write '" + out.temp_path().string() + "'");
+  }
+  out.commit();
+}
+
+// The train config of both runs: the user's --config with vae_hidden set to --vae-hidden
+// (flags override the config, as in `otdf train`). Rewritten only when it changes.
+fs::path write_train_config(const DemoArgs& a, const fs::path& work) {
+  YAML::Node n = a.config.empty() ? YAML::Node(YAML::NodeType::Map) : YAML::LoadFile(a.config);
+  if (!n.IsMap()) throw InvalidArgument("--config '" + a.config + "' must be a YAML mapping");
+  n["vae_hidden"] = a.vae_hidden;
+  YAML::Emitter e;
+  e << n;
+  const std::string text = std::string("# written by otdf demo: --config ") + (a.config.empty() ? "(none)" : a.config) +
+                           " with vae_hidden = --vae-hidden\n" + e.c_str() + "\n";
+  const fs::path path = work / "train-config.yaml";
+  std::ifstream old(path, std::ios::binary);
+  std::stringstream have;
+  have << old.rdbuf();
+  if (!old || have.str() != text) write_text(path, text);
+  return path;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
 int run_demo(const DemoArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
   const fs::path work = fs::absolute(a.work).lexically_normal();
   fs::create_directories(work / "data");
   fs::create_directories(work / "runs");
   const std::string threads = std::to_string(a.threads), seed = std::to_string(a.seed);
-  const auto t0 = std::chrono::steady_clock::now();
+  io::json timing = io::json::object();
+  auto timed = [&](const char* step, auto&& f) {
+    const auto t = std::chrono::steady_clock::now();
+    f();
+    timing[step] = std::round(seconds_since(t) * 10) / 10;
+  };
+  auto collect = [&](const fs::path& out, const std::string& shift, const std::string& recipe, long long size,
+                     const fs::path& sac_dir) {
+    if (fs::exists(out)) return;
+    run_otdf({"collect", "--env", "halfcheetah", "--shift", shift, "--recipe", recipe, "--size", std::to_string(size),
+              "--sac-steps", std::to_string(a.sac_steps), "--sac-hidden", std::to_string(a.sac_hidden), "--out",
+              out.string(), "--work", sac_dir.string(), "--seed", seed, "--threads", threads});
+  };
 
-  // 1. source data
-  const fs::path source = work / "data" / "halfcheetah_medium_source.hdf5";
-  if (!fs::exists(source))
-    run_otdf({"collect", "--env", "halfcheetah", "--recipe", "medium", "--size", std::to_string(a.source_size),
-              "--sac-steps", std::to_string(a.sac_steps), "--out", source.string(), "--work",
-              (work / "sac-source").string(), "--seed", seed, "--threads", threads});
-  // 2. target data
+  // 1. data: the target, the rows with the target dynamics, the rows with other dynamics
+  const auto shared = find_shared_data(a);
   fs::path target;
   std::string target_origin;
-  if (const auto shared = find_target(a)) {
-    target = *shared;
-    target_origin = "real OTDF target data";
-  } else {
-    target = work / "data" / "halfcheetah_kinematic_medium_target.hdf5";
-    target_origin = "collected by the demo in the kinematic-shifted env";
-    if (!fs::exists(target))
-      run_otdf({"collect", "--env", "halfcheetah", "--shift", "kinematic", "--recipe", "medium", "--size",
-                std::to_string(a.target_size), "--sac-steps", std::to_string(a.sac_steps), "--out", target.string(),
-                "--work", (work / "sac-target").string(), "--seed", seed, "--threads", threads});
-  }
-  // 3. scores
-  const fs::path scores = work / "data" / "scores.hdf5";
-  if (!fs::exists(scores))
-    run_otdf({"score", "--source", source.string(), "--target", target.string(), "--out", scores.string(), "--threads",
-              threads});
-  // 4. training
-  std::vector<fs::path> runs;
-  for (const std::string algo : {"iql-star", "otdf"}) {
-    const fs::path run = work / "runs" / (algo + "-seed" + seed);
-    std::vector<std::string> args = {"train", "--source", source.string(), "--target", target.string(), "--env",
-                                     "halfcheetah", "--shift", "kinematic", "--algo", algo, "--out", run.string(),
-                                     "--steps", std::to_string(a.steps), "--eval-every", std::to_string(a.eval_every),
-                                     "--eval-episodes", std::to_string(a.eval_episodes), "--vae-steps",
-                                     std::to_string(a.vae_steps), "--seed", seed, "--threads", threads, "--resume"};
-    if (algo == "otdf") args.insert(args.end(), {"--scores", scores.string()});
-    if (!a.config.empty()) args.insert(args.end(), {"--config", fs::absolute(a.config).string()});
-    run_otdf(args);
-    runs.push_back(run);
-  }
-  // 5. curves and table
-  std::vector<std::string> plot = {"plot"};
-  for (const auto& r : runs) plot.push_back(r.string());
-  plot.insert(plot.end(), {"--out", (work / "curves.svg").string(), "--table", (work / "table.md").string()});
-  run_otdf(plot);
+  std::vector<Part> parts;
+  const fs::path sac_other = work / "data" / "halfcheetah_medium_source_env.hdf5";
+  const std::string sac = std::to_string(a.sac_steps) + " SAC steps, 2 x " + std::to_string(a.sac_hidden) + " hidden";
+  timed("collect", [&] {
+    if (shared) {
+      target = *shared / "halfcheetah_kinematic_medium.hdf5";
+      target_origin = "real OTDF target data";
+      parts.push_back({*shared / "halfcheetah_kinematic_expert.hdf5", 1, "kinematic expert (real OTDF file)",
+                       "real OTDF file, kinematic shift, expert", a.matching_size});
+    } else {
+      target = work / "data" / "halfcheetah_kinematic_medium_target.hdf5";
+      target_origin = "collected by the demo in the kinematic-shifted env";
+      const fs::path matching = work / "data" / "halfcheetah_kinematic_expert_matching.hdf5";
+      collect(target, "kinematic", "medium", a.target_size, work / "sac-target");
+      collect(matching, "kinematic", "expert", a.matching_size, work / "sac-target");  // the same SAC run
+      parts.push_back({matching, 1, "kinematic expert (demo SAC)",
+                       "demo SAC, kinematic shift, expert recipe of the target's run: " + sac, a.matching_size});
+    }
+    collect(sac_other, "none", "medium", a.source_size, work / "sac-source");
+    parts.push_back({sac_other, 0, "unshifted medium (demo SAC)", "demo SAC, no shift, medium recipe: " + sac,
+                     a.source_size});
+    if (shared && a.shifted_size > 0) {
+      parts.push_back({*shared / "halfcheetah_morph_medium.hdf5", 0, "morph medium (real OTDF file)",
+                       "real OTDF file, morph shift, medium", a.shifted_size});
+      parts.push_back({*shared / "halfcheetah_gravity_0.5_medium.hdf5", 0, "gravity 0.5 medium (real OTDF file)",
+                       "real OTDF file, gravity 0.5 shift, medium", a.shifted_size});
+    }
+  });
 
-  std::printf("\notdf demo: HalfCheetah, kinematic shift; source %s; target %s (%s)\n", source.c_str(), target.c_str(),
-              target_origin.c_str());
-  std::printf("%-44s %-9s %5s %7s %22s %12s\n", "run directory", "algorithm", "seed", "steps",
-              "final target score", "best score");
-  for (const auto& r : runs) {
-    const auto s = io::read_summary(r / run_files::summary);
-    std::printf("%-44s %-9s %5llu %7lld %22.2f %12.2f\n", s.run_dir.c_str(), s.algo.c_str(),
-                static_cast<unsigned long long>(s.seed), s.steps, s.final_target_score, s.best_target_score);
+  // 2. the mixed source (cached; refused if it was made from other inputs)
+  const fs::path mixed = work / "data" / "mixed_source.hdf5";
+  timed("mix", [&] {
+    if (fs::exists(mixed)) {
+      const auto d = data::load_d4rl(mixed);
+      const auto it = d.root_attributes.find("demo_recipe");
+      if (it == d.root_attributes.end() || it->second.text != mixed_recipe(parts, shuffle_seed))
+        throw DataError("'" + mixed.string() + "' was made from other inputs than this demo's (" +
+                        std::to_string(d.size()) + " rows): remove it or use another --work");
+      return;
+    }
+    std::fprintf(stderr, "\n# mixed source: %zu inputs, shuffled (seed %llu) -> %s\n", parts.size(),
+                 static_cast<unsigned long long>(shuffle_seed), mixed.c_str());
+    build_mixed_source(parts, shuffle_seed, mixed);
+  });
+  const auto mixed_data = data::load_d4rl(mixed);
+  // Which SAC policy the demo's collected parts were logged with (otdf collect's attributes).
+  std::vector<std::optional<std::pair<double, double>>> policy(parts.size());
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    if (parts[k].file.parent_path() != work / "data") continue;
+    const auto d = data::load_d4rl(parts[k].file);
+    const auto step = d.root_attributes.find("policy_step"), norm = d.root_attributes.find("policy_return_normalized");
+    if (step != d.root_attributes.end() && norm != d.root_attributes.end() && !step->second.numbers.empty() &&
+        !norm->second.numbers.empty())
+      policy[k] = {step->second.numbers[0], norm->second.numbers[0]};
   }
-  std::printf("(normalized with the OTDF HalfCheetah-kinematic references; curves: %s; %.0f s)\n",
-              (work / "curves.svg").c_str(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  const std::size_t n = mixed_data.size();
+  std::vector<int> domain(n), origin(n);
+  std::vector<double> reward_sum(parts.size(), 0.0);
+  for (const char* key : {"infos/domain", "infos/origin"}) {
+    const auto it = mixed_data.extras.find(key);
+    if (it == mixed_data.extras.end() || it->second.numbers.size() != n)
+      throw DataError("'" + mixed.string() + "': dataset '" + key + "' is missing or has not one value per row");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    domain[i] = static_cast<int>(mixed_data.extras.at("infos/domain").numbers[i]);
+    origin[i] = static_cast<int>(mixed_data.extras.at("infos/origin").numbers[i]);
+    if ((domain[i] != 0 && domain[i] != 1) || origin[i] < 0 || origin[i] >= static_cast<int>(parts.size()))
+      throw DataError("'" + mixed.string() + "': row " + std::to_string(i) + " has a bad infos/domain or infos/origin");
+    reward_sum[static_cast<std::size_t>(origin[i])] += static_cast<double>(mixed_data.rewards(i));
+  }
+
+  // 3. scores. Chunks of equal size (<= 10000 rows, the official chunk): the score of a row
+  // is -sum_j P_ij C_ij with row marginals 1 / (chunk rows), so unequal chunks would differ in scale.
+  const fs::path scores_file = work / "data" / "mixed_scores.hdf5";
+  const long long n_chunks = (static_cast<long long>(n) + 9999) / 10000;
+  const long long chunk = (static_cast<long long>(n) + n_chunks - 1) / n_chunks;
+  timed("score", [&] {
+    if (!fs::exists(scores_file))
+      run_otdf({"score", "--source", mixed.string(), "--target", target.string(), "--out", scores_file.string(),
+                "--chunk", std::to_string(chunk), "--threads", threads});
+  });
+  const auto sf = data::read_score_file(scores_file);
+  if (static_cast<std::size_t>(sf.cost.size()) != n)
+    throw DataError("'" + scores_file.string() + "' has " + std::to_string(sf.cost.size()) + " scores, '" +
+                    mixed.string() + "' has " + std::to_string(n) + " rows: remove the score file");
+  const std::vector<double> scores(sf.cost.data(), sf.cost.data() + sf.cost.size());
+
+  // 4. how well the scores separate the groups
+  const double auc = demo::roc_auc(scores, domain);
+  std::vector<double> auc_by_origin(parts.size(), std::nan(""));
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    if (parts[k].domain != 0) continue;
+    std::vector<int> lab(n);
+    for (std::size_t i = 0; i < n; ++i) lab[i] = domain[i] == 1 ? 1 : origin[i] == static_cast<int>(k) ? 0 : -1;
+    auc_by_origin[k] = demo::roc_auc(scores, lab);
+  }
+  const ot::TopFractionFilter rule{filter_proportion, true};
+  Rng filter_rng(filter_seed);
+  const auto filt = demo::simulate_batch_filter(scores, domain, 2, rule, filter_batch, a.filter_batches, filter_rng);
+  const double no_order = static_cast<double>(rule.kept_count(filter_batch)) / static_cast<double>(filter_batch);
+  long long rows_by_domain[2] = {0, 0};
+  for (int d : domain) ++rows_by_domain[d];
+  const fs::path histogram = work / "score_histogram.svg";
+  {
+    io::HistogramGroup tar{"target dynamics (" + std::to_string(rows_by_domain[1]) + " rows)", {}};
+    io::HistogramGroup oth{"other dynamics (" + std::to_string(rows_by_domain[0]) + " rows)", {}};
+    for (std::size_t i = 0; i < n; ++i) (domain[i] == 1 ? tar : oth).values.push_back(scores[i]);
+    io::HistogramOptions o;
+    o.title = "OT scores of the mixed source against the target data (ROC AUC " + fixed(auc, 3) + ")";
+    o.x_label = "OT deviation score -sum_j P_ij C_ij (higher = closer to the target data)";
+    o.y_label = "fraction of the group's rows";
+    o.bins = 50;
+    io::write_histogram_svg({tar, oth}, o, histogram);
+  }
+
+  // 5. training: IQL* and OTDF on the mixed source + the target data
+  const fs::path train_config = write_train_config(a, work);
+  std::vector<fs::path> runs;
+  timed("train", [&] {
+    for (const std::string algo : {"iql-star", "otdf"}) {
+      const fs::path run = work / "runs" / (algo + "-seed" + seed);
+      std::vector<std::string> args = {"train", "--source", mixed.string(), "--target", target.string(), "--env",
+                                       "halfcheetah", "--shift", "kinematic", "--algo", algo, "--out", run.string(),
+                                       "--steps", std::to_string(a.steps), "--eval-every", std::to_string(a.eval_every),
+                                       "--eval-episodes", std::to_string(a.eval_episodes), "--vae-steps",
+                                       std::to_string(a.vae_steps), "--seed", seed, "--threads", threads, "--config",
+                                       train_config.string(), "--resume"};
+      if (algo == "otdf") args.insert(args.end(), {"--scores", scores_file.string()});
+      run_otdf(args);
+      runs.push_back(run);
+    }
+  });
+  const fs::path curves = work / "curves.svg", table = work / "table.md";
+  timed("plot", [&] {
+    std::vector<std::string> plot = {"plot"};
+    for (const auto& r : runs) plot.push_back(r.string());
+    plot.insert(plot.end(), {"--out", curves.string(), "--table", table.string(), "--title",
+                             "IQL* vs OTDF on the mixed source, HalfCheetah kinematic target (demo)"});
+    run_otdf(plot);
+  });
+  std::vector<io::RunSummary> sums;
+  for (const auto& r : runs) sums.push_back(io::read_summary(r / run_files::summary));
+  const auto target_data = data::load_d4rl(target);
+  double target_mean_reward = 0;
+  for (std::size_t i = 0; i < target_data.size(); ++i) target_mean_reward += static_cast<double>(target_data.rewards(i));
+  target_mean_reward /= static_cast<double>(target_data.size());
+  const double total = seconds_since(t0);
+
+  // ---- stdout ----
+  std::string o;
+  auto line = [&o](const std::string& s = "") { o += s + "\n"; };
+  char b[512];
+  line();
+  line("otdf demo: what OTDF is for, on HalfCheetah with the kinematic shift (work: " + work.string() + ")");
+  line();
+  line("1. The OT filter separates source data by dynamics");
+  std::snprintf(b, sizeof b, "   target data: %zu rows, mean reward %.2f: %s (%s)", target_data.size(),
+                target_mean_reward, target.string().c_str(), target_origin.c_str());
+  line(b);
+  line("   mixed source: " + std::to_string(n) + " rows, " + mixed.string() +
+       " (rows shuffled, seed " + std::to_string(shuffle_seed) + "; infos/domain: 1 = target dynamics, 0 = other)");
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    std::snprintf(b, sizeof b, "     %-16s %6lld rows, mean reward %5.2f: %s (%s)",
+                  parts[k].domain ? "target dynamics" : "other dynamics", parts[k].rows,
+                  reward_sum[k] / static_cast<double>(parts[k].rows), parts[k].file.filename().c_str(),
+                  parts[k].description.c_str());
+    line(b);
+    if (policy[k]) {
+      std::snprintf(b, sizeof b, "%25s logged with the SAC policy of step %.0f (normalized score %.1f)", "",
+                    policy[k]->first, policy[k]->second);
+      line(b);
+    }
+  }
+  line("   scored with `otdf score` (official settings, " + std::to_string(n_chunks) + " chunk(s) of <= " +
+       std::to_string(chunk) + " rows against all target rows): " + scores_file.string());
+  line("   ROC AUC, target-dynamics rows vs other rows: " + fixed(auc, 3));
+  for (std::size_t k = 0; k < parts.size(); ++k)
+    if (parts[k].domain == 0) line("     vs " + parts[k].name + " only: " + fixed(auc_by_origin[k], 3));
+  line("     (the probability that a random target-dynamics row scores above a random other row:");
+  line("      0.5 = no separation, 1 = every target-dynamics row ranked above every other row)");
+  std::snprintf(b, sizeof b,
+                "   kept by the training filter (top xi = %.1f of each batch of %lld, %lld batches drawn uniformly, seed %llu):",
+                filter_proportion, filter_batch, a.filter_batches, static_cast<unsigned long long>(filter_seed));
+  line(b);
+  std::snprintf(b, sizeof b, "     target-dynamics rows %.3f (mean weight %.3f), other rows %.3f (mean weight %.3f)",
+                filt.kept_fraction(1), filt.mean_weight(1), filt.kept_fraction(0), filt.mean_weight(0));
+  line(b);
+  std::snprintf(b, sizeof b,
+                "     (a filter that ignored dynamics would keep %.3f of both; 1 vs %.3f would be a perfect split here)",
+                no_order, (no_order * static_cast<double>(n) - static_cast<double>(rows_by_domain[1])) /
+                              static_cast<double>(rows_by_domain[0]));
+  line(b);
+  line("   histogram of the scores per group: " + histogram.string());
+  line();
+  line("2. Training with the corrected step: IQL* vs OTDF on the mixed source + target data (same steps and seed),");
+  line("   evaluated in the kinematic-shifted (target) env");
+  std::snprintf(b, sizeof b, "   %-9s %5s %7s %12s %12s %10s  %s", "algorithm", "seed", "steps", "final score", "best score",
+                "best step", "run directory");
+  line(b);
+  for (const auto& s : sums) {
+    std::snprintf(b, sizeof b, "   %-9s %5llu %7lld %12.2f %12.2f %10lld  %s", s.algo.c_str(),
+                  static_cast<unsigned long long>(s.seed), s.steps, s.final_target_score, s.best_target_score,
+                  s.best_step, s.run_dir.c_str());
+    line(b);
+  }
+  line("   (normalized score of the deterministic policy in the target env: 0 = random, 100 = expert, OTDF's");
+  line("   HalfCheetah-kinematic references; final = the last, best = the best of the evaluations every " +
+       std::to_string(a.eval_every) + " steps,");
+  line("   " + std::to_string(a.eval_episodes) + " episodes each. " + std::to_string(a.steps) +
+       " steps are a sliver of a full run: expect scores near the start and read a gap of a few");
+  line("   points as noise (one seed). A full run (1e6 steps, 5 seeds) is the experiment: the paper reports OTDF 40.2");
+  line("   vs IQL* 12.3 on HalfCheetah kinematic medium, with a 1e6-row D4RL medium source.)");
+  line("   demo settings: " + std::to_string(a.steps) + " steps, CVAE " + std::to_string(a.vae_hidden) + " wide with " +
+       std::to_string(a.vae_steps) + " pre-training steps; a full run uses the official 750-wide CVAE,");
+  line("   1e4 pre-training steps and 1e6 steps.");
+  line("   learning curves: " + curves.string() + " (table: " + table.string() + ")");
+  line();
+  line("report: " + (work / "report.json").string() + "; total " + fixed(total, 0) +
+       " s (this invocation; finished steps are reused)");
+  std::fputs(o.c_str(), stdout);
+
+  // ---- report.json ----
+  io::json j;
+  j["work"] = work.string();
+  j["target"] = {{"file", target.string()}, {"origin", target_origin}, {"rows", target_data.size()},
+                 {"mean_reward", target_mean_reward}};
+  io::json groups = io::json::array();
+  for (std::size_t k = 0; k < parts.size(); ++k)
+    groups.push_back({{"origin", k}, {"domain", parts[k].domain}, {"name", parts[k].name}, {"file", parts[k].file.string()},
+                      {"description", parts[k].description}, {"rows", parts[k].rows},
+                      {"mean_reward", reward_sum[k] / static_cast<double>(parts[k].rows)},
+                      {"sac_policy_step", policy[k] ? io::json(policy[k]->first) : io::json(nullptr)},
+                      {"sac_policy_normalized_score", policy[k] ? io::json(policy[k]->second) : io::json(nullptr)},
+                      {"auc_vs_target_dynamics", parts[k].domain == 0 ? io::json(auc_by_origin[k]) : io::json(nullptr)}});
+  j["mixed_source"] = {{"file", mixed.string()},
+                       {"rows", n},
+                       {"rows_target_dynamics", rows_by_domain[1]},
+                       {"rows_other_dynamics", rows_by_domain[0]},
+                       {"label_dataset", "infos/domain"},
+                       {"groups", groups}};
+  j["scores"] = {{"file", scores_file.string()}, {"chunk", chunk}, {"chunks", n_chunks}};
+  j["auc"] = auc;
+  j["filter"] = {{"rule", "TopFractionFilter"},
+                 {"proportion", filter_proportion},
+                 {"batch", filter_batch},
+                 {"batches", a.filter_batches},
+                 {"seed", filter_seed},
+                 {"kept_fraction_target_dynamics", filt.kept_fraction(1)},
+                 {"kept_fraction_other_dynamics", filt.kept_fraction(0)},
+                 {"mean_weight_target_dynamics", filt.mean_weight(1)},
+                 {"mean_weight_other_dynamics", filt.mean_weight(0)},
+                 {"sampled", {{"target_dynamics", filt.sampled[1]}, {"other_dynamics", filt.sampled[0]}}},
+                 {"kept", {{"target_dynamics", filt.kept[1]}, {"other_dynamics", filt.kept[0]}}},
+                 {"kept_fraction_without_ordering", no_order}};
+  io::json tr = io::json::array();
+  for (const auto& s : sums)
+    tr.push_back({{"algo", s.algo}, {"seed", s.seed}, {"steps", s.steps}, {"final_target_score", s.final_target_score},
+                  {"best_target_score", s.best_target_score}, {"best_step", s.best_step},
+                  {"final_source_score", s.final_source_score}, {"run_dir", s.run_dir}, {"finished", s.finished}});
+  j["training"] = {{"steps", a.steps},
+                   {"eval_every", a.eval_every},
+                   {"eval_episodes", a.eval_episodes},
+                   {"vae_hidden", a.vae_hidden},
+                   {"vae_steps", a.vae_steps},
+                   {"config", train_config.string()},
+                   {"runs", tr}};
+  j["svg"] = {{"histogram", histogram.string()}, {"curves", curves.string()}};
+  j["table"] = table.string();
+  j["seconds"] = {{"total", std::round(total * 10) / 10}, {"steps", timing}};
+  write_text(work / "report.json", j.dump(2) + "\n");
   return 0;
 }
 
@@ -159,16 +529,28 @@ int run_demo(const DemoArgs& a) {
 Command add_demo_command(CLI::App& parent) {
   auto a = std::make_shared<DemoArgs>();
   auto* app = parent.add_subcommand(
-      "demo", "A complete small cross-domain experiment (source data, target data, scores, IQL* and OTDF, table)");
+      "demo", "A small cross-domain experiment: how the OT filter separates source data by dynamics, then IQL* vs OTDF");
   app->add_option("--shared", a->shared, "Shared folder with data/otdf-target/ [$OTDF_SHARED, else ../shared]");
   app->add_option("--work", a->work, "Working directory; the demo writes only here")->capture_default_str();
   app->add_option("--steps", a->steps, "Gradient steps per run")->capture_default_str()->check(CLI::PositiveNumber);
   app->add_option("--eval-every", a->eval_every, "Evaluate every N steps")->capture_default_str()->check(CLI::PositiveNumber);
   app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation")->capture_default_str()->check(CLI::PositiveNumber);
   app->add_option("--vae-steps", a->vae_steps, "CVAE pre-training steps")->capture_default_str()->check(CLI::NonNegativeNumber);
+  app->add_option("--vae-hidden", a->vae_hidden, "CVAE hidden width (official 750)")->capture_default_str()->check(CLI::PositiveNumber);
   app->add_option("--sac-steps", a->sac_steps, "SAC steps for collecting data")->capture_default_str()->check(CLI::PositiveNumber);
-  app->add_option("--source-size", a->source_size, "Source dataset rows")->capture_default_str()->check(CLI::PositiveNumber);
+  app->add_option("--sac-hidden", a->sac_hidden, "Width of SAC's two hidden layers for collecting data")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app->add_option("--source-size", a->source_size, "Rows of the demo's SAC medium set in the unshifted env (other dynamics)")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   app->add_option("--target-size", a->target_size, "Target dataset rows when the demo collects them")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app->add_option("--matching-size", a->matching_size,
+                  "Rows with the target dynamics in the mixed source (kinematic expert: the real file's first rows, or collected)")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app->add_option("--shifted-size", a->shifted_size,
+                  "Rows from each of the real morph and gravity medium files as more other-dynamics rows (0 = none)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  app->add_option("--filter-batches", a->filter_batches, "Source batches of 128 drawn to measure the kept fractions")
       ->capture_default_str()->check(CLI::PositiveNumber);
   app->add_option("--seed", a->seed, "Seed")->capture_default_str()->check(CLI::NonNegativeNumber);
   app->add_option("--threads", a->threads, "Threads (0 = all)")->capture_default_str()->check(CLI::NonNegativeNumber);

@@ -8,8 +8,9 @@
 // after P steps and after all of pre-training, then for each of the first K training steps the
 // sampled source batch before filtering (with its OT scores), the target batch, where the kept
 // source rows sit in the sampled batch, every random draw the step consumed (policy
-// reparameterization noise, the CVAE's latent noise in dataset_prob) and the step's losses,
-// and finally the parameters after step K. The layout is documented in tests/reference/README.md.
+// reparameterization noise, the CVAE's latent noise in dataset_prob), the step's losses and
+// actor learning rate, and finally the parameters after step K. The layout is documented in
+// docs/algorithms.md ("Equivalence with the official code").
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -70,6 +71,7 @@ class TrainTrace {
     ints_["samples"] = agent.behavior_model().config().samples;
     ints_["latent_dim"] = agent.behavior_model().latent_dim();
     pretrain_total_ = a.constrained() ? a.behavior_fit.steps : 0;
+    next_actor_lr_ = agent.backbone().actor_lr();
   }
 
   // Parameters of the given networks under group/<official name>.
@@ -131,6 +133,8 @@ class TrainTrace {
       const std::size_t M = static_cast<std::size_t>(agent.behavior_model().config().samples);
       append("steps/vae_noise", eps, {static_cast<std::size_t>(eps.rows()) / M, M, static_cast<std::size_t>(eps.cols())});
     }
+    losses_["steps/actor_lr"].push_back(next_actor_lr_);  // the rate this step's actor update used
+    next_actor_lr_ = agent.backbone().actor_lr();         // after its scheduler step
     losses_["steps/v_loss"].push_back(st.losses.v);
     losses_["steps/q_loss"].push_back(st.losses.q);
     losses_["steps/actor_loss"].push_back(st.losses.actor);
@@ -222,6 +226,7 @@ class TrainTrace {
   std::filesystem::path path_;
   long long steps_;
   long long pretrain_total_ = 0;
+  double next_actor_lr_ = 0;
   std::map<std::string, TraceArray> arrays_;
   std::map<std::string, std::vector<double>> losses_;
   std::vector<double> pretrain_loss_, src_cost_;

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # `otdf demo` end to end on tiny settings, on the path without shared data (it collects its
-# own target data): writes only under --work, prints the table of both runs read back from
-# summary.json, and a re-run reuses everything.
+# own target, matching and other-dynamics data): writes only under --work; the mixed source
+# carries its labels (infos/domain); the printed ROC AUC equals one recomputed here from the
+# score file; the kept fractions, the histogram SVG, report.json and the training table agree
+# with the runs' summary.json; a re-run reuses everything and prints the same report.
 set -uo pipefail
 bin=$(realpath "${OTDF_BIN:?}")/otdf
 src_dir=${OTDF_SOURCE_DIR:?}
@@ -10,27 +12,74 @@ if ! "$bin" demo --help > /dev/null 2>&1; then echo "SKIP: otdf built without Mu
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 $py "$src_dir/tests/cli/tiny_runs.py" config "$work/tiny.yaml"
 mkdir "$work/cwd"
-tiny=(--shared "$work/no-shared" --sac-steps 300 --source-size 600 --target-size 300 --steps 40 --eval-every 20
-      --eval-episodes 1 --vae-steps 20 --threads 1 --config "$work/tiny.yaml")
+tiny=(--shared "$work/no-shared" --sac-steps 300 --source-size 600 --target-size 300 --matching-size 300 --steps 40
+      --eval-every 20 --eval-episodes 1 --vae-steps 20 --vae-hidden 16 --filter-batches 300 --threads 1
+      --config "$work/tiny.yaml")
 (cd "$work/cwd" && OTDF_SHARED= "$bin" demo "${tiny[@]}" > "$work/out1.txt" 2> "$work/err1.txt")
 rc=$?
 check "demo runs (exit $rc)" test $rc -eq 0
 [ $rc -eq 0 ] || tail -30 "$work/err1.txt"
+demo=$work/cwd/otdf-demo
 check "it wrote only under ./otdf-demo" test "$(ls -A "$work/cwd")" = "otdf-demo"
-check "it made its own target data" test -f "$work/cwd/otdf-demo/data/halfcheetah_kinematic_medium_target.hdf5"
-check "the table lists both runs with directory, algorithm, seed and steps" $py - "$work/out1.txt" "$work/cwd/otdf-demo" <<'PY'
-import json, sys, os
-out = open(sys.argv[1]).read(); demo = sys.argv[2]
-for algo in ["iql-star", "otdf"]:
-    s = json.load(open(os.path.join(demo, "runs", algo + "-seed0", "summary.json")))
-    line = [l for l in out.splitlines() if l.startswith(s["run_dir"])]
+check "it made its own target and matching data" test -f "$demo/data/halfcheetah_kinematic_medium_target.hdf5" -a \
+  -f "$demo/data/halfcheetah_kinematic_expert_matching.hdf5"
+check "the mixed source holds 300 target-dynamics and 600 other rows, labelled in infos/domain" $py - "$demo" <<'PY'
+import h5py, numpy as np, sys
+with h5py.File(sys.argv[1] + "/data/mixed_source.hdf5") as f:
+    d = f["infos/domain"][()]; o = f["infos/origin"][()]
+    assert f["observations"].shape == (900, 17) and d.shape == (900,), f["observations"].shape
+    assert (d == 1).sum() == 300 and (d == 0).sum() == 600, np.bincount(d)
+    assert ((o == 0) == (d == 1)).all()  # part 0 = the matching rows
+    assert not (d[:300] == 1).all()       # shuffled
+PY
+check "AUC, kept fractions, report.json and the table agree with the data and the runs" $py - "$demo" "$work/out1.txt" <<'PY'
+import h5py, json, os, re, sys
+import numpy as np
+demo, out = sys.argv[1], open(sys.argv[2]).read()
+r = json.load(open(os.path.join(demo, "report.json")))
+for k in ["auc", "filter", "mixed_source", "training", "svg", "seconds", "target", "scores"]:
+    assert k in r, k
+with h5py.File(os.path.join(demo, "data", "mixed_scores.hdf5")) as f:
+    s = f["cost"][()]
+with h5py.File(os.path.join(demo, "data", "mixed_source.hdf5")) as f:
+    d = f["infos/domain"][()]
+pos, neg = s[d == 1], s[d == 0]
+auc = ((pos[:, None] > neg[None, :]).sum() + 0.5 * (pos[:, None] == neg[None, :]).sum()) / (len(pos) * len(neg))
+assert abs(r["auc"] - auc) < 1e-12, (r["auc"], auc)
+m = re.search(r"ROC AUC, target-dynamics rows vs other rows: ([0-9.]+)", out)
+assert m and abs(float(m.group(1)) - auc) < 6e-4, out
+flt = r["filter"]
+assert flt["batch"] == 128 and flt["proportion"] == 0.8 and flt["batches"] == 300
+assert flt["sampled"]["target_dynamics"] + flt["sampled"]["other_dynamics"] == 128 * 300
+assert flt["kept"]["target_dynamics"] + flt["kept"]["other_dynamics"] == 102 * 300
+for g in ["target_dynamics", "other_dynamics"]:
+    assert abs(flt["kept_fraction_" + g] - flt["kept"][g] / flt["sampled"][g]) < 1e-12
+assert f"target-dynamics rows {flt['kept_fraction_target_dynamics']:.3f}" in out, out
+runs = r["training"]["runs"]
+assert [x["algo"] for x in runs] == ["iql-star", "otdf"], runs
+for x in runs:
+    sm = json.load(open(os.path.join(x["run_dir"], "summary.json")))
+    assert x["steps"] == 40 and sm["steps"] == 40
+    assert x["final_target_score"] == sm["final_target_score"] and x["best_target_score"] == sm["best_target_score"]
+    line = [l for l in out.splitlines() if l.split()[:2] == [x["algo"], "0"]]
     assert line, out
     cells = line[0].split()
-    assert cells[1] == algo and cells[2] == "0" and cells[3] == "40", cells
-    assert abs(float(cells[4]) - s["final_target_score"]) < 0.006, (cells, s["final_target_score"])
+    assert cells[1] == "0" and cells[2] == "40" and abs(float(cells[3]) - sm["final_target_score"]) < 0.006, cells
+    assert abs(float(cells[4]) - sm["best_target_score"]) < 0.006, cells
+assert "a full run uses the official 750-wide CVAE" in out
+for k in ["histogram", "curves"]:
+    assert os.path.isfile(r["svg"][k]), r["svg"][k]
 PY
-check "curves were drawn" $py -c "import xml.etree.ElementTree as E; E.parse('$work/cwd/otdf-demo/curves.svg')"
+check "histogram and curves are valid SVG (two groups in the legend)" $py - "$demo" <<'PY'
+import sys, xml.etree.ElementTree as E
+t = E.parse(sys.argv[1] + "/score_histogram.svg").getroot()
+texts = [e.text or "" for e in t.iter("{http://www.w3.org/2000/svg}text")]
+assert any(x.startswith("target dynamics (300 rows)") for x in texts), texts
+assert any(x.startswith("other dynamics (600 rows)") for x in texts), texts
+E.parse(sys.argv[1] + "/curves.svg")
+PY
 (cd "$work/cwd" && OTDF_SHARED= "$bin" demo "${tiny[@]}" > "$work/out2.txt" 2> "$work/err2.txt")
 check "a re-run succeeds and reuses the runs" grep -q "already finished" "$work/err2.txt"
-check "... and prints the same table" bash -c "grep -q seed0 \"$work/out2.txt\" && cmp -s <(grep seed0 \"$work/out1.txt\") <(grep seed0 \"$work/out2.txt\")"
+check "... collects and scores nothing again" bash -c "! grep -qE '^\\$ otdf (collect|score)' \"$work/err2.txt\""
+check "... and prints the same report (but the time)" bash -c "cmp -s <(grep -v '^report:' \"$work/out1.txt\") <(grep -v '^report:' \"$work/out2.txt\")"
 exit $fail

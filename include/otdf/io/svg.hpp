@@ -1,7 +1,7 @@
 #pragma once
 // Learning curves as a standalone SVG (no GUI or plotting library): one line per series
 // with an optional shaded band (min-max or +-std over seeds), axes with "nice" ticks, grid,
-// and a legend.
+// and a legend. Also histograms of several groups on shared bins (render_histogram_svg).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -165,8 +165,8 @@ inline std::string render_svg(const std::vector<Series>& series, const PlotOptio
   return o;
 }
 
-inline void write_svg(const std::vector<Series>& series, const PlotOptions& opt, const std::filesystem::path& path) {
-  const std::string text = render_svg(series, opt);
+namespace detail {
+inline void write_text_atomic(const std::string& text, const std::filesystem::path& path) {
   AtomicFile out(path);
   {
     std::ofstream f(out.temp_path(), std::ios::binary);
@@ -174,6 +174,125 @@ inline void write_svg(const std::vector<Series>& series, const PlotOptions& opt,
     if (!f) throw IoError("cannot write '" + out.temp_path().string() + "'");
   }
   out.commit();
+}
+}  // namespace detail
+
+inline void write_svg(const std::vector<Series>& series, const PlotOptions& opt, const std::filesystem::path& path) {
+  detail::write_text_atomic(render_svg(series, opt), path);
+}
+
+// ---- histograms ------------------------------------------------------------------------
+struct HistogramGroup {
+  std::string label;
+  std::vector<double> values;  // non-finite values are left out
+};
+
+struct HistogramOptions {
+  std::string title = "Histogram";
+  std::string x_label = "value";
+  std::string y_label = "fraction of the group's values";
+  int bins = 40;
+  bool normalize = true;  // bar height = fraction of the group's values (else counts)
+  int width = 860, height = 520;
+};
+
+// One translucent bar set per group on bins shared by all groups (equal widths over the
+// range of all finite values), axes, grid and a legend, like render_svg.
+inline std::string render_histogram_svg(const std::vector<HistogramGroup>& groups, const HistogramOptions& opt = {}) {
+  using detail::fmt;
+  if (opt.bins < 1) throw InvalidArgument("histogram: bins must be >= 1, got " + std::to_string(opt.bins));
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const auto& g : groups)
+    for (double v : g.values)
+      if (std::isfinite(v)) {
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+  if (!std::isfinite(lo)) {
+    lo = 0;
+    hi = 1;
+  }
+  if (!(hi > lo)) {
+    lo -= 0.5;
+    hi += 0.5;
+  }
+  const auto nb = static_cast<std::size_t>(opt.bins);
+  const double width = (hi - lo) / static_cast<double>(nb);
+  std::vector<std::vector<double>> heights(groups.size(), std::vector<double>(nb, 0.0));
+  double top_value = 0;
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    double n = 0;
+    for (double v : groups[k].values) {
+      if (!std::isfinite(v)) continue;
+      const auto b = std::min(nb - 1, static_cast<std::size_t>((v - lo) / width));
+      heights[k][b] += 1;
+      n += 1;
+    }
+    for (double& h : heights[k]) {
+      if (opt.normalize && n > 0) h /= n;
+      top_value = std::max(top_value, h);
+    }
+  }
+  if (!(top_value > 0)) top_value = 1;
+  const auto xt = detail::nice_ticks(lo, hi), yt = detail::nice_ticks(0, top_value);
+  const double xa = std::min(lo, xt.front()), xb = std::max(hi, xt.back());
+  const double ya = 0, yb = std::max(top_value, yt.back());
+
+  const double W = opt.width, H = opt.height, left = 78, right = 220, top = 44, bottom = 60;
+  const double pw = W - left - right, ph = H - top - bottom;
+  auto px = [&](double x) { return left + (x - xa) / (xb - xa) * pw; };
+  auto py = [&](double y) { return top + ph - (y - ya) / (yb - ya) * ph; };
+
+  std::string o;
+  o += "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  o += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" viewBox=\"0 0 " +
+       fmt(W) + " " + fmt(H) + "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  o += "<rect x=\"0\" y=\"0\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" fill=\"white\"/>\n";
+  o += "<text x=\"" + fmt(left + pw / 2) + "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" +
+       detail::xml_escape(opt.title) + "</text>\n";
+  o += "<g stroke=\"#e0e0e0\" stroke-width=\"1\">\n";
+  for (double t : yt)
+    if (t >= ya && t <= yb)
+      o += "<line x1=\"" + fmt(left) + "\" y1=\"" + fmt(py(t)) + "\" x2=\"" + fmt(left + pw) + "\" y2=\"" + fmt(py(t)) + "\"/>\n";
+  o += "</g>\n";
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    o += "<g fill=\"" + std::string(detail::palette(k)) + "\" fill-opacity=\"0.45\" stroke=\"" + detail::palette(k) +
+         "\" stroke-width=\"0.8\">\n";
+    for (std::size_t b = 0; b < nb; ++b) {
+      if (heights[k][b] <= 0) continue;
+      const double x0 = px(lo + width * static_cast<double>(b)), x1 = px(lo + width * static_cast<double>(b + 1));
+      o += "<rect x=\"" + fmt(x0) + "\" y=\"" + fmt(py(heights[k][b])) + "\" width=\"" + fmt(x1 - x0) + "\" height=\"" +
+           fmt(py(0) - py(heights[k][b])) + "\"/>\n";
+    }
+    o += "</g>\n";
+  }
+  o += "<g fill=\"#333\">\n";
+  for (double t : xt)
+    o += "<text x=\"" + fmt(px(t)) + "\" y=\"" + fmt(top + ph + 18) + "\" text-anchor=\"middle\">" + fmt(t, 4) + "</text>\n";
+  for (double t : yt)
+    if (t >= ya && t <= yb)
+      o += "<text x=\"" + fmt(left - 8) + "\" y=\"" + fmt(py(t) + 4) + "\" text-anchor=\"end\">" + fmt(t, 4) + "</text>\n";
+  o += "</g>\n";
+  o += "<rect x=\"" + fmt(left) + "\" y=\"" + fmt(top) + "\" width=\"" + fmt(pw) + "\" height=\"" + fmt(ph) +
+       "\" fill=\"none\" stroke=\"#333\"/>\n";
+  o += "<text x=\"" + fmt(left + pw / 2) + "\" y=\"" + fmt(H - 16) + "\" text-anchor=\"middle\">" +
+       detail::xml_escape(opt.x_label) + "</text>\n";
+  o += "<text x=\"18\" y=\"" + fmt(top + ph / 2) + "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " +
+       fmt(top + ph / 2) + ")\">" + detail::xml_escape(opt.y_label) + "</text>\n";
+  o += "<g font-size=\"12\">\n";
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    const double ly = top + 10 + 20.0 * static_cast<double>(k), lx = left + pw + 14;
+    o += "<rect x=\"" + fmt(lx) + "\" y=\"" + fmt(ly - 6) + "\" width=\"22\" height=\"12\" fill=\"" + detail::palette(k) +
+         "\" fill-opacity=\"0.45\" stroke=\"" + detail::palette(k) + "\"/>\n";
+    o += "<text x=\"" + fmt(lx + 28) + "\" y=\"" + fmt(ly + 4) + "\">" + detail::xml_escape(groups[k].label) + "</text>\n";
+  }
+  o += "</g>\n</svg>\n";
+  return o;
+}
+
+inline void write_histogram_svg(const std::vector<HistogramGroup>& groups, const HistogramOptions& opt,
+                                const std::filesystem::path& path) {
+  detail::write_text_atomic(render_histogram_svg(groups, opt), path);
 }
 
 }  // namespace otdf::io
