@@ -10,9 +10,9 @@
 //      data, same steps and seed, evaluated in the target env (otdf train, otdf plot).
 // Data: with ../shared (--shared, $OTDF_SHARED, else OTDF_SOURCE_DIR/../shared) the real OTDF
 // files (target halfcheetah_kinematic_medium, matching rows halfcheetah_kinematic_expert,
-// other-dynamics rows halfcheetah_morph_medium and halfcheetah_gravity_0.5_medium) plus a
-// HalfCheetah `medium` set the demo collects with SAC in the unshifted env; without it the
-// demo collects the target and matching rows in the kinematic-shifted env itself.
+// other-dynamics rows halfcheetah_morph_medium and halfcheetah_gravity_0.5_medium); without
+// it the demo collects the target and matching rows in the kinematic-shifted env and the
+// other-dynamics rows (a `medium` set) in the unshifted env itself, with short SAC runs.
 // Writes only under --work; every step is cached (existing outputs are reused, training
 // resumes), so re-running finishes an interrupted demo or just prints its report. The report
 // goes to stdout (the children's stdout goes to stderr) and to WORK/report.json.
@@ -46,7 +46,7 @@ namespace {
 
 struct DemoArgs {
   std::string shared, work = "otdf-demo";
-  long long steps = 3000, eval_every = 500, eval_episodes = 5, vae_steps = 2000, vae_hidden = 256;
+  long long steps = 5000, eval_every = 1000, eval_episodes = 5, vae_steps = 2000, vae_hidden = 256;
   long long sac_steps = 10000, sac_hidden = 128;
   long long source_size = 10000, target_size = 5000, matching_size = 5000, shifted_size = 5000;
   long long filter_batches = 20000;
@@ -269,10 +269,18 @@ int run_demo(const DemoArgs& a) {
       parts.push_back({matching, 1, "kinematic expert (demo SAC)",
                        "demo SAC, kinematic shift, expert recipe of the target's run: " + sac, a.matching_size});
     }
-    collect(sac_other, "none", "medium", a.source_size, work / "sac-source");
-    parts.push_back({sac_other, 0, "unshifted medium (demo SAC)", "demo SAC, no shift, medium recipe: " + sac,
-                     a.source_size});
-    if (shared && a.shifted_size > 0) {
+    // With the real files, the other-dynamics rows are the OTDF release's morph and gravity
+    // medium data (real medium-quality behaviour); a 10-minute SAC run would only give a
+    // near-random unshifted policy, whose data teach neither backbone anything in a short run.
+    if (!shared) {
+      collect(sac_other, "none", "medium", a.source_size, work / "sac-source");
+      parts.push_back({sac_other, 0, "unshifted medium (demo SAC)", "demo SAC, no shift, medium recipe: " + sac,
+                       a.source_size});
+    }
+    if (shared && a.shifted_size <= 0)
+      throw InvalidArgument("--shifted-size must be positive with the shared data (its morph and gravity rows are "
+                            "the other-dynamics rows)");
+    if (shared) {
       parts.push_back({*shared / "halfcheetah_morph_medium.hdf5", 0, "morph medium (real OTDF file)",
                        "real OTDF file, morph shift, medium", a.shifted_size});
       parts.push_back({*shared / "halfcheetah_gravity_0.5_medium.hdf5", 0, "gravity 0.5 medium (real OTDF file)",
@@ -540,7 +548,7 @@ Command add_demo_command(CLI::App& parent) {
   app->add_option("--sac-steps", a->sac_steps, "SAC steps for collecting data")->capture_default_str()->check(CLI::PositiveNumber);
   app->add_option("--sac-hidden", a->sac_hidden, "Width of SAC's two hidden layers for collecting data")
       ->capture_default_str()->check(CLI::PositiveNumber);
-  app->add_option("--source-size", a->source_size, "Rows of the demo's SAC medium set in the unshifted env (other dynamics)")
+  app->add_option("--source-size", a->source_size, "Rows of the demo's SAC medium set in the unshifted env (other dynamics; only without shared data)")
       ->capture_default_str()->check(CLI::PositiveNumber);
   app->add_option("--target-size", a->target_size, "Target dataset rows when the demo collects them")
       ->capture_default_str()->check(CLI::PositiveNumber);

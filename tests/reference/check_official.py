@@ -12,7 +12,7 @@ Losses are observed by wrapping methods on the instance (their return values are
 through untouched) and, for train_vae, by observing Tensor.backward.
 
 Usage: check_official.py TRACE.hdf5 [--official DIR] [--rtol 1e-4] [--skip-missing] [--expect-fail]
-                         [--pretrain-rtol 1e-3] [--loss-floor 1e-6]
+                         [--param-rtol 1e-3] [--pretrain-rtol 1e-3] [--loss-floor 1e-6]
 Optional trace dataset understood beyond otdf-trace-1: steps/actor_lr (K,) float64, the actor
 LR used in each step (compared at 1e-10: the only way a wrong cosine horizon shows in a short
 trace).
@@ -639,7 +639,8 @@ def check(args, rep):
                 if net == "target_q_funcs":
                     ref = float(np.linalg.norm(final["q_funcs"][n].astype(np.float64)
                                                - init["q_funcs"][n].astype(np.float64)))
-                rep.tensor(f"final {net}", f"{net}/{n}", fin[n], got[n], init[net][n], ref)
+                rep.tensor(f"final {net}", f"{net}/{n}", fin[n], got[n], init[net][n], ref,
+                           max(args.param_rtol, args.rtol))
 
 
 def main():
@@ -649,6 +650,15 @@ def main():
     ap.add_argument("--rtol", type=float, default=1e-4)
     ap.add_argument("--loss-floor", type=float, default=1e-6,
                     help="absolute floor of the loss relative-error denominator")
+    ap.add_argument("--param-rtol", type=float, default=1e-3,
+                    help="tolerance of the trained parameters after step K, relative to how far the "
+                         "official run moved them. Losses agree to ~1e-5 over K=20 steps and the "
+                         "parameters after 1-5 steps to ~1.6e-5; later, a few hidden units whose ReLU "
+                         "pre-activation lies within float32 round-off of 0 for some batch row take the "
+                         "other branch in one of the two programs, and Adam (whose step does not scale "
+                         "with the gradient) carries that into their weights: measured 1.5-3.4e-4 at "
+                         "K=10-20 (5 hidden units hold 85%% of the difference), while the wrong forms "
+                         "give 1e-2 and more")
     ap.add_argument("--pretrain-rtol", type=float, default=1e-3,
                     help="tolerance of the VAE parameters after pre-training (at least --rtol)")
     ap.add_argument("--skip-missing", action="store_true")
@@ -679,7 +689,8 @@ def main():
     for n in rep.notes:
         print("note:", n)
     if status == 0:
-        print(f"PASS {args.trace}: all quantities within rtol {args.rtol:g}"
+        print(f"PASS {args.trace}: losses within rtol {args.rtol:g}, parameters within "
+              f"{max(args.param_rtol, args.rtol):g}"
               + ("  (but --expect-fail was given)" if args.expect_fail else ""))
     else:
         lines = [msg] if msg else rep.failures

@@ -206,7 +206,7 @@ TEST_CASE("IQL determinism and bit-identical resume (float)") {
   CHECK(a.actor_lr() == resumed.actor_lr());
 }
 
-TEST_CASE("IQL bandit: the policy converges inside the data support toward the best logged action") {
+TEST_CASE("IQL bandit: per-sample weighting converges toward the best logged action, batch-mean to their mean") {
   // One step (not_done = 0), r(a) = -3 (a - 0.9)^2: the optimum 0.9 lies outside the data;
   // logged actions cluster at -0.6, -0.2, 0.2, 0.4 (equally often), the best one is 0.4.
   // The IQL fixed point, computed independently: V = the 0.7-expectile of the four Q values,
@@ -227,31 +227,42 @@ TEST_CASE("IQL bandit: the policy converges inside the data support toward the b
     den += w;
   }
   const double expected = num / den;
+  const double logged_mean = (modes[0] + modes[1] + modes[2] + modes[3]) / 4;
 
-  Rng rng(21);
-  IqlConfig c;
-  c.hidden = {32, 2};
-  c.max_steps = 3000;
-  c.actor_lr = c.q_lr = c.value_lr = 2e-3;
-  IQL<float> iql(1, 1, 1.0f, c, rng);
-  MixedBatch<float> b;
-  b.resize(64, 1, 1);
-  for (long long t = 0; t < c.max_steps; ++t) {
-    for (Index i = 0; i < 64; ++i) {
-      const double a = modes[rng.below(4)] + 0.01 * rng.normal();
-      b.states(i, 0) = 0.0f;
-      b.next_states(i, 0) = 0.0f;
-      b.actions(i, 0) = static_cast<float>(a);
-      b.rewards[i] = static_cast<float>(reward(a));
-      b.not_done[i] = 0.0f;
-      b.weights[i] = 1.0f;
+  auto train = [&](ActorWeighting weighting) {
+    Rng rng(21);
+    IqlConfig c;
+    c.hidden = {32, 2};
+    c.max_steps = 3000;
+    c.actor_lr = c.q_lr = c.value_lr = 2e-3;
+    c.actor_weighting = weighting;
+    IQL<float> iql(1, 1, 1.0f, c, rng);
+    MixedBatch<float> b;
+    b.resize(64, 1, 1);
+    for (long long t = 0; t < c.max_steps; ++t) {
+      for (Index i = 0; i < 64; ++i) {
+        const double a = modes[rng.below(4)] + 0.01 * rng.normal();
+        b.states(i, 0) = 0.0f;
+        b.next_states(i, 0) = 0.0f;
+        b.actions(i, 0) = static_cast<float>(a);
+        b.rewards[i] = static_cast<float>(reward(a));
+        b.not_done[i] = 0.0f;
+        b.weights[i] = 1.0f;
+      }
+      iql.train_step(b, rng);
     }
-    iql.train_step(b, rng);
-  }
-  Matrix<float> s = Matrix<float>::Zero(1, 1);
-  const float a = iql.act(s)(0, 0);
-  MESSAGE("bandit policy action: " << a << ", IQL fixed point " << expected);
+    Matrix<float> s = Matrix<float>::Zero(1, 1);
+    return static_cast<double>(iql.act(s)(0, 0));
+  };
+  // per_sample (the IQL paper): the advantage-weighted mean of the logged actions
+  const double a = train(ActorWeighting::per_sample);
+  MESSAGE("per-sample bandit policy action: " << a << ", IQL fixed point " << expected);
   CHECK(expected > 0.35);                                  // the fixed point is near the best logged action
   CHECK(a == doctest::Approx(expected).epsilon(0.05));     // the policy reached it
-  CHECK(a < 0.42f);                                        // inside the support: no extrapolation toward 0.9
+  CHECK(a < 0.42);                                         // inside the support: no extrapolation toward 0.9
+  // batch_mean (the official code): uniform behaviour cloning, so the plain mean of the
+  // logged actions whatever the critic says
+  const double m = train(ActorWeighting::batch_mean);
+  MESSAGE("batch-mean bandit policy action: " << m << ", mean logged action " << logged_mean);
+  CHECK(std::abs(m - logged_mean) < 0.03);
 }
