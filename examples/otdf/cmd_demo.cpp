@@ -468,8 +468,8 @@ int run_demo(const DemoArgs& a) {
   line("   HalfCheetah-kinematic references; final = the last, best = the best of the evaluations every " +
        std::to_string(a.eval_every) + " steps,");
   line("   " + std::to_string(a.eval_episodes) + " episodes each. " + std::to_string(a.steps) +
-       " steps are a sliver of a full run: expect scores near the start and read a gap of a few");
-  line("   points as noise (one seed). A full run (1e6 steps, 5 seeds) is the experiment: the paper reports OTDF 40.2");
+       " steps are 1/200 of a full run and this is one seed: a gap of a few points can be");
+  line("   noise. A full run (1e6 steps, 5 seeds) is the experiment: the paper reports OTDF 40.2");
   line("   vs IQL* 12.3 on HalfCheetah kinematic medium, with a 1e6-row D4RL medium source.)");
   line("   demo settings: " + std::to_string(a.steps) + " steps, CVAE " + std::to_string(a.vae_hidden) + " wide with " +
        std::to_string(a.vae_steps) + " pre-training steps; a full run uses the official 750-wide CVAE,");
