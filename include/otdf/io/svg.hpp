@@ -78,6 +78,17 @@ inline const char* palette(std::size_t i) {
   return colors[i % 10];
 }
 
+// The XML declaration, the <svg> element, a white background and the title centred at title_x.
+inline std::string svg_open(double W, double H, double title_x, const std::string& title) {
+  std::string o = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  o += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" viewBox=\"0 0 " +
+       fmt(W) + " " + fmt(H) + "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  o += "<rect x=\"0\" y=\"0\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" fill=\"white\"/>\n";
+  o += "<text x=\"" + fmt(title_x) + "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" + xml_escape(title) +
+       "</text>\n";
+  return o;
+}
+
 }  // namespace detail
 
 inline std::string render_svg(const std::vector<Series>& series, const PlotOptions& opt = {}) {
@@ -112,13 +123,7 @@ inline std::string render_svg(const std::vector<Series>& series, const PlotOptio
   auto px = [&](double x) { return left + (xb > xa ? (x - xa) / (xb - xa) : 0.5) * pw; };
   auto py = [&](double y) { return top + ph - (yb > ya ? (y - ya) / (yb - ya) : 0.5) * ph; };
 
-  std::string o;
-  o += "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  o += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" viewBox=\"0 0 " +
-       fmt(W) + " " + fmt(H) + "\" font-family=\"sans-serif\" font-size=\"12\">\n";
-  o += "<rect x=\"0\" y=\"0\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" fill=\"white\"/>\n";
-  o += "<text x=\"" + fmt(left + pw / 2) + "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" +
-       detail::xml_escape(opt.title) + "</text>\n";
+  std::string o = detail::svg_open(W, H, left + pw / 2, opt.title);
   // grid and ticks
   o += "<g stroke=\"#e0e0e0\" stroke-width=\"1\">\n";
   for (double t : xt) o += "<line x1=\"" + fmt(px(t)) + "\" y1=\"" + fmt(top) + "\" x2=\"" + fmt(px(t)) + "\" y2=\"" + fmt(top + ph) + "\"/>\n";
@@ -243,13 +248,7 @@ inline std::string render_histogram_svg(const std::vector<HistogramGroup>& group
   auto px = [&](double x) { return left + (x - xa) / (xb - xa) * pw; };
   auto py = [&](double y) { return top + ph - (y - ya) / (yb - ya) * ph; };
 
-  std::string o;
-  o += "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  o += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" viewBox=\"0 0 " +
-       fmt(W) + " " + fmt(H) + "\" font-family=\"sans-serif\" font-size=\"12\">\n";
-  o += "<rect x=\"0\" y=\"0\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" fill=\"white\"/>\n";
-  o += "<text x=\"" + fmt(left + pw / 2) + "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" +
-       detail::xml_escape(opt.title) + "</text>\n";
+  std::string o = detail::svg_open(W, H, left + pw / 2, opt.title);
   o += "<g stroke=\"#e0e0e0\" stroke-width=\"1\">\n";
   for (double t : yt)
     if (t >= ya && t <= yb)
