@@ -55,6 +55,19 @@ if(mujoco_FOUND)
   list(APPEND OTDF_COMPONENT_TARGETS otdf_mujoco)
 endif()
 
+# ---- component: io (the run-directory format: YAML run configs, progress.csv, summary.json)
+# io/svg.hpp needs nothing beyond the core; io/config.hpp, io/csv.hpp and io/json.hpp need
+# yaml-cpp and nlohmann-json, which this component brings.
+find_package(yaml-cpp QUIET)
+find_package(nlohmann_json QUIET)
+if(yaml-cpp_FOUND AND nlohmann_json_FOUND)
+  add_library(otdf_io INTERFACE)
+  add_library(otdf::io ALIAS otdf_io)
+  target_link_libraries(otdf_io INTERFACE otdf yaml-cpp nlohmann_json::nlohmann_json)
+  set_target_properties(otdf_io PROPERTIES EXPORT_NAME io)
+  list(APPEND OTDF_COMPONENT_TARGETS otdf_io)
+endif()
+
 # ---- project-internal build settings (never exported) ----------------------------------
 add_library(otdf_build_flags INTERFACE)
 target_compile_options(otdf_build_flags INTERFACE -Wall -Wextra $<$<BOOL:${OTDF_WERROR}>:-Werror>

@@ -10,6 +10,7 @@
 #include <xtensor/xbuilder.hpp>
 
 #include "otdf/algo/otdf.hpp"
+#include "otdf/data/dataset.hpp"
 #include "otdf/rl/iql.hpp"
 #if __has_include("otdf/rl/td3bc.hpp")
 #include "otdf/rl/td3bc.hpp"

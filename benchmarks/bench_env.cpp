@@ -11,6 +11,7 @@
 namespace {
 
 using namespace otdf::env;
+using otdf::RowMatrix;
 
 constexpr int kEpisode = 1000;
 
@@ -82,7 +83,7 @@ struct Mlp {
     init(w2, b2, 256, 256);
     init(w3, b3, 256, out);
   }
-  Mat operator()(const RowMatrixXd& x) const {
+  Mat operator()(const RowMatrix<double>& x) const {
     const otdf::ThreadScope serial(1);  // a 10-row batch is too small for a parallel GEMM
     Mat h1 = ((x * w1).rowwise() + b1).cwiseMax(0.0);
     Mat h2 = ((h1 * w2).rowwise() + b2).cwiseMax(0.0);

@@ -8,19 +8,19 @@
 
 namespace {
 
-using otdf::ot::ExactCostMatrix;
+using otdf::RowMatrix;
 
-ExactCostMatrix gaussian_features(otdf::Rng& rng, Eigen::Index rows, Eigen::Index dim) {
-  ExactCostMatrix x(rows, dim);
+RowMatrix<double> gaussian_features(otdf::Rng& rng, Eigen::Index rows, Eigen::Index dim) {
+  RowMatrix<double> x(rows, dim);
   for (Eigen::Index i = 0; i < rows; ++i)
     for (Eigen::Index k = 0; k < dim; ++k) x(i, k) = rng.normal();
   return x;
 }
 
 // C = 1 - <x, y> / (|x| |y|), divided by max C: one GEMM on L2-normalised rows.
-ExactCostMatrix scaled_cosine_cost(const ExactCostMatrix& x, const ExactCostMatrix& y) {
-  const ExactCostMatrix xn = x.rowwise().normalized(), yn = y.rowwise().normalized();
-  ExactCostMatrix c(x.rows(), y.rows());
+RowMatrix<double> scaled_cosine_cost(const RowMatrix<double>& x, const RowMatrix<double>& y) {
+  const RowMatrix<double> xn = x.rowwise().normalized(), yn = y.rowwise().normalized();
+  RowMatrix<double> c(x.rows(), y.rows());
   c.noalias() = -xn * yn.transpose();
   c.array() += 1.0;
   c /= c.maxCoeff();
@@ -30,12 +30,12 @@ ExactCostMatrix scaled_cosine_cost(const ExactCostMatrix& x, const ExactCostMatr
 template <Eigen::Index n, Eigen::Index m, Eigen::Index d>
 void BM_ot_exact(benchmark::State& state) {
   otdf::Rng rng(42);
-  const ExactCostMatrix x = gaussian_features(rng, n, d), y = gaussian_features(rng, m, d);
+  const RowMatrix<double> x = gaussian_features(rng, n, d), y = gaussian_features(rng, m, d);
   const Eigen::VectorXd a = Eigen::VectorXd::Constant(n, 1.0 / static_cast<double>(n));
   const Eigen::VectorXd b = Eigen::VectorXd::Constant(m, 1.0 / static_cast<double>(m));
   double pivots = 0.0, cost = 0.0;
   for (auto _ : state) {
-    const ExactCostMatrix c = scaled_cosine_cost(x, y);
+    const RowMatrix<double> c = scaled_cosine_cost(x, y);
     const auto out = otdf::ot::solve_exact(c, a, b);
     if (!out.converged()) state.SkipWithError("exact solver did not reach optimality");
     pivots = static_cast<double>(out.iterations);

@@ -11,10 +11,10 @@
 
 namespace {
 
-using otdf::nn::Matrix;
+using otdf::RowMatrix;
 
-Matrix<float> random_matrix(Eigen::Index r, Eigen::Index c, otdf::Rng& rng, double lo = -1, double hi = 1) {
-  Matrix<float> m(r, c);
+RowMatrix<float> random_matrix(Eigen::Index r, Eigen::Index c, otdf::Rng& rng, double lo = -1, double hi = 1) {
+  RowMatrix<float> m(r, c);
   for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.uniform(lo, hi));
   return m;
 }
@@ -28,8 +28,8 @@ void set_gflops(otdf::bench::WallRate& wall, benchmark::State& state, double flo
 // C = A B^T with A 2300 x 750, B 750 x 750 (the layout of a Linear forward), all threads.
 void BM_gemm_probe(benchmark::State& state) {
   otdf::Rng rng(1);
-  const Matrix<float> a = random_matrix(2300, 750, rng), b = random_matrix(750, 750, rng);
-  Matrix<float> c(2300, 750);
+  const RowMatrix<float> a = random_matrix(2300, 750, rng), b = random_matrix(750, 750, rng);
+  RowMatrix<float> c(2300, 750);
   otdf::bench::WallRate wall(state);
   for (auto _ : state) {
     c.noalias() = a * b.transpose();
@@ -44,9 +44,9 @@ BENCHMARK(BM_gemm_probe)->Name("nn/gemm_probe/2300x750x750")->Unit(benchmark::kM
 void BM_cvae_logprob_grad(benchmark::State& state) {
   otdf::Rng rng(2);
   const Eigen::Index B = 230, S = 17, A = 6;
-  otdf::behavior::CVAE<float> cvae(S, A, 1.0f, rng);
-  const Matrix<float> s = random_matrix(B, S, rng), a = random_matrix(B, A, rng, -0.9, 0.9);
-  Matrix<float> da;
+  otdf::behavior::CVAE<float> cvae(S, A, 1.0f, {}, rng);
+  const RowMatrix<float> s = random_matrix(B, S, rng), a = random_matrix(B, A, rng, -0.9, 0.9);
+  RowMatrix<float> da;
   otdf::bench::WallRate wall(state);
   for (auto _ : state) {
     benchmark::DoNotOptimize(cvae.log_prob(s, a, rng, &da).data());
@@ -64,11 +64,11 @@ void BM_mlp_train_step(benchmark::State& state) {
   otdf::Rng rng(3);
   otdf::nn::MLP<float> net({256, 256, 256, 256}, rng);
   otdf::nn::Adam<float> opt(net.parameters(), otdf::nn::AdamConfig{3e-4});
-  const Matrix<float> x = random_matrix(256, 256, rng);
-  Matrix<float> dy(256, 256);
+  const RowMatrix<float> x = random_matrix(256, 256, rng);
+  RowMatrix<float> dy(256, 256);
   otdf::bench::WallRate wall(state);
   for (auto _ : state) {
-    const Matrix<float>& y = net.forward(x);
+    const RowMatrix<float>& y = net.forward(x);
     dy = y * (2.0f / static_cast<float>(y.size()));  // d mean(y^2) / dy
     opt.zero_grad();
     net.backward(dy);

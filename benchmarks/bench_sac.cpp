@@ -13,7 +13,7 @@ void BM_sac_update(benchmark::State& state) {
   const otdf::ThreadScope threads(1);
   otdf::Rng rng(1);
   otdf::rl::Sac<float> agent(S, A, 1.0f, rng);
-  otdf::rl::OnlineReplay replay({static_cast<int>(S), static_cast<int>(A), 0, 0});
+  otdf::rl::OnlineBuffer replay({static_cast<int>(S), static_cast<int>(A), 0, 0});
   std::vector<float> o(S), a(A), n(S);
   for (int i = 0; i < 10000; ++i) {
     for (auto& x : o) x = static_cast<float>(rng.normal());

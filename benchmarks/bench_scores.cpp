@@ -4,13 +4,13 @@
 #include <benchmark/benchmark.h>
 
 #include "otdf/core/random.hpp"
-#include "otdf/ot/scores.hpp"
+#include "otdf/ot/deviation_scores.hpp"
 
 namespace {
 
-otdf::ot::RowMatrix<double> gaussian_features(Eigen::Index n, Eigen::Index d, std::uint64_t seed) {
+otdf::RowMatrix<double> gaussian_features(Eigen::Index n, Eigen::Index d, std::uint64_t seed) {
   otdf::Rng rng(seed);
-  otdf::ot::RowMatrix<double> x(n, d);
+  otdf::RowMatrix<double> x(n, d);
   for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = rng.normal();
   return x;
 }
@@ -19,11 +19,12 @@ void BM_score_chunked(benchmark::State& state) {
   constexpr Eigen::Index n = 100000, m = 5000;
   const auto xs = gaussian_features(n, 40, 1);
   const auto xt = gaussian_features(m, 40, 2);
-  otdf::ot::ScoreOptions opt;  // official defaults: cosine, max_cost, 0.05 x mean, 100 its
-  opt.threshold = 0.0;         // never stop early: exactly 100 iterations per chunk
+  otdf::ot::ScoreOptions opt;  // official defaults: max_cost, 0.05 x mean
   opt.chunk = 10000;
+  // cosine, 100 iterations; threshold 0: never stop early, exactly 100 iterations per chunk
+  const otdf::ot::Sinkhorn solver({.threshold = 0.0, .max_iterations = 100});
   for (auto _ : state) {
-    auto r = otdf::ot::deviation_scores(xs, xt, opt);
+    auto r = otdf::ot::deviation_scores(xs, xt, otdf::ot::Cosine{}, solver, opt);
     benchmark::DoNotOptimize(r.score.data());
   }
   state.counters["source_rows_per_s"] =

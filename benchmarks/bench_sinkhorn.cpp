@@ -5,17 +5,19 @@
 // (benchmarks/compare_pot.py documents the same recipe for POT, using numpy's generator).
 //
 // The contract case runs the very function `otdf score` calls for each chunk
-// (ot::detail::score_chunk) with one SinkhornWorkspace kept across iterations, as otdf score
-// keeps it across chunks: the steady state of scoring a large source. `_cold` variants give
-// every solve a fresh workspace (a first solve pays the OS page faults of the n·m kernel).
+// (ot::detail::score_chunk) with one Sinkhorn solver object (and so one kernel buffer) kept
+// across iterations, as otdf score keeps it across chunks: the steady state of scoring a large
+// source. `_cold` variants give every solve a fresh solver (a first solve pays the OS page
+// faults of the n·m kernel).
 #include <benchmark/benchmark.h>
 
 #include "otdf/core/random.hpp"
-#include "otdf/ot/scores.hpp"
+#include "otdf/ot/deviation_scores.hpp"
 #include "otdf/ot/sinkhorn.hpp"
 
 namespace {
 
+using namespace otdf;
 using namespace otdf::ot;
 
 template <class S>
@@ -58,15 +60,15 @@ void score_float(benchmark::State& state, Variant v) { solve_variant<float>(stat
 // One chunk of `otdf score` (10000 source rows against 5000 target rows), official defaults.
 void otdf_score_chunk(benchmark::State& state, bool cold, KernelPrecision precision) {
   const Inputs<double> in(10000, 5000, 40);
-  ScoreOptions opt;  // cosine, max_cost, ε = 0.05 · mean(C̃), 100 iterations
-  opt.threshold = 0.0;
+  ScoreOptions opt;  // max_cost, ε = 0.05 · mean(C̃)
   opt.chunk = 10000;
-  opt.kernel_precision = precision;
+  const Cosine cost;
+  // 100 iterations (threshold 0 is never reached), otdf score's Sinkhorn otherwise
+  Sinkhorn kept({.threshold = 0.0, .max_iterations = 100, .kernel_precision = precision});
   Eigen::VectorXd score(in.x.rows());
-  SinkhornWorkspace kept;
   auto solve = [&] {
-    SinkhornWorkspace fresh;
-    return detail::score_chunk<Cosine>(in.x, 0, in.x.rows(), in.y, opt, cold ? fresh : kept, score).iterations;
+    Sinkhorn fresh(kept.options());
+    return otdf::ot::detail::score_chunk(in.x, 0, in.x.rows(), in.y, cost, cold ? fresh : kept, opt, score).iterations;
   };
   if (!cold) solve();  // the previous chunk (untimed)
   for (auto _ : state) {

@@ -1,32 +1,73 @@
-// Composition example: plug your own ground cost into the OT scorer.
-// A cost is a policy type: anything callable as c(x, y) on two feature rows satisfies
-// otdf::ot::CostFunction and can be given to otdf::ot::deviation_scores<Cost>. (Costs that
-// can also fill whole blocks with one GEMM add row_stats/block, see BlockCostFunction.)
+// Composition example: plug your own ground cost, with its own settings, into the OT scorer.
+// A cost is a policy OBJECT: any copyable type callable as c(x, y) on two feature rows
+// satisfies otdf::ot::CostFunction; it is passed to otdf::ot::deviation_scores by value, so
+// it can carry state (here: a metric chosen at construction). A cost that can also fill whole
+// blocks of the cost matrix with one GEMM adds row_stats/block (BlockCostFunction) and is then
+// evaluated blockwise, as fast as the built-in costs.
 //
-// Here: a weighted L1 cost on [s, a, s'] features that counts the next-state part four times,
-// because dynamics mismatch shows up in s'. On the toy problem the transitions made with a
-// reversed actuator must get the lower (worse) scores.
+// Here: a squared Mahalanobis-type cost c(x, y) = ||L (x - y)||^2 on the [s, a, s'] features of
+// the toy problem ([x, y, a, x', y']), with the rows of L given at construction (in practice a
+// learned metric; here written down from the target dynamics x' = x + 0.1 a: one row measures
+// the residual x' - x - 0.1 a, two rows the state x and the action). The transitions made with
+// a reversed actuator must get the lower (worse) scores, clearly more often than with a plain
+// squared Euclidean cost. Exit status 0 only if they do and the block form equals the per-pair form.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <string_view>
+#include <vector>
 
 #include "otdf/data/features.hpp"
-#include "otdf/ot/scores.hpp"
+#include "otdf/ot/deviation_scores.hpp"
 #include "toy_domains.hpp"
 
-// deviation_scores default-constructs the cost policy, so its defaults fit the data: the toy
-// features are [x, y, a, x', y'], s' starts at column 3.
-struct NextStateWeightedL1 {
-  Eigen::Index next_state_begin = 3;  // first column of s' in the feature rows
-  double next_state_weight = 4.0;
-
-  double operator()(const otdf::ot::ConstRowRef<double>& x, const otdf::ot::ConstRowRef<double>& y) const {
-    double c = 0;
-    for (Eigen::Index k = 0; k < x.size(); ++k)
-      c += (k >= next_state_begin ? next_state_weight : 1.0) * std::fabs(x[k] - y[k]);
-    return c;
+// c(x, y) = ||L (x - y)||^2 = (x - y)^T M (x - y) with M = L^T L, fixed at construction.
+class MetricSqEuclidean {
+ public:
+  explicit MetricSqEuclidean(const otdf::RowMatrix<double>& l) : m_(l.transpose() * l) {
+    if (!l.allFinite()) throw otdf::InvalidArgument("MetricSqEuclidean: L must be finite");
   }
+
+  // Per-pair form (CostFunction).
+  template <class S>
+  S operator()(const otdf::ConstRowRef<S>& x, const otdf::ConstRowRef<S>& y) const {
+    const otdf::RowVector<S> d = x - y;
+    return d.dot(d * m_.cast<S>());
+  }
+
+  // Block form (BlockCostFunction): sx_i = x_i M x_i^T once per cloud, then
+  // C_ij = sx_i + sy_j - 2 (X M Y^T)_ij, one GEMM per block of rows.
+  template <class S>
+  otdf::Vector<S> row_stats(const otdf::ConstRowMap<S>& x, std::string_view cloud, otdf::Index) const {
+    if (x.cols() != m_.cols())
+      throw otdf::DataError(std::string(cloud) + " rows have " + std::to_string(x.cols()) + " features, the metric " +
+                            std::to_string(m_.cols()));
+    return (x * m_.cast<S>()).cwiseProduct(x).rowwise().sum();
+  }
+  template <class S>
+  void block(const otdf::ConstRowMap<S>& xb, const otdf::Vector<S>& sx, const otdf::ConstRowMap<S>& y,
+             const otdf::Vector<S>& sy, otdf::RowMap<S> out) const {
+    const otdf::RowMatrix<S> xm = xb * m_.cast<S>();
+    out.noalias() = xm * y.transpose();
+    for (otdf::Index i = 0; i < out.rows(); ++i)
+      out.row(i).array() = (sx[i] + sy.transpose().array() - S(2) * out.row(i).array()).max(S(0));
+  }
+
+ private:
+  otdf::RowMatrix<double> m_;
 };
-static_assert(otdf::ot::CostFunction<NextStateWeightedL1, double>);
+static_assert(otdf::ot::BlockCostFunction<MetricSqEuclidean, double>);
+
+// Share of reversed-actuator rows (the second half) among the lowest-scored half (0.5 = chance).
+double reversed_share_of_low_half(const Eigen::VectorXd& s) {
+  const Eigen::Index n = s.size(), half = n / 2;
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
+  std::sort(order.begin(), order.end(), [&](auto a, auto b) { return s[a] < s[b]; });
+  const auto k = std::count_if(order.begin(), order.begin() + half, [&](auto i) { return i >= half; });
+  return static_cast<double>(k) / static_cast<double>(half);
+}
 
 int main() {
   otdf::Rng rng(7);
@@ -34,16 +75,37 @@ int main() {
   const auto target = toy::make_dataset(rng, 400, 1.0);
   const auto xs = otdf::data::transition_features(source), xt = otdf::data::transition_features(target);
 
-  otdf::ot::ScoreOptions opt;  // the official settings: max-cost scaling, default epsilon, 100 iterations
-  opt.chunk = 0;               // one global solve (the data are small)
-  const auto result = otdf::ot::deviation_scores<NextStateWeightedL1>(xs, xt, opt);
+  // Features [x, y, a, x', y']; rows of L: x, a, and 10 (x' - x - 0.1 a).
+  otdf::RowMatrix<double> l = otdf::RowMatrix<double>::Zero(3, 5);
+  l(0, 0) = 1.0;
+  l(1, 2) = 1.0;
+  l(2, 0) = -10.0, l(2, 2) = -1.0, l(2, 3) = 10.0;
+  const MetricSqEuclidean cost(l);
 
-  double matching = 0, reversed = 0;
-  for (Eigen::Index i = 0; i < 600; ++i) matching += result.score[i] / 600;
-  for (Eigen::Index i = 600; i < 1200; ++i) reversed += result.score[i] / 600;
+  // 1. the block form agrees with the per-pair form
+  const otdf::ot::PointCloud<MetricSqEuclidean> geom(xs, xt, {.scale = otdf::ot::CostScale::none()}, cost);
+  const auto blocks = otdf::ot::cost_matrix(geom, otdf::ot::CostView::unscaled);
+  double worst = 0;
+  for (Eigen::Index i = 0; i < xs.rows(); i += 37)
+    for (Eigen::Index j = 0; j < xt.rows(); ++j)
+      worst = std::max(worst, std::abs(blocks(i, j) - cost(otdf::ConstRowRef<double>(xs.row(i)),
+                                                             otdf::ConstRowRef<double>(xt.row(j)))));
+  std::printf("custom cost: block form vs per-pair form, max abs difference %.3g\n", worst);
+
+  // 2. the scores: the cost object goes to deviation_scores with the default solver (Sinkhorn)
+  otdf::ot::ScoreOptions opt;  // the official settings: max-cost scaling, default epsilon
+  opt.chunk = 0;               // one global solve (the data are small)
+  const auto result = otdf::ot::deviation_scores(xs, xt, cost, otdf::ot::Sinkhorn{}, opt);
+  const auto plain = otdf::ot::deviation_scores(xs, xt, otdf::ot::SqEuclidean{}, otdf::ot::Sinkhorn{}, opt);
+
+  const double matching = result.score.head(600).mean(), reversed = result.score.tail(600).mean();
+  const double share = reversed_share_of_low_half(result.score), share_plain = reversed_share_of_low_half(plain.score);
   std::printf("custom cost: mean OT score of matching transitions %.6g, of reversed-actuator transitions %.6g\n",
               matching, reversed);
-  std::printf("%s\n", matching > reversed ? "ok: the mismatched transitions score lower"
-                                          : "unexpected: the mismatched transitions do not score lower");
-  return matching > reversed ? 0 : 1;
+  std::printf("custom cost: reversed-actuator share of the lowest-scored half %.3f (plain sqeuclidean %.3f)\n", share,
+              share_plain);
+  const bool ok = worst < 1e-9 && matching > reversed && share > 0.8 && share > share_plain + 0.2;
+  std::printf("%s\n", ok ? "ok: the mismatched transitions score lower"
+                         : "unexpected: the mismatched transitions do not score lower");
+  return ok ? 0 : 1;
 }

@@ -11,7 +11,7 @@
 #include "otdf/algo/otdf.hpp"
 #include "otdf/data/features.hpp"
 #include "otdf/ot/problem.hpp"
-#include "otdf/ot/scores.hpp"
+#include "otdf/ot/deviation_scores.hpp"
 #include "otdf/rl/td3bc.hpp"
 #include "toy_domains.hpp"
 
@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
 
   // 1. the solver: unbalanced Sinkhorn on the same features
   otdf::ot::ScoreOptions opt;
-  opt.solver = otdf::ot::SolverKind::unbalanced;
+  // unbalanced: the default Sinkhorn solver on problems with tau_a, tau_b < 1
   opt.epsilon = 0.01;  // absolute, on the max-scaled cost
   opt.tau_a = otdf::ot::tau_from_kl_weight(0.05, 0.01);
   opt.tau_b = otdf::ot::tau_from_kl_weight(0.5, 0.01);
@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
               steps, last.losses.q, static_cast<long>(last.source_kept), static_cast<long>(cfg.agent.batch));
 
   // The target optimum moves x toward 1: a > 0 left of 1, a < 0 right of it.
-  otdf::nn::Matrix<float> obs(2, 2);
+  otdf::RowMatrix<float> obs(2, 2);
   obs << -1.0f, 0.0f, 1.8f, 0.0f;
   const auto& act = agent.policy_action(obs);
   std::printf("policy action at x = -1: %+.3f, at x = 1.8: %+.3f\n", act(0, 0), act(1, 0));

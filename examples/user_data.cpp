@@ -8,21 +8,23 @@
 #include <cstdlib>
 
 #include "otdf/algo/otdf.hpp"
+#include "otdf/algo/presets.hpp"
 #include "otdf/data/features.hpp"
-#include "otdf/ot/scores.hpp"
+#include "otdf/ot/deviation_scores.hpp"
 #include "otdf/rl/iql.hpp"
 #include "toy_domains.hpp"
 
-using Agent = otdf::OTDF<otdf::rl::IQL<float>, otdf::behavior::CVAE<float>>;
+// One agent type for both runs: the preset rule variant holds OTDF's rule or IQL*'s KeepAll.
+using Agent = otdf::OTDF<otdf::rl::IQL<float>, otdf::behavior::CVAE<float>, otdf::algo::PresetRule>;
 
 // Mean return over 20 episodes of 30 steps in the TARGET dynamics (x' = x + 0.1 a).
 double target_return(Agent& agent, std::uint64_t seed) {
   otdf::Rng rng(seed);
-  otdf::nn::Matrix<float> obs(20, 2);
+  otdf::RowMatrix<float> obs(20, 2);
   for (int i = 0; i < 20; ++i) obs(i, 0) = static_cast<float>(rng.uniform(-2, 2)), obs(i, 1) = 0.0f;
   double total = 0;
   for (int t = 0; t < 30; ++t) {
-    const otdf::nn::Matrix<float> a = agent.policy_action(obs);
+    const otdf::RowMatrix<float> a = agent.policy_action(obs);
     for (int i = 0; i < 20; ++i) {
       obs(i, 0) += 0.1f * a(i, 0);
       total += toy::reward(obs(i, 0));
@@ -43,7 +45,7 @@ int main(int argc, char** argv) {
 
   for (const auto algo : {otdf::algo::Algo::iql_star, otdf::algo::Algo::otdf}) {
     Agent::Config cfg;
-    cfg.agent.algo = algo;
+    cfg.rule = otdf::algo::preset_rule(algo);
     cfg.agent.batch = 64;
     cfg.agent.reg_weight = 0.5;
     cfg.agent.behavior_fit.steps = 500;

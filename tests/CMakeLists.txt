@@ -39,11 +39,9 @@ if(TARGET otdf_mujoco AND TARGET otdf_hdf5)
   otdf_add_test_dir(env otdf_mujoco otdf_hdf5)
 endif()
 
-# The run-configuration / log / summary writers (include/otdf/io) need yaml-cpp and nlohmann-json.
+# The run-configuration / log / summary readers and writers (include/otdf/io): otdf::io.
 if(TARGET algo_test_config)
-  find_package(yaml-cpp REQUIRED)
-  find_package(nlohmann_json REQUIRED)
-  target_link_libraries(algo_test_config PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+  target_link_libraries(algo_test_config PRIVATE otdf_io)
 endif()
 
 # Command-line and packaging tests are shell/python drivers in tests/cli and tests/consumer.
@@ -73,3 +71,11 @@ endif()
 add_test(NAME reference_checker_selftest COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reference/test_checker_selftest.sh)
 set_tests_properties(reference_checker_selftest PROPERTIES TIMEOUT 1200 ENVIRONMENT
   "OMP_NUM_THREADS=1;OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};SELFTEST_MAIN=--steps 8 --pretrain 20")
+
+# The layer rule of docs/architecture.md: headers include only their own folder and lower
+# layers, and only data/ reaches xtensor. The checker's self-test plants violations.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME architecture_layers
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layers.py ${PROJECT_SOURCE_DIR}/include)
+add_test(NAME architecture_layers_selftest
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layers.py --selftest)

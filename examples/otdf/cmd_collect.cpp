@@ -9,7 +9,7 @@
 #include <unistd.h>
 
 #include "commands.hpp"
-#include "otdf/data/collect.hpp"
+#include "otdf/collect/d4rl_recipes.hpp"
 #include "otdf/data/hdf5.hpp"
 
 namespace otdf::cli {
@@ -43,11 +43,11 @@ std::string json_array(const data::ExtraArray& a) {
 }
 
 int run_collect(const CollectArgs& a) {
-  data::CollectConfig cfg;
+  collect::CollectConfig cfg;
   cfg.robot = env::robot_from_name(a.env);  // InvalidArgument -> exit 2
   (void)env::named_shift(cfg.robot, a.shift);
   cfg.shift = a.shift;
-  cfg.recipe = data::recipe_from_name(a.recipe);
+  cfg.recipe = parse_enum<collect::Recipe>(a.recipe);
   if (a.size <= 0) throw InvalidArgument("--size must be positive");
   if (a.sac_steps <= 0) throw InvalidArgument("--sac-steps must be positive");
   if (a.hidden <= 0) throw InvalidArgument("--sac-hidden must be positive");
@@ -72,7 +72,7 @@ int run_collect(const CollectArgs& a) {
   std::filesystem::create_directories(cfg.work);
 
   const auto t0 = std::chrono::steady_clock::now();
-  const data::TransitionDataset d = data::collect(cfg);
+  const data::TransitionDataset d = collect::collect_dataset(cfg);
   data::save_d4rl(d, out);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto& at = d.root_attributes;
@@ -80,7 +80,7 @@ int run_collect(const CollectArgs& a) {
       "{\"out\": \"%s\", \"env\": \"%s\", \"shift\": \"%s\", \"recipe\": \"%s\", \"rows\": %zu, \"seed\": %llu, "
       "\"policy_step\": %s, \"policy_return\": %s, \"policy_return_normalized\": %s, \"data_return\": %.6g, "
       "\"data_return_normalized\": %.6g, \"seconds\": %.1f}\n",
-      a.out.c_str(), env::robot_name(cfg.robot), cfg.shift.c_str(), data::recipe_name(cfg.recipe), d.size(), a.seed,
+      a.out.c_str(), env::robot_name(cfg.robot), cfg.shift.c_str(), to_string(cfg.recipe), d.size(), a.seed,
       json_array(at.at("policy_step")).c_str(), json_array(at.at("policy_return")).c_str(),
       json_array(at.at("policy_return_normalized")).c_str(), at.at("data_return").numbers[0],
       at.at("data_return_normalized").numbers[0], secs);
@@ -95,7 +95,7 @@ Command add_collect_command(CLI::App& parent) {
       "collect", "Make a D4RL-style dataset (random, medium, medium-replay, expert, medium-expert) with online SAC");
   app->add_option("--env", args->env, "Robot: halfcheetah, hopper, walker2d, ant")->required();
   app->add_option("--shift", args->shift, "Domain: none, kinematic, morph, gravity")->capture_default_str();
-  app->add_option("--recipe", args->recipe, "random, medium, medium-replay, expert, medium-expert")->required();
+  app->add_option("--recipe", args->recipe, enum_choice_list<collect::Recipe>())->required();
   app->add_option("--size", args->size, "Rows of the output (exactly)")->required();
   app->add_option("--out", args->out, "Output D4RL-format HDF5 file")->required();
   app->add_option("--seed", args->seed, "Seed of the SAC run and of the logging")->capture_default_str();

@@ -35,10 +35,11 @@ int run_eval(const EvalArgs& a) {
 
   return with_agent_type(c, [&](auto type) {
     using Agent = typename decltype(type)::type;
-    const bool uses_source = c.algo != "iql";
+    const auto cfg = agent_config<Agent>(c);
     // The scores only steer sampling during training; evaluation needs none of their values.
-    std::vector<double> scores((c.algo == "otdf" || c.algo == "uotdf") ? data::feature_rows(d.source, data::parse_next_obs(c.next_obs)) : 0, 0.0);
-    Agent agent(uses_source ? d.source : d.target, d.target, std::move(scores), agent_config<Agent>(c), c.seed);
+    std::vector<double> scores(
+        ot::rule_needs_scores(cfg.rule) ? data::feature_rows(d.source, parse_enum<data::NextObs>(c.next_obs)) : 0, 0.0);
+    Agent agent(d.source, d.target, std::move(scores), cfg, c.seed);  // the rule says whether source is read
     const auto& [step, path] = checkpoints.front();
     agent.load(path);
     const Evaluation e = evaluate_agent(agent, c, episodes, !a.quiet);

@@ -6,7 +6,7 @@
 
 #include "commands.hpp"
 #include "otdf/data/hdf5.hpp"
-#include "otdf/env/replay.hpp"
+#include "otdf/env/state_replay.hpp"
 
 namespace otdf::cli {
 namespace {

@@ -12,10 +12,10 @@
 #include <string>
 
 #include "commands.hpp"
-#include "otdf/algo/scores.hpp"
+#include "otdf/algo/checked_scores.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/data/score_file.hpp"
-#include "otdf/ot/scores.hpp"
+#include "score_dispatch.hpp"
 #include "trace.hpp"
 #include "training.hpp"
 
@@ -128,26 +128,9 @@ std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const
       std::fprintf(stderr, "otdf train: recomputing %s (%s)\n", file.c_str(), e.what());
     }
   }
-  ot::ScoreOptions opt = c.algo == "uotdf" ? ot::ScoreOptions::uotdf_defaults() : ot::ScoreOptions{};
-  if (c.algo == "uotdf" && d.source.obs_dim() == 111) opt.mask_dims = 13;
-  opt.threads = static_cast<int>(c.threads);
-  const auto xs = data::transition_features(d.source, mode);
-  const auto xt = data::transition_features(d.target, mode);
-  Progress progress("score", static_cast<long long>(xs.rows()), !quiet);
-  const auto result = ot::deviation_scores(xs, xt, opt, [&](long long rows) { progress.update(rows); });
-  progress.finish();
-  data::ScoreFile sf;
-  sf.cost = result.score;
-  sf.chunks = result.chunks;
-  sf.settings = opt.describe();
-  sf.settings["next_obs"] = c.next_obs;
-  sf.settings["source_file"] = c.source;
-  sf.settings["target_file"] = c.target;
-  sf.source_rows = xs.rows();
-  sf.target_rows = xt.rows();
-  sf.source_hash = data::feature_hash(xs);
-  sf.target_hash = data::feature_hash(xt);
-  data::write_score_file(sf, file);
+  ScoreSettings settings = ScoreSettings::defaults(c.algo == "uotdf" ? ot::ScoreRule::uotdf : ot::ScoreRule::otdf);
+  settings.threads = static_cast<int>(c.threads);
+  const auto result = score_and_write(settings, d.source, d.target, mode, c.source, c.target, file, quiet);
   return {result.score.data(), result.score.data() + result.score.size()};
 }
 
@@ -174,8 +157,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   using Clock = std::chrono::steady_clock;
   const auto t_start = Clock::now();
   auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
-  const bool uses_source = c.algo != "iql";
-  Agent agent(uses_source ? d.source : d.target, d.target, std::move(scores), agent_config<Agent>(c), c.seed);
+  Agent agent(d.source, d.target, std::move(scores), agent_config<Agent>(c), c.seed);  // the rule says what is read
 
   // Resume from the newest checkpoint that loads.
   long long start = -1;
@@ -264,7 +246,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   };
 
   if (start < 0) {
-    if (agent.config().agent.constrained() && c.vae_steps > 0) {
+    if (agent.constrained() && c.vae_steps > 0) {
       Progress p("behavior pre-training", c.vae_steps, !quiet);
       std::function<void(long long, double)> on_step;
       if constexpr (traceable)
@@ -273,7 +255,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
       p.finish();
     }
     if constexpr (traceable)
-      if (trace && agent.config().agent.constrained()) trace->snapshot(agent, "train_init", false, true);
+      if (trace && agent.constrained()) trace->snapshot(agent, "train_init", false, true);
     evaluate_and_save(0);
     start = 0;
   }
@@ -390,7 +372,7 @@ Command add_train_command(CLI::App& parent) {
   app->add_option("--shift", a->shift, "Target-domain shift (config key shift)")
       ->check(CLI::IsMember({"kinematic", "morph", "gravity", "none"}));
   app->add_option("--out", a->out, "Run directory (created; must not exist unless --resume)")->required();
-  app->add_option("--algo", a->algo, "Algorithm [otdf]")->check(CLI::IsMember({"otdf", "uotdf", "iql", "iql-star"}));
+  app->add_option("--algo", a->algo, "Algorithm [otdf]")->check(CLI::IsMember(enum_choices<algo::Algo>()));
   app->add_option("--backbone", a->backbone, "Offline RL backbone [iql]")->check(CLI::IsMember({"iql", "td3bc", "cql"}));
   app->add_option("--scores", a->scores, "OT score file from `otdf score` (default: computed into RUN_DIR/scores.hdf5)");
   app->add_option("--proportion", a->proportion, "Kept fraction xi of each source batch [0.8]");

@@ -19,7 +19,7 @@
 #include "otdf/core/error.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/ot/filtering.hpp"
-#include "otdf/rl/replay.hpp"
+#include "otdf/rl/transition_buffer.hpp"
 
 namespace otdf::cli::demo {
 
@@ -96,11 +96,11 @@ FilterStats simulate_batch_filter(std::span<const double> scores, std::span<cons
   s.sampled.assign(G, 0);
   s.kept.assign(G, 0);
   s.weight_sum.assign(G, 0.0);
-  std::vector<rl::Index> rows;
+  std::vector<otdf::Index> rows;
   std::vector<double> batch_scores(static_cast<std::size_t>(batch));
   ot::BatchSelection selection;
   for (long long b = 0; b < batches; ++b) {
-    rl::sample_rows(rng, static_cast<rl::Index>(scores.size()), static_cast<rl::Index>(batch), rows);
+    rl::sample_rows(rng, static_cast<otdf::Index>(scores.size()), static_cast<otdf::Index>(batch), rows);
     for (std::size_t i = 0; i < rows.size(); ++i) {
       const auto r = static_cast<std::size_t>(rows[i]);
       batch_scores[i] = scores[r];

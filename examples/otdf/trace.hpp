@@ -16,12 +16,14 @@
 #include <filesystem>
 #include <map>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/data/h5file.hpp"
 #include "otdf/io/config.hpp"
+#include "otdf/ot/filtering.hpp"
 #include "otdf/rl/iql.hpp"
 
 namespace otdf::cli {
@@ -48,18 +50,24 @@ class TrainTrace {
     strings_["algo"] = c.algo;
     strings_["robot"] = c.robot;
     strings_["shift"] = c.shift;
-    strings_["actor_weighting"] = rl::to_string(b.actor_weighting);
+    strings_["actor_weighting"] = to_string(b.actor_weighting);
     ints_["state_dim"] = agent.target().state_dim();
     ints_["action_dim"] = agent.target().action_dim();
     ints_["batch_size"] = a.batch;
     ints_["trace_steps"] = steps_;
-    ints_["vae_steps"] = a.constrained() ? a.behavior_fit.steps : 0;
-    ints_["weight"] = a.filters() && a.weighted;
-    ints_["noreg"] = !a.constrained();
+    // The trace's rules are TopFractionFilter (otdf) and KeepAll (iql-star: xi 1, no weights).
+    const ot::TopFractionFilter* top = nullptr;
+    if constexpr (requires { agent.rule().template get_if<ot::TopFractionFilter>(); })
+      top = agent.rule().template get_if<ot::TopFractionFilter>();
+    else if constexpr (std::is_same_v<std::decay_t<decltype(agent.rule())>, ot::TopFractionFilter>)
+      top = &agent.rule();
+    ints_["vae_steps"] = agent.constrained() ? a.behavior_fit.steps : 0;
+    ints_["weight"] = top && top->weighted;
+    ints_["noreg"] = !agent.constrained();
     ints_["hidden_sizes"] = b.hidden.width;
     numbers_["max_action"] = a.max_action;
-    numbers_["proportion"] = a.filters() ? a.proportion : 1.0;
-    numbers_["reg_weight"] = a.constrained() ? a.reg_weight : 0.0;
+    numbers_["proportion"] = top ? top->proportion : 1.0;
+    numbers_["reg_weight"] = agent.constrained() ? a.reg_weight : 0.0;
     numbers_["gamma"] = b.gamma;
     numbers_["tau"] = b.tau;
     numbers_["lam"] = b.expectile;
@@ -70,7 +78,7 @@ class TrainTrace {
     numbers_["max_step"] = static_cast<double>(b.max_steps);
     ints_["samples"] = agent.behavior_model().config().samples;
     ints_["latent_dim"] = agent.behavior_model().latent_dim();
-    pretrain_total_ = a.constrained() ? a.behavior_fit.steps : 0;
+    pretrain_total_ = agent.constrained() ? a.behavior_fit.steps : 0;
     next_actor_lr_ = agent.backbone().actor_lr();
   }
 
@@ -127,7 +135,7 @@ class TrainTrace {
       kept_count_ = static_cast<std::size_t>(agent.last_kept_positions().size());
     }
     append_rows("steps/tar", tar, agent.last_target_rows());
-    if (agent.config().agent.constrained()) {
+    if (agent.constrained()) {
       append("steps/policy_noise", agent.backbone().actor().noise());
       const auto& eps = agent.behavior_model().last_log_prob_noise();
       const std::size_t M = static_cast<std::size_t>(agent.behavior_model().config().samples);

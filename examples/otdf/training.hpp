@@ -1,6 +1,6 @@
 #pragma once
 // What `otdf train`, `otdf eval` and `otdf demo` share: the layout of a run directory, the
-// agent types a config selects, how a TrainConfig becomes the agent's configuration, the
+// agent type of each backbone (one per backbone, instantiated in agents.cpp), how a TrainConfig becomes the agent's configuration, the
 // evaluation in the target and source environments, and the checkpoint files.
 //
 // RUN_DIR/
@@ -14,12 +14,15 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
 
+#include "agents.hpp"
 #include "otdf/algo/otdf.hpp"
+#include "otdf/algo/presets.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/core/progress.hpp"
 #include "otdf/data/dataset.hpp"
@@ -27,19 +30,10 @@
 #include "otdf/data/hdf5.hpp"
 #include "otdf/env/gym_env.hpp"
 #include "otdf/env/rollout.hpp"
-#include "otdf/env/scores.hpp"
+#include "otdf/env/normalized_score.hpp"
 #include "otdf/io/config.hpp"
 #include "otdf/io/csv.hpp"
 #include "otdf/io/json.hpp"
-#include "otdf/rl/iql.hpp"
-#if __has_include("otdf/rl/td3bc.hpp")
-#include "otdf/rl/td3bc.hpp"
-#define OTDF_CLI_HAVE_TD3BC 1
-#endif
-#if __has_include("otdf/rl/cql.hpp")
-#include "otdf/rl/cql.hpp"
-#define OTDF_CLI_HAVE_CQL 1
-#endif
 
 namespace otdf::cli {
 
@@ -64,29 +58,19 @@ inline const std::vector<std::string>& progress_columns() {
 }
 inline constexpr std::size_t timing_columns = 3;
 
-// ---- agents ------------------------------------------------------------------------------
-template <class Backbone>
-struct AgentTypes {
-  using Otdf = algo::OTDF<Backbone>;
-  using Uotdf = algo::UOTDF<Backbone>;
-};
-
-// Calls f(std::type_identity<Agent>{}) with the agent type the config selects.
+// ---- agents (types: agents.hpp) -----------------------------------------------------------
+// Calls f(std::type_identity<Agent>{}) with the agent type of the config's backbone.
 template <class F>
 decltype(auto) with_agent_type(const io::TrainConfig& c, F&& f) {
-  auto pick = [&](auto backbone) -> decltype(auto) {
-    using B = typename decltype(backbone)::type;
-    if (c.algo == "uotdf") return f(std::type_identity<typename AgentTypes<B>::Uotdf>{});
-    return f(std::type_identity<typename AgentTypes<B>::Otdf>{});
-  };
-  if (c.backbone == "iql") return pick(std::type_identity<rl::IQL<float>>{});
-#ifdef OTDF_CLI_HAVE_TD3BC
-  if (c.backbone == "td3bc") return pick(std::type_identity<rl::TD3BC<float>>{});
-#endif
-#ifdef OTDF_CLI_HAVE_CQL
-  if (c.backbone == "cql") return pick(std::type_identity<rl::CQL<float>>{});
-#endif
-  throw InvalidArgument("backbone '" + c.backbone + "' is not available in this build");
+  if (c.backbone == "iql") return f(std::type_identity<CliAgent<rl::IQL<float>>>{});
+  if (c.backbone == "td3bc") return f(std::type_identity<CliAgent<rl::TD3BC<float>>>{});
+  if (c.backbone == "cql") return f(std::type_identity<CliAgent<rl::CQL<float>>>{});
+  throw InvalidArgument("unknown backbone '" + c.backbone + "' (expected iql, td3bc or cql)");
+}
+
+// The filter rule of the config's algo preset (otdf: proportion and weight from the config).
+inline algo::PresetRule rule_config(const io::TrainConfig& t) {
+  return algo::preset_rule(parse_enum<algo::Algo>(t.algo), ot::TopFractionFilter{t.proportion, t.weight});
 }
 
 // Backbone hyper-parameters from the official key names; a backbone takes the ones its
@@ -104,7 +88,7 @@ C backbone_config(const io::TrainConfig& t) {
   if constexpr (requires { c.temperature; }) c.temperature = t.temp;
   if constexpr (requires { c.hidden.width; }) c.hidden.width = static_cast<Eigen::Index>(t.hidden_sizes);
   if constexpr (requires { c.max_steps; }) c.max_steps = t.max_step;  // LR horizon, not the run length
-  if constexpr (requires { c.actor_weighting; }) c.actor_weighting = rl::parse_actor_weighting(t.actor_weighting);
+  if constexpr (requires { c.actor_weighting; }) c.actor_weighting = parse_enum<rl::ActorWeighting>(t.actor_weighting);
   return c;
 }
 
@@ -112,16 +96,14 @@ template <class Agent>
 typename Agent::Config agent_config(const io::TrainConfig& t) {
   typename Agent::Config c{};
   auto& a = c.agent;
-  a.algo = algo::parse_algo(t.algo);
   a.batch = static_cast<Eigen::Index>(t.batch_size);
-  a.proportion = t.proportion;
-  a.weighted = t.weight;
-  a.reg_weight = t.reg_weight.value_or(io::default_reg_weight(t.robot, t.shift));
-  a.source_next_obs = a.target_next_obs = data::parse_next_obs(t.next_obs);
+  a.reg_weight = t.reg_weight.value_or(algo::default_reg_weight(t.robot, t.shift));
+  a.source_next_obs = a.target_next_obs = parse_enum<data::NextObs>(t.next_obs);
   a.behavior_fit.steps = t.vae_steps;
   a.behavior_fit.batch = static_cast<Eigen::Index>(t.batch_size);
   a.behavior_fit.lr = t.vae_lr;
   c.backbone = backbone_config<typename Agent::Backbone::Config>(t);
+  c.rule = rule_config(t);
   if constexpr (requires { c.behavior.hidden; }) c.behavior.hidden = static_cast<Eigen::Index>(t.vae_hidden);
   return c;
 }
@@ -134,15 +116,15 @@ struct Evaluation {
   DomainEval target, source;
 };
 
-// Deterministic policy in the target env (OTDF references) and the source env (D4RL's),
-// `episodes` each, reset streams from Rng(seed + 100) as the official code seeds its eval env.
-template <class Agent>
-Evaluation evaluate_agent(Agent& agent, const io::TrainConfig& c, long long episodes, bool show_progress) {
+// A deterministic batch policy on double observations (one type for every agent, so the
+// evaluation code is compiled once, not once per agent type).
+using EvalPolicy = std::function<otdf::RowMatrix<double>(const otdf::RowMatrix<double>&)>;
+
+// The policy in the target env (OTDF references) and the source env (D4RL's), `episodes`
+// each, reset streams from Rng(seed + 100) as the official code seeds its eval env.
+inline Evaluation evaluate_policy(const EvalPolicy& policy, const io::TrainConfig& c, long long episodes,
+                                  bool show_progress) {
   const auto robot = env::robot_from_name(c.robot);
-  auto policy = [&agent](const env::RowMatrixXd& obs) -> env::RowMatrixXd {
-    const nn::Matrix<float> o = obs.cast<float>();
-    return agent.policy_action(o).template cast<double>();
-  };
   const Rng eval_rng(c.seed + 100);
   Progress progress("eval", 2, show_progress, 0.0);
   auto run = [&](const std::string& shift, env::Domain domain) {
@@ -159,6 +141,17 @@ Evaluation evaluate_agent(Agent& agent, const io::TrainConfig& c, long long epis
   progress.update(2);
   progress.finish();
   return e;
+}
+
+// The agent's deterministic policy (float networks) evaluated as above.
+template <class Agent>
+Evaluation evaluate_agent(Agent& agent, const io::TrainConfig& c, long long episodes, bool show_progress) {
+  return evaluate_policy(
+      [&agent](const otdf::RowMatrix<double>& obs) -> otdf::RowMatrix<double> {
+        const otdf::RowMatrix<float> o = obs.cast<float>();
+        return agent.policy_action(o).template cast<double>();
+      },
+      c, episodes, show_progress);
 }
 
 // ---- checkpoints -------------------------------------------------------------------------
@@ -216,3 +209,4 @@ inline RunData load_run_data(const io::TrainConfig& c) {
 }
 
 }  // namespace otdf::cli
+

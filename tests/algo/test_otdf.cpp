@@ -6,11 +6,18 @@
 #include <algorithm>
 #include <filesystem>
 #include <numeric>
+#include <span>
+#include <string>
+#include <type_traits>
+#include <vector>
 #include <unistd.h>
 
+#include "../behavior/user_model_skeleton.hpp"
+#include "user_backbone_skeleton.hpp"
 #include "algo_test_util.hpp"
 #include "otdf/algo/otdf.hpp"
-#include "otdf/algo/scores.hpp"
+#include "otdf/algo/presets.hpp"
+#include "otdf/algo/checked_scores.hpp"
 #include "otdf/rl/cql.hpp"
 #include "otdf/rl/iql.hpp"
 #include "otdf/rl/td3bc.hpp"
@@ -20,16 +27,17 @@ using namespace otdf::algo;
 using otdf::algo::testing::random_dataset;
 
 namespace {
-using SmallAgent = OTDF<rl::IQL<float>, behavior::GaussianBehavior<float>>;
+// The preset rule variant: one agent type for otdf / uotdf / iql / iql-star.
+using SmallAgent = OTDF<rl::IQL<float>, behavior::GaussianBehavior<float>, PresetRule>;
 
 template <class Agent>
-typename Agent::Config small_config(Algo algo = Algo::otdf) {
+typename Agent::Config small_config(typename Agent::FilterRule rule = {}) {
   typename Agent::Config c;
-  c.agent.algo = algo;
+  c.rule = rule;
   c.agent.behavior_fit.steps = 50;
   c.backbone.hidden = {16, 2};
   if constexpr (std::is_same_v<typename Agent::Behavior, behavior::CVAE<float>>) c.behavior.hidden = 16;
-  else c.behavior = nn::HiddenLayers{16, 2};
+  else c.behavior.hidden = nn::HiddenLayers{16, 2};
   return c;
 }
 
@@ -92,33 +100,45 @@ TEST_CASE("OTDF configurations: unweighted, xi = 1, IQL (target only), IQL* (no 
   const auto src = random_dataset(300, 3, 2, 4), tar = random_dataset(100, 3, 2, 5);
   const auto scores = random_scores(300, 6);
   SUBCASE("unweighted: weights 1") {
-    auto c = small_config<SmallAgent>();
-    c.agent.weighted = false;
+    auto c = small_config<SmallAgent>(ot::TopFractionFilter{0.8, false});
     SmallAgent agent(src, tar, scores, c, 1);
     agent.train_step();
     CHECK((agent.last_batch().weights.array() == 1.0f).all());
     CHECK(agent.last_batch().rows() == 230);
   }
   SUBCASE("xi = 1 keeps every source row") {
-    auto c = small_config<SmallAgent>();
-    c.agent.proportion = 1.0;
+    auto c = small_config<SmallAgent>(ot::TopFractionFilter{1.0, true});
     SmallAgent agent(src, tar, scores, c, 1);
     CHECK(agent.train_step().source_kept == 128);
   }
   SUBCASE("IQL: target data only, no constraint, scores not needed") {
-    SmallAgent agent(src, tar, {}, small_config<SmallAgent>(Algo::iql), 1);
+    SmallAgent agent(src, tar, {}, small_config<SmallAgent>(preset_rule(Algo::iql)), 1);
+    CHECK_FALSE(agent.uses_source());
+    CHECK(agent.source().size() == 0);  // the source data is not even read
     const auto st = agent.train_step();
+    CHECK(agent.last_source_rows().empty());
     CHECK(st.source_kept == 0);
     CHECK(st.batch_rows == 128);
     CHECK(std::isnan(st.losses.actor_extra));
     CHECK(agent.pretrain_behavior().steps == 0);  // nothing to pre-train
   }
   SUBCASE("IQL*: all 128 source rows, weight 1, no constraint") {
-    SmallAgent agent(src, tar, {}, small_config<SmallAgent>(Algo::iql_star), 1);
+    auto c = small_config<SmallAgent>(preset_rule(Algo::iql_star));
+    c.agent.reg_weight = 0.5;  // no effect: a rule without scores is a baseline, never constrained
+    SmallAgent agent(src, tar, {}, c, 1);
+    CHECK_FALSE(agent.constrained());
+    CHECK(agent.pretrain_behavior().steps == 0);
     const auto st = agent.train_step();
     CHECK(st.source_kept == 128);
     CHECK((agent.last_batch().weights.array() == 1.0f).all());
     CHECK(std::isnan(st.losses.actor_extra));
+    // the batch is the sampled source rows in sampling order, then the target rows
+    const auto sampled = agent.last_source_rows();
+    REQUIRE(sampled.size() == 128);
+    for (std::size_t j = 0; j < 128; ++j) {
+      CHECK(agent.last_kept_rows()[j] == sampled[j]);
+      CHECK(agent.last_batch().states.row(static_cast<Index>(j)) == agent.source().states().row(sampled[j]));
+    }
   }
   SUBCASE("reg_weight = 0: no constraint term") {
     auto c = small_config<SmallAgent>();
@@ -128,8 +148,9 @@ TEST_CASE("OTDF configurations: unweighted, xi = 1, IQL (target only), IQL* (no 
   }
   SUBCASE("bad input") {
     CHECK_THROWS_AS(SmallAgent(src, tar, random_scores(299, 1), small_config<SmallAgent>(), 1), DataError);
-    auto c = small_config<SmallAgent>(Algo::uotdf);
-    CHECK_THROWS_AS(SmallAgent(src, tar, scores, c, 1), InvalidArgument);  // uotdf needs algo::UOTDF
+    CHECK_THROWS_AS(SmallAgent(src, tar, {}, small_config<SmallAgent>(), 1), DataError);  // otdf needs scores
+    CHECK_THROWS_AS(SmallAgent(src, tar, scores, small_config<SmallAgent>(ot::TopFractionFilter{1.5, true}), 1),
+                    InvalidArgument);
     auto wrong = random_dataset(100, 4, 2, 5);
     CHECK_THROWS_AS(SmallAgent(src, wrong, scores, small_config<SmallAgent>(), 1), DataError);
   }
@@ -139,7 +160,7 @@ TEST_CASE("UOTDF batch: keeps source rows with weight > 1, clamps at 5, target w
   using U = UOTDF<rl::IQL<float>, behavior::GaussianBehavior<float>>;
   const auto src = random_dataset(400, 3, 2, 7), tar = random_dataset(100, 3, 2, 8);
   const auto scores = random_scores(400, 9, 0.0, 8.0);  // mean-normalized marginals in [0, 8)
-  U agent(src, tar, scores, small_config<U>(Algo::uotdf), 3);
+  U agent(src, tar, scores, small_config<U>(), 3);
   for (int step = 0; step < 3; ++step) {
     const auto st = agent.train_step();
     const auto sampled = agent.last_source_rows();
@@ -156,7 +177,7 @@ TEST_CASE("UOTDF batch: keeps source rows with weight > 1, clamps at 5, target w
     for (Index r = st.source_kept; r < b.rows(); ++r) CHECK(b.weights[r] == 1.0f);
   }
   SUBCASE("the official broadcasting quirk: every row gets the batch's mean weight") {
-    auto c = small_config<U>(Algo::uotdf);
+    auto c = small_config<U>();
     c.agent.broadcast_mean_weight = true;
     U quirk(src, tar, scores, c, 3);
     quirk.train_step();
@@ -174,19 +195,19 @@ TEST_CASE("dataset constraint: -reg * mean log beta(a|s) and its action gradient
   behavior::CvaeConfig cc;
   cc.hidden = 12;
   cc.threads = 1;
-  behavior::CVAE<double> model(3, 2, 1.0, rng, cc);
+  behavior::CVAE<double> model(3, 2, 1.0, cc, rng);
   DatasetConstraint<behavior::CVAE<double>> term;
   Rng noise(5);
   term.model = &model;
   term.rng = &noise;
   term.reg_weight = 0.5;
-  Matrix<double> s(4, 3), a(4, 2), g;
+  RowMatrix<double> s(4, 3), a(4, 2), g;
   for (Index i = 0; i < s.size(); ++i) s.data()[i] = rng.normal();
   for (Index i = 0; i < a.size(); ++i) a.data()[i] = rng.uniform(-0.8, 0.8);
-  auto value = [&](const Matrix<double>& act) {
+  auto value = [&](const RowMatrix<double>& act) {
     Rng r(5);  // the same latent noise at every evaluation
     term.rng = &r;
-    Matrix<double> scratch;
+    RowMatrix<double> scratch;
     const double v = term(s, act, scratch);
     term.rng = &noise;
     return v;
@@ -196,7 +217,7 @@ TEST_CASE("dataset constraint: -reg * mean log beta(a|s) and its action gradient
   const double v0 = term(s, a, g);
   CHECK(v0 == doctest::Approx(-0.5 * term.mean_log_prob));
   for (Index i = 0; i < a.size(); ++i) {
-    Matrix<double> ap = a, am = a;
+    RowMatrix<double> ap = a, am = a;
     ap.data()[i] += 1e-6;
     am.data()[i] -= 1e-6;
     const double num = (value(ap) - value(am)) / 2e-6;
@@ -254,7 +275,7 @@ TEST_CASE("OTDF agent determinism (100 steps) and bit-identical resume, CVAE con
   run(a, 20);
   run(resumed, 20);
   CHECK(same_params(a.backbone().parameters(), resumed.backbone().parameters()));
-  Matrix<float> obs = tar.obs().topRows(5);
+  RowMatrix<float> obs = tar.obs().topRows(5);
   CHECK(a.policy_action(obs) == resumed.policy_action(obs));
 
   Agent other(src, tar, scores, c, 43);
@@ -263,12 +284,49 @@ TEST_CASE("OTDF agent determinism (100 steps) and bit-identical resume, CVAE con
   CHECK_FALSE(same_params(a.backbone().parameters(), other.backbone().parameters()));
 }
 
-TEST_CASE("default_reg_weight") {
+TEST_CASE("presets: default_reg_weight, the Algo name table, preset rules") {
   CHECK(default_reg_weight("halfcheetah", "kinematic") == 0.1);
   CHECK(default_reg_weight("halfcheetah", "morph") == 0.5);
   CHECK(default_reg_weight("hopper", "kinematic") == 0.5);
-  CHECK(parse_algo("iql-star") == Algo::iql_star);
-  CHECK_THROWS_AS(parse_algo("sac"), InvalidArgument);
+  CHECK(parse_enum<Algo>("iql-star") == Algo::iql_star);
+  CHECK(parse_enum<Algo>("iql_star") == Algo::iql_star);
+  CHECK(std::string(to_string(Algo::iql_star)) == "iql-star");
+  CHECK(enum_choices<Algo>() == std::vector<std::string>{"otdf", "uotdf", "iql", "iql-star"});
+  CHECK_THROWS_WITH_AS(parse_enum<Algo>("sac"), doctest::Contains("algo 'sac' (expected otdf, uotdf, iql or iql-star)"), InvalidArgument);
+  CHECK(preset_rule(Algo::otdf).get_if<ot::TopFractionFilter>() != nullptr);
+  CHECK(preset_rule(Algo::uotdf).get_if<ot::ThresholdClampFilter>() != nullptr);
+  CHECK(preset_rule(Algo::iql).get_if<ot::TargetOnly>() != nullptr);
+  CHECK(preset_rule(Algo::iql_star).get_if<ot::KeepAll>() != nullptr);
+  CHECK(preset_rule(Algo::otdf, {0.5, false}).get_if<ot::TopFractionFilter>()->proportion == 0.5);
+  // which data each preset uses
+  CHECK((preset_rule(Algo::otdf).uses_source() && preset_rule(Algo::otdf).needs_scores()));
+  CHECK((preset_rule(Algo::uotdf).uses_source() && preset_rule(Algo::uotdf).needs_scores()));
+  CHECK((!preset_rule(Algo::iql).uses_source() && !preset_rule(Algo::iql).needs_scores()));
+  CHECK((preset_rule(Algo::iql_star).uses_source() && !preset_rule(Algo::iql_star).needs_scores()));
+}
+
+TEST_CASE("a rule in the variant and the same rule as the agent's type give bit-identical runs") {
+  const auto src = random_dataset(300, 3, 2, 31), tar = random_dataset(100, 3, 2, 32);
+  const auto scores = random_scores(300, 33);
+  auto run = [&](auto type, auto rule, const std::vector<double>& sc) {
+    using A = typename decltype(type)::type;
+    auto c = small_config<A>(rule);
+    c.agent.batch = 32;
+    A a(src, tar, sc, c, 9);
+    a.pretrain_behavior();
+    for (int t = 0; t < 20; ++t) a.train_step();
+    RowMatrix<float> obs = tar.obs().topRows(4);
+    return RowMatrix<float>(a.policy_action(obs));
+  };
+  using G = behavior::GaussianBehavior<float>;
+  CHECK(run(std::type_identity<SmallAgent>{}, preset_rule(Algo::otdf), scores) ==
+        run(std::type_identity<OTDF<rl::IQL<float>, G>>{}, ot::TopFractionFilter{}, scores));
+  CHECK(run(std::type_identity<SmallAgent>{}, preset_rule(Algo::uotdf), scores) ==
+        run(std::type_identity<UOTDF<rl::IQL<float>, G>>{}, ot::ThresholdClampFilter{}, scores));
+  CHECK(run(std::type_identity<SmallAgent>{}, preset_rule(Algo::iql_star), {}) ==
+        run(std::type_identity<OTDF<rl::IQL<float>, G, ot::KeepAll>>{}, ot::KeepAll{}, {}));
+  CHECK(run(std::type_identity<SmallAgent>{}, preset_rule(Algo::iql), {}) ==
+        run(std::type_identity<OTDF<rl::IQL<float>, G, ot::TargetOnly>>{}, ot::TargetOnly{}, {}));
 }
 
 TEST_CASE_TEMPLATE("OTDF wraps every backbone: constraint term, resume", B, rl::TD3BC<float>, rl::CQL<float>) {
@@ -279,7 +337,7 @@ TEST_CASE_TEMPLATE("OTDF wraps every backbone: constraint term, resume", B, rl::
   c.agent.batch = 16;
   c.agent.behavior_fit.steps = 20;
   c.backbone.hidden = {12, 2};
-  c.behavior = nn::HiddenLayers{8, 2};
+  c.behavior.hidden = nn::HiddenLayers{8, 2};
   Agent a(src, tar, scores, c, 5);
   a.pretrain_behavior();
   bool saw_extra = false;
@@ -299,4 +357,70 @@ TEST_CASE_TEMPLATE("OTDF wraps every backbone: constraint term, resume", B, rl::
     b.train_step();
   }
   CHECK(same_params(a.backbone().parameters(), b.backbone().parameters()));
+}
+
+TEST_CASE("a user's own behavior model (the minimal skeleton) compiles and trains inside OTDF") {
+  using Agent = OTDF<rl::TD3BC<float>, user::UniformBehavior>;
+  static_assert(behavior::BehaviorModel<Agent::Behavior>);
+  const auto src = random_dataset(200, 3, 2, 41), tar = random_dataset(80, 3, 2, 42);
+  const auto scores = random_scores(200, 43);
+  Agent::Config c;
+  c.agent.batch = 16;
+  c.agent.behavior_fit.steps = 250;  // fit in chunks of 100 steps: 3 calls
+  c.backbone.hidden = {12, 2};
+  Agent a(src, tar, scores, c, 5);
+  CHECK(a.behavior_model().max_action == 1.0f);
+  a.pretrain_behavior();
+  CHECK(a.behavior_model().fits == 3);
+  int evaluated = 0;  // TD3+BC updates the actor (and evaluates the constraint) every 2nd step
+  for (int t = 0; t < 4; ++t) {
+    const auto st = a.train_step();
+    CHECK(st.source_kept == 12);
+    evaluated += st.mean_log_prob == doctest::Approx(-2 * std::log(2.0));  // the user model's value
+  }
+  CHECK(evaluated == 2);
+  nn::Checkpoint ck;
+  a.save(ck);
+  CHECK(ck.get_scalar<std::int64_t>("behavior.fits") == 3);  // the model's own keys under "behavior"
+  Agent b(src, tar, scores, c, 6);
+  b.load(ck);
+  CHECK(b.behavior_model().fits == 3);
+}
+
+TEST_CASE("rule type -> data: a user rule without uses_source/needs_scores is a score-based rule") {
+  struct KeepFirstHalf {  // keeps the first half of the batch, weight 0.5: needs scores by default
+    void select(std::span<const double> s, ot::BatchSelection& out) const {
+      out.clear();
+      for (std::size_t i = 0; i < s.size() / 2; ++i) {
+        out.kept.push_back(static_cast<int>(i));
+        out.weights.push_back(0.5);
+      }
+    }
+  };
+  static_assert(ot::BatchFilterRule<KeepFirstHalf>);
+  static_assert(ot::rule_uses_source(KeepFirstHalf{}) && ot::rule_needs_scores(KeepFirstHalf{}));
+  using Agent = OTDF<rl::IQL<float>, behavior::GaussianBehavior<float>, KeepFirstHalf>;
+  const auto src = random_dataset(100, 3, 2, 51), tar = random_dataset(60, 3, 2, 52);
+  CHECK_THROWS_AS(Agent(src, tar, {}, small_config<Agent>(), 1), DataError);  // scores required
+  Agent a(src, tar, random_scores(100, 53), small_config<Agent>(), 1);
+  CHECK(a.constrained());
+  const auto st = a.train_step();
+  CHECK(st.source_kept == 64);
+  CHECK(st.mean_source_weight == 0.5);
+  for (std::size_t j = 0; j < 64; ++j) CHECK(a.last_kept_rows()[j] == a.last_source_rows()[j]);
+}
+
+TEST_CASE("a user's own backbone and behavior model (the skeletons) compose inside OTDF") {
+  static_assert(rl::Backbone<user::LinearBC>);
+  using Agent = OTDF<user::LinearBC, user::UniformBehavior, ot::KeepAll>;
+  const auto src = random_dataset(100, 3, 2, 61), tar = random_dataset(50, 3, 2, 62);
+  Agent::Config c;
+  c.agent.batch = 8;
+  Agent a(src, tar, {}, c, 1);
+  const auto st = a.train_step();
+  CHECK(st.batch_rows == 16);
+  CHECK(std::isfinite(st.losses.actor));
+  CHECK(std::isnan(st.losses.actor_extra));  // KeepAll: a baseline, no constraint
+  CHECK(a.backbone().steps() == 1);
+  CHECK(a.policy_action(tar.obs().topRows(2)).cols() == 2);
 }

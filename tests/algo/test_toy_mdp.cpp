@@ -10,24 +10,25 @@
 
 #include "algo_test_util.hpp"
 #include "otdf/algo/otdf.hpp"
-#include "otdf/ot/scores.hpp"
+#include "otdf/algo/presets.hpp"
+#include "otdf/ot/deviation_scores.hpp"
 #include "otdf/rl/iql.hpp"
 
 using namespace otdf;
 using namespace otdf::algo;
 
 namespace {
-using Agent = OTDF<rl::IQL<float>, behavior::GaussianBehavior<float>>;
+using Agent = OTDF<rl::IQL<float>, behavior::GaussianBehavior<float>, PresetRule>;
 
 // Mean |Q1(s, a) - (s + a)| over a grid inside the data.
 double q_error(Agent& agent) {
-  Matrix<float> s(81, 1), a(81, 1);
+  RowMatrix<float> s(81, 1), a(81, 1);
   for (int i = 0; i < 9; ++i)
     for (int j = 0; j < 9; ++j) {
       s(i * 9 + j, 0) = -0.8f + 0.2f * static_cast<float>(i);
       a(i * 9 + j, 0) = -0.8f + 0.2f * static_cast<float>(j);
     }
-  const Matrix<float> q = agent.backbone().q().q1.forward(s, a);
+  const RowMatrix<float> q = agent.backbone().q().q1.forward(s, a);
   return (q - (s + a)).cwiseAbs().mean();
 }
 }  // namespace
@@ -59,15 +60,14 @@ TEST_CASE("toy two-domain MDP: OT ranks mismatched source transitions last; OTDF
 
   Agent::Config c;
   c.agent.batch = 64;
-  c.agent.proportion = 0.5;  // the source batch is 40% mismatched: keep the best half
   constexpr long long steps = 600;
   c.backbone.max_steps = steps;  // the cosine LR decays to 0 over this short run
   c.agent.behavior_fit.steps = 200;
   c.backbone.hidden = {32, 2};
   c.backbone.q_lr = c.backbone.value_lr = c.backbone.actor_lr = 1e-3;
-  c.behavior = nn::HiddenLayers{16, 2};
+  c.behavior.hidden = nn::HiddenLayers{16, 2};
   auto train = [&](Algo algo) {
-    c.agent.algo = algo;
+    c.rule = preset_rule(algo, ot::TopFractionFilter{0.5, true});  // 40% mismatched: keep the best half
     auto agent = std::make_unique<Agent>(src, tar, scores, c, 5);
     agent->pretrain_behavior();
     for (long long t = 0; t < steps; ++t) agent->train_step();

@@ -74,7 +74,7 @@ Vector<double> reference_log_prob(Model& m, const Mat& s, const Mat& a, const Ma
 template <class Model>
 void check_log_prob(bool iw) {
   Rng rng(21);
-  Model m(3, 2, 1.5, rng, small_config());
+  Model m(3, 2, 1.5, small_config(), rng);
   const Mat s = random_matrix(7, 3, rng), eps = random_matrix(7 * 4, 4, rng);
   Mat a = random_matrix(7, 2, rng, 0.6);
   Mat da;
@@ -100,7 +100,7 @@ TEST_CASE("importance-weighted estimator: value against the definition and exact
 
 TEST_CASE("CVAE training loss: MSE + 0.5 KL value and weight gradients") {
   Rng rng(5);
-  CVAE<double> m(3, 2, 1.0, rng, small_config());
+  CVAE<double> m(3, 2, 1.0, small_config(), rng);
   const Mat s = random_matrix(6, 3, rng), a = random_matrix(6, 2, rng, 0.5), eps = random_matrix(6, 4, rng);
   m.optimizer().zero_grad();
   const double l = m.loss_with_noise(s, a, eps);
@@ -135,7 +135,7 @@ TEST_CASE("CVAE training loss: MSE + 0.5 KL value and weight gradients") {
 
 TEST_CASE("encoder log_std clamp [-4, 15]: no gradient through a clamped log_std") {
   Rng rng(6);
-  CVAE<double> m(2, 1, 1.0, rng, small_config());
+  CVAE<double> m(2, 1, 1.0, small_config(), rng);
   auto& head = m.encoder().layer(2);
   head.weight().row(2).setZero();  // raw log_std of latent 0 := -10 -> clamped to -4
   head.bias()[2] = -10.0;
@@ -148,7 +148,7 @@ TEST_CASE("encoder log_std clamp [-4, 15]: no gradient through a clamped log_std
 
 TEST_CASE("chain rule: policy -> reparameterized action -> CVAE log-likelihood") {
   Rng rng(8);
-  CVAE<double> cvae(3, 2, 1.0, rng, small_config());
+  CVAE<double> cvae(3, 2, 1.0, small_config(), rng);
   TanhGaussianPolicy<double> pi(3, 2, 1.0, rng, {10, 2});
   const Mat s = random_matrix(5, 3, rng), pol_eps = random_matrix(5, 2, rng), vae_eps = random_matrix(5 * 4, 4, rng);
   // L = -0.5 * mean_i log beta(pi~(s_i) | s_i), the OTDF policy regularizer.
@@ -177,17 +177,17 @@ TEST_CASE("same seed and thread count give bit-identical likelihoods and gradien
     CvaeConfig c;
     c.hidden = 32;
     c.threads = threads;
-    CVAE<float> m(5, 3, 1.0f, rng, c);
-    const Matrix<float> s = random_matrix(37, 5, rng).cast<float>();
-    const Matrix<float> a = (0.5 * random_matrix(37, 3, rng)).cast<float>();
+    CVAE<float> m(5, 3, 1.0f, c, rng);
+    const RowMatrix<float> s = random_matrix(37, 5, rng).cast<float>();
+    const RowMatrix<float> a = (0.5 * random_matrix(37, 3, rng)).cast<float>();
     m.train_step(s, a, rng);
-    Matrix<float> da;
+    RowMatrix<float> da;
     const Vector<float> lp = m.log_prob(s, a, rng, &da);
-    Matrix<float> out(37, 4);
+    RowMatrix<float> out(37, 4);
     out << lp, da;
     return out;
   };
-  const Matrix<float> a = run(2), b = run(2);
+  const RowMatrix<float> a = run(2), b = run(2);
   CHECK((a - b).cwiseAbs().maxCoeff() == 0.0f);
   CHECK(a.allFinite());
 }
@@ -197,7 +197,7 @@ TEST_CASE("CVAE fitted to a multi-modal action distribution separates in- and ou
   Rng rng(2024);
   const Eigen::Index N = 2000;
   const double modes[4][2] = {{0.5, 0.5}, {-0.5, 0.5}, {0.5, -0.5}, {-0.5, -0.5}};
-  Matrix<float> s(N, 2), a(N, 2);
+  RowMatrix<float> s(N, 2), a(N, 2);
   for (Eigen::Index i = 0; i < N; ++i) {
     const auto m = rng.below(4);
     s(i, 0) = static_cast<float>(rng.uniform(-1, 1));
@@ -208,7 +208,7 @@ TEST_CASE("CVAE fitted to a multi-modal action distribution separates in- and ou
   CvaeConfig cfg;
   cfg.hidden = 64;
   cfg.beta = 0.02;  // decoder std 0.07: the likelihood resolves the 0.3 support margin
-  CVAE<float> model(2, 2, 1.0f, rng, cfg);
+  CVAE<float> model(2, 2, 1.0f, cfg, rng);
   FitConfig fit;
   fit.steps = 2500;
   const FitResult r = model.fit(s, a, rng, fit);
@@ -217,7 +217,7 @@ TEST_CASE("CVAE fitted to a multi-modal action distribution separates in- and ou
   // Query sets: in-support = fresh draws from the modes; out-of-support = uniform in the
   // box [-1, 1]^2 at distance >= 0.3 from every mode.
   const Eigen::Index Q = 200;
-  Matrix<float> qs(Q, 2), in(Q, 2), out(Q, 2);
+  RowMatrix<float> qs(Q, 2), in(Q, 2), out(Q, 2);
   for (Eigen::Index i = 0; i < Q; ++i) {
     qs(i, 0) = static_cast<float>(rng.uniform(-1, 1));
     qs(i, 1) = static_cast<float>(rng.uniform(-1, 1));
@@ -249,8 +249,8 @@ TEST_CASE("CVAE fitted to a multi-modal action distribution separates in- and ou
 
 TEST_CASE("CVAE checkpoint round trip") {
   Rng rng(1);
-  CVAE<float> a(3, 2, 1.0f, rng, small_config()), b(3, 2, 1.0f, rng, small_config());
-  const Matrix<float> s = random_matrix(4, 3, rng).cast<float>(), act = (0.3 * random_matrix(4, 2, rng)).cast<float>();
+  CVAE<float> a(3, 2, 1.0f, small_config(), rng), b(3, 2, 1.0f, small_config(), rng);
+  const RowMatrix<float> s = random_matrix(4, 3, rng).cast<float>(), act = (0.3 * random_matrix(4, 2, rng)).cast<float>();
   a.train_step(s, act, rng);
   Checkpoint ck;
   a.save(ck, "vae");
@@ -263,8 +263,8 @@ TEST_CASE("CVAE checkpoint round trip") {
 
 TEST_CASE("CVAE rejects mismatched batches") {
   Rng rng(1);
-  CVAE<float> m(3, 2, 1.0f, rng, small_config());
-  Matrix<float> s(4, 3), a(4, 3);
+  CVAE<float> m(3, 2, 1.0f, small_config(), rng);
+  RowMatrix<float> s(4, 3), a(4, 3);
   s.setZero();
   a.setZero();
   CHECK_THROWS_AS(m.log_prob(s, a, rng), InvalidArgument);

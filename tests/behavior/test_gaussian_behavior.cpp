@@ -17,7 +17,7 @@ using testing::random_matrix;
 
 TEST_CASE("Gaussian behavior: log-likelihood, action gradient and loss gradient") {
   Rng rng(4);
-  GaussianBehavior<double> m(3, 2, rng, {16, 2});
+  GaussianBehavior<double> m(3, 2, 1.0, {{16, 2}}, rng);
   const Mat s = random_matrix(6, 3, rng);
   Mat a = random_matrix(6, 2, rng);
   Mat da;
@@ -46,16 +46,16 @@ TEST_CASE("Gaussian behavior: log-likelihood, action gradient and loss gradient"
 TEST_CASE("Gaussian behavior fit recovers a linear-Gaussian policy") {
   Rng rng(9);
   const Eigen::Index N = 1000;
-  Matrix<float> s(N, 1), a(N, 1);
+  RowMatrix<float> s(N, 1), a(N, 1);
   for (Eigen::Index i = 0; i < N; ++i) {
     s(i, 0) = static_cast<float>(rng.uniform(-1, 1));
     a(i, 0) = static_cast<float>(0.5 * s(i, 0) + 0.2 * rng.normal());
   }
-  GaussianBehavior<float> m(1, 1, rng, {32, 2});
+  GaussianBehavior<float> m(1, 1, 1.0f, {{32, 2}}, rng);
   FitConfig cfg;
   cfg.steps = 1500;
   m.fit(s, a, rng, cfg);
-  Matrix<float> q(1, 1), qa(1, 1);
+  RowMatrix<float> q(1, 1), qa(1, 1);
   q << 0.4f;
   qa << 0.2f;  // the mean at s = 0.4
   const float at_mean = m.log_prob(q, qa, rng)[0];

@@ -12,6 +12,8 @@ run() {  # run NAME EXPECTED-TEXT ARGS...
   if [ $rc -eq 0 ] && grep -q "$want" <<< "$out"; then echo "ok   - example $name"; else echo "FAIL - example $name (exit $rc)"; echo "$out"; fail=1; fi
 }
 run custom_cost "ok: the mismatched transitions score lower"
+run exact_solver "ok: the exact and entropic scores agree"
 run swap_backbone "TD3+BC-OTDF with unbalanced-OT scores: 200 steps" 200
 run user_data "otdf    : mean target return" 300
+run custom_behavior "ok: custom behavior model inside OTDF" 2000
 exit $fail

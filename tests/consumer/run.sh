@@ -13,6 +13,7 @@ cmake -S "$src/tests/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PATH="$work/pr
 cmake --build "$work/consumer" -j2 >> "$work/consumer.log"
 "$work/consumer/consumer" | grep -q "^otdf 0.1.0"
 "$work/consumer/consumer_hdf5" "$work/d.hdf5" | grep -q "^rows 4"
+"$work/consumer/consumer_io" "$work/summary.json" | grep -q "^steps 7"
 echo "consumer project built and ran against the installed otdf"
 cmake -S "$src/tests/consumer/subdir" -B "$work/subdir" -DOTDF_SOURCE="$src" > "$work/subdir.log"
 cmake --build "$work/subdir" -j2 >> "$work/subdir.log"

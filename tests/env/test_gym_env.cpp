@@ -6,9 +6,11 @@
 #include <limits>
 #include <vector>
 
+#include "otdf/data/dataset.hpp"
 #include "otdf/env/env.hpp"
 
 using namespace otdf::env;
+using otdf::RowMatrix;
 using otdf::Rng;
 
 namespace {
@@ -285,7 +287,7 @@ TEST_CASE("rollouts: one fixed-size batch per step, deterministic for a seed and
   Rng wr(4);
   for (int i = 0; i < w.size(); ++i) w.data()[i] = wr.normal(0, 0.3);
   long calls = 0;
-  auto policy = [&](const RowMatrixXd& obs) -> RowMatrixXd {
+  auto policy = [&](const RowMatrix<double>& obs) -> RowMatrix<double> {
     ++calls;
     CHECK(obs.rows() == 6);
     return (obs * w).array().tanh().matrix();
@@ -307,7 +309,7 @@ TEST_CASE("rollouts: one fixed-size batch per step, deterministic for a seed and
   Eigen::VectorXd obs = single.reset(ep);
   double ret = 0;
   for (int t = 0; t < 1000; ++t) {
-    RowMatrixXd row = (obs.transpose() * w).array().tanh().matrix();
+    RowMatrix<double> row = (obs.transpose() * w).array().tanh().matrix();
     const StepResult s = single.step(Eigen::VectorXd(row.transpose()));
     ret += s.reward;
     obs = s.obs;
@@ -318,7 +320,7 @@ TEST_CASE("rollouts: one fixed-size batch per step, deterministic for a seed and
   }
   CHECK(ret == doctest::Approx(r1.returns[3]).epsilon(1e-12));
 
-  CHECK_THROWS_AS(evaluate(hop, [](const RowMatrixXd& o) { return RowMatrixXd::Zero(o.rows(), 2); }, Domain::source, 2,
+  CHECK_THROWS_AS(evaluate(hop, [](const RowMatrix<double>& o) { return RowMatrix<double>::Zero(o.rows(), 2); }, Domain::source, 2,
                            seed, 1),
                   otdf::InvalidArgument);
 }

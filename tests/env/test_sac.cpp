@@ -5,7 +5,9 @@
 #include <cmath>
 #include <filesystem>
 
-#include "otdf/rl/sac.hpp"
+#include "otdf/collect/sac_run.hpp"
+#include "otdf/env/environment.hpp"
+#include "otdf/env/rollout.hpp"
 
 using namespace otdf;
 
@@ -39,10 +41,11 @@ struct PointEnv {
     return {Eigen::VectorXd::Constant(1, x), -std::abs(x - goal), false, t >= 20};
   }
 };
-static_assert(rl::OnlineEnv<PointEnv>);
+static_assert(env::Environment<PointEnv>);
+static_assert(!env::RestorableEnvironment<PointEnv>);  // no restore: collect only, no replay
 
-rl::SacRunConfig small_config(long long steps) {
-  rl::SacRunConfig c;
+collect::SacRunConfig small_config(long long steps) {
+  collect::SacRunConfig c;
   c.sac.hidden = {64, 2};
   c.sac.batch = 64;
   c.sac.lr = 1e-3;
@@ -79,8 +82,28 @@ bool same(const M& a, const M& b) {
 
 }  // namespace
 
+TEST_CASE("the one environment concept serves evaluation too: a non-MuJoCo task through evaluate_episodes") {
+  // The optimal batch policy; every episode's return must equal the analytic optimum from its
+  // start, which evaluate_episodes draws with rng.fork(i) exactly as PointEnv::reset does.
+  auto policy = [](const otdf::RowMatrix<double>& obs) {
+    otdf::RowMatrix<double> a(obs.rows(), 1);
+    for (Eigen::Index i = 0; i < obs.rows(); ++i) a(i, 0) = std::clamp((PointEnv::goal - obs(i, 0)) / 0.1, -1.0, 1.0);
+    return a;
+  };
+  const Rng rng(11);
+  const auto res = env::evaluate_episodes(PointEnv{}, policy, 6, rng, 2);
+  REQUIRE(res.returns.size() == 6);
+  for (std::size_t i = 0; i < 6; ++i) {
+    Rng r = rng.fork(i);
+    PointEnv probe;
+    probe.reset(r);
+    CHECK(res.returns[i] == doctest::Approx(optimal_return(probe.x)).epsilon(1e-12));
+    CHECK(res.lengths[i] == 20);  // time limit
+  }
+}
+
 TEST_CASE("SAC learns the optimal policy of a 1-D point task") {
-  rl::SacRun<PointEnv> run(PointEnv{}, small_config(6000));
+  collect::SacRun<PointEnv> run(PointEnv{}, small_config(6000));
   CHECK(run.run());
   auto& agent = run.agent();
   // Far from the goal: full speed towards it, in both directions.
@@ -114,22 +137,22 @@ TEST_CASE("SAC update: critics fit the reward with gamma = 0; Polyak target trac
   cfg.lr = 3e-3;
   rl::Sac<double> agent(2, 1, 1.0, rng, cfg);
   rl::TransitionBatch<double> b;
-  b.obs = nn::Matrix<double>::Random(32, 2);
-  b.next_obs = nn::Matrix<double>::Random(32, 2);
-  b.act = nn::Matrix<double>::Random(32, 1);
+  b.obs = otdf::RowMatrix<double>::Random(32, 2);
+  b.next_obs = otdf::RowMatrix<double>::Random(32, 2);
+  b.act = otdf::RowMatrix<double>::Random(32, 1);
   b.reward = (b.obs.col(0) + 0.5 * b.act.col(0)).eval();
-  b.terminal = nn::Vector<double>::Zero(32);
-  const nn::Matrix<double> targ0 = agent.target_critic().q1.forward(b.obs, b.act);
+  b.terminal = otdf::Vector<double>::Zero(32);
+  const otdf::RowMatrix<double> targ0 = agent.target_critic().q1.forward(b.obs, b.act);
   rl::SacStats st;
   for (int i = 0; i < 1500; ++i) st = agent.update(b, rng);
-  const nn::Matrix<double> q1 = agent.critic().q1.forward(b.obs, b.act);
-  const nn::Matrix<double> q2 = agent.critic().q2.forward(b.obs, b.act);
+  const otdf::RowMatrix<double> q1 = agent.critic().q1.forward(b.obs, b.act);
+  const otdf::RowMatrix<double> q2 = agent.critic().q2.forward(b.obs, b.act);
   CHECK((q1.col(0) - b.reward).cwiseAbs().maxCoeff() < 0.05);
   CHECK((q2.col(0) - b.reward).cwiseAbs().maxCoeff() < 0.05);
   CHECK(st.q_loss < 1e-3);
   // After n updates the target is sum_k tau (1 - tau)^(n-k) Q_k + (1 - tau)^n Q_0: still
   // partly the initial network, but already closer to the fitted one than at the start.
-  const nn::Matrix<double> targ = agent.target_critic().q1.forward(b.obs, b.act);
+  const otdf::RowMatrix<double> targ = agent.target_critic().q1.forward(b.obs, b.act);
   CHECK((targ - q1).norm() < (targ0 - q1).norm());
   CHECK((targ - q1).norm() > 1e-3);
 }
@@ -140,19 +163,19 @@ TEST_CASE("SAC runs are deterministic and resume after an interruption bit for b
   auto cfg = small_config(1500);
   cfg.eval_every = 300;
 
-  rl::SacRun<PointEnv> full(PointEnv{}, cfg);
+  collect::SacRun<PointEnv> full(PointEnv{}, cfg);
   CHECK(full.run());
 
   auto interrupted_cfg = cfg;
   interrupted_cfg.dir = dir / "b";
   interrupted_cfg.after_checkpoint = [](long long step) { return step < 900; };
   {
-    rl::SacRun<PointEnv> first(PointEnv{}, interrupted_cfg);
+    collect::SacRun<PointEnv> first(PointEnv{}, interrupted_cfg);
     CHECK_FALSE(first.run());
     CHECK(first.steps() == 900);
   }
   interrupted_cfg.after_checkpoint = nullptr;
-  rl::SacRun<PointEnv> resumed(PointEnv{}, interrupted_cfg);
+  collect::SacRun<PointEnv> resumed(PointEnv{}, interrupted_cfg);
   CHECK(resumed.run());
   CHECK(resumed.steps() == full.steps());
 
@@ -177,7 +200,7 @@ TEST_CASE("SAC runs are deterministic and resume after an interruption bit for b
   // The stored policies carry their evaluation return.
   Rng init(0);
   nn::TanhGaussianPolicy<float> pi(1, 1, 1.0f, init, cfg.sac.hidden);
-  const auto p = rl::load_policy(resumed.policy_path(600), pi);
+  const auto p = collect::load_policy(resumed.policy_path(600), pi);
   CHECK(p.step == 600);
   CHECK(p.eval_return == full.evals()[2].eval_return);
 
@@ -185,14 +208,14 @@ TEST_CASE("SAC runs are deterministic and resume after an interruption bit for b
   auto other = cfg;
   other.seed = 8;
   other.total_steps = 300;
-  rl::SacRun<PointEnv> o(PointEnv{}, other);
+  collect::SacRun<PointEnv> o(PointEnv{}, other);
   o.run();
   CHECK(o.replay().observations() != std::vector<float>(full.replay().observations().begin(),
                                                          full.replay().observations().begin() + 300));
   // A run directory refuses other settings.
   auto clash = interrupted_cfg;
   clash.seed = 9;
-  rl::SacRun<PointEnv> c(PointEnv{}, clash);
+  collect::SacRun<PointEnv> c(PointEnv{}, clash);
   CHECK_THROWS_AS(c.run(), InvalidArgument);
   std::filesystem::remove_all(dir);
 }

@@ -5,11 +5,11 @@
 #include <functional>
 
 #include "otdf/core/random.hpp"
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 namespace otdf::nn::testing {
 
-using Mat = Matrix<double>;
+using Mat = RowMatrix<double>;
 
 inline Mat random_matrix(Eigen::Index r, Eigen::Index c, Rng& rng, double scale = 1.0) {
   Mat m(r, c);

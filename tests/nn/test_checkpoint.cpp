@@ -37,9 +37,9 @@ struct Trainer {
       : rng(seed), net({5, 16, 16, 2}, rng), opt(net.parameters(), AdamConfig{1e-2}) {}
   void steps(int n) {
     for (int s = 0; s < n; ++s) {
-      Matrix<float> x(8, 5);
+      RowMatrix<float> x(8, 5);
       for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = static_cast<float>(rng.normal());
-      const Matrix<float> y = net.forward(x);
+      const RowMatrix<float> y = net.forward(x);
       opt.zero_grad();
       net.backward(2.0f * y / 16.0f);  // d/dy of mean(y^2)
       opt.step();
@@ -95,7 +95,7 @@ TEST_CASE("checkpoint round trip resumes training bit-identically") {
 TEST_CASE("checkpoint keeps dtypes, shapes and names") {
   const auto path = temp_file("types.ckpt");
   Checkpoint ck;
-  Matrix<double> m(2, 3);
+  RowMatrix<double> m(2, 3);
   m << 1, 2, 3, 4, 5, 6;
   ck.put("m", m);
   ck.put_scalar("u", std::uint64_t{1} << 60);
@@ -103,7 +103,7 @@ TEST_CASE("checkpoint keeps dtypes, shapes and names") {
   ck.save(path);
   const Checkpoint r = Checkpoint::load(path);
   CHECK(r.names() == std::vector<std::string>{"f", "m", "u"});
-  Matrix<double> back(2, 3);
+  RowMatrix<double> back(2, 3);
   r.get("m", back);
   CHECK(back == m);
   CHECK(r.get_scalar<std::uint64_t>("u") == (std::uint64_t{1} << 60));

@@ -132,7 +132,7 @@ TEST_CASE("same seed gives bit-identical networks and outputs") {
   Rng a(42), b(42), c(43);
   MLP<float> n1({10, 32, 4}, a), n2({10, 32, 4}, b), n3({10, 32, 4}, c);
   Rng xr(1);
-  Matrix<float> x = random_matrix(16, 10, xr).cast<float>();
+  RowMatrix<float> x = random_matrix(16, 10, xr).cast<float>();
   CHECK((n1.forward(x) - n2.forward(x)).cwiseAbs().maxCoeff() == 0.0f);
   CHECK((n1.forward(x) - n3.forward(x)).cwiseAbs().maxCoeff() > 0.0f);
 }
@@ -140,8 +140,8 @@ TEST_CASE("same seed gives bit-identical networks and outputs") {
 TEST_CASE("workspaces are allocated once per batch shape") {
   Rng rng(9);
   MLP<float> net({12, 64, 64, 3}, rng);
-  Matrix<float> x = random_matrix(32, 12, rng).cast<float>();
-  Matrix<float> r = random_matrix(32, 3, rng).cast<float>();
+  RowMatrix<float> x = random_matrix(32, 12, rng).cast<float>();
+  RowMatrix<float> r = random_matrix(32, 3, rng).cast<float>();
   auto pointers = [&] {
     std::vector<const void*> p{net.workspace().input.data(), net.workspace().input_grad.data()};
     for (const auto& m : net.workspace().out) p.push_back(m.data());
@@ -164,7 +164,7 @@ TEST_CASE("workspaces are allocated once per batch shape") {
 TEST_CASE("MLP rejects inputs of the wrong width") {
   Rng rng(1);
   MLP<float> net({4, 8, 2}, rng);
-  Matrix<float> x(3, 5);
+  RowMatrix<float> x(3, 5);
   x.setZero();
   CHECK_THROWS_AS(net.forward(x), InvalidArgument);
   CHECK_THROWS_AS(MLP<float>({4}, rng), InvalidArgument);

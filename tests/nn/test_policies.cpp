@@ -79,10 +79,10 @@ TEST_CASE("tanh-Gaussian policy: log-probability value and gradient") {
 TEST_CASE("the tanh correction stays finite where 1 - tanh^2 underflows") {
   Rng rng(3);
   TanhGaussianPolicy<float> pi(2, 1, 1.0f, rng, {8, 1});
-  Matrix<float> s(1, 2);
+  RowMatrix<float> s(1, 2);
   s << 0.1f, 0.2f;
   pi.forward(s);
-  Matrix<float> eps(1, 1);
+  RowMatrix<float> eps(1, 1);
   eps << 3000.0f;  // pre-tanh far in the tail
   pi.sample_with_noise(eps);
   CHECK(std::isfinite(pi.log_prob()[0]));
@@ -146,14 +146,14 @@ TEST_CASE("sampling is deterministic given the generator") {
   Rng init(6);
   TanhGaussianPolicy<float> pi(4, 3, 1.0f, init);
   Rng xr(0);
-  const Matrix<float> s = random_matrix(10, 4, xr).cast<float>();
+  const RowMatrix<float> s = random_matrix(10, 4, xr).cast<float>();
   Rng r1(100), r2(100);
   pi.forward(s);
-  const Matrix<float> a1 = pi.sample(r1);
-  const Matrix<float> a2 = pi.sample(r2);
+  const RowMatrix<float> a1 = pi.sample(r1);
+  const RowMatrix<float> a2 = pi.sample(r2);
   CHECK((a1 - a2).cwiseAbs().maxCoeff() == 0.0f);
   CHECK(a1.cwiseAbs().maxCoeff() <= 1.0f);
-  const Matrix<float> a3 = pi.sample(r1);
+  const RowMatrix<float> a3 = pi.sample(r1);
   CHECK((a1 - a3).cwiseAbs().maxCoeff() > 0.0f);
   CHECK((pi.deterministic_action() - pi.mean().array().tanh().matrix()).cwiseAbs().maxCoeff() == 0.0f);
 }

@@ -11,6 +11,7 @@
 
 namespace sinkhorn_test {
 
+using namespace otdf;
 using namespace otdf::ot;
 using Mat = RowMatrix<double>;
 using Vec = Vector<double>;

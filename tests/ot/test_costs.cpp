@@ -8,6 +8,7 @@
 #include "otdf/core/random.hpp"
 #include "otdf/ot/geometry.hpp"
 
+using namespace otdf;
 using namespace otdf::ot;
 using Mat = RowMatrix<double>;
 

@@ -17,7 +17,7 @@
 
 namespace {
 
-using otdf::ot::ExactCostMatrix;
+using otdf::RowMatrix;
 
 // Random positive integers (a few zeros when `with_zeros`) with a prescribed total.
 std::vector<long long> integer_marginal(otdf::Rng& rng, int size, long long total, bool with_zeros) {
@@ -44,7 +44,7 @@ std::vector<long long> integer_marginal(otdf::Rng& rng, int size, long long tota
 }
 
 #ifdef OTDF_HAVE_LEMON
-double lemon_optimal_cost(const ExactCostMatrix& c, const std::vector<long long>& a,
+double lemon_optimal_cost(const RowMatrix<double>& c, const std::vector<long long>& a,
                           const std::vector<long long>& b) {
   lemon::ListDigraph g;
   const int n = static_cast<int>(c.rows()), m = static_cast<int>(c.cols());
@@ -76,7 +76,7 @@ TEST_CASE("optimal costs agree with LEMON's NetworkSimplex on rectangular non-un
   for (const auto& shape : shapes) {
     for (int trial = 0; trial < 3; ++trial) {
       const int n = shape[0], m = shape[1];
-      ExactCostMatrix c(n, m);
+      RowMatrix<double> c(n, m);
       for (int i = 0; i < n; ++i)
         for (int j = 0; j < m; ++j)
           c(i, j) = trial == 2 ? static_cast<double>(rng.below(5)) : rng.normal(0.0, 2.0);  // ties / signs
@@ -111,7 +111,7 @@ TEST_CASE("uniform weights (highly degenerate pivots) agree with LEMON") {
   const int shapes[][2] = {{60, 40}, {45, 100}, {128, 64}};
   for (const auto& shape : shapes) {
     const int n = shape[0], m = shape[1];
-    ExactCostMatrix c(n, m);
+    RowMatrix<double> c(n, m);
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < m; ++j) c(i, j) = rng.uniform();
     const long long total = static_cast<long long>(n) * m;  // divisible by n and m

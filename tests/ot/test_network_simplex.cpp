@@ -12,15 +12,15 @@
 #include "otdf/core/random.hpp"
 #include "otdf/ot/network_simplex.hpp"
 
-using otdf::ot::ExactCostMatrix;
+using otdf::RowMatrix;
 using otdf::ot::ExactOutput;
 using otdf::ot::ExactStatus;
 using otdf::ot::solve_exact;
 
 namespace {
 
-ExactCostMatrix random_cost(otdf::Rng& rng, int n, int m) {
-  ExactCostMatrix c(n, m);
+RowMatrix<double> random_cost(otdf::Rng& rng, int n, int m) {
+  RowMatrix<double> c(n, m);
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < m; ++j) c(i, j) = rng.uniform();
   return c;
@@ -28,8 +28,8 @@ ExactCostMatrix random_cost(otdf::Rng& rng, int n, int m) {
 
 // Integer costs in {0, ..., levels - 1}: many ties. (A plain loop: Eigen's AVX-512 floor
 // trips a false -Wmaybe-uninitialized in g++ 12.)
-ExactCostMatrix integer_cost(otdf::Rng& rng, int n, int m, int levels) {
-  ExactCostMatrix c(n, m);
+RowMatrix<double> integer_cost(otdf::Rng& rng, int n, int m, int levels) {
+  RowMatrix<double> c(n, m);
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < m; ++j) c(i, j) = static_cast<double>(rng.below(static_cast<std::uint64_t>(levels)));
   return c;
@@ -42,7 +42,7 @@ Eigen::VectorXd random_weights(otdf::Rng& rng, int n, double total) {
 }
 
 // Every optimality certificate of the LP, with tolerances relative to the problem scale.
-void check_certificates(const ExactCostMatrix& c, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+void check_certificates(const RowMatrix<double>& c, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
                         const ExactOutput& out) {
   const double mass = a.sum();
   const double scale = std::max(1.0, c.cwiseAbs().maxCoeff());
@@ -68,7 +68,7 @@ void check_certificates(const ExactCostMatrix& c, const Eigen::VectorXd& a, cons
   CHECK(std::abs(dual - out.cost) <= 1e-10 * scale * mass);  // strong duality
 }
 
-double brute_force_assignment(const ExactCostMatrix& c) {
+double brute_force_assignment(const RowMatrix<double>& c) {
   const int n = static_cast<int>(c.rows());
   std::vector<int> perm(n);
   std::iota(perm.begin(), perm.end(), 0);
@@ -87,7 +87,7 @@ TEST_CASE("uniform assignment problems match brute force over all permutations")
   otdf::Rng rng(7);
   for (int n = 1; n <= 7; ++n) {
     for (int trial = 0; trial < 6; ++trial) {
-      ExactCostMatrix c = random_cost(rng, n, n);
+      RowMatrix<double> c = random_cost(rng, n, n);
       if (trial == 1) c = integer_cost(rng, n, n, 4);  // many ties
       if (trial == 2) c.array() -= 0.5;               // negative costs are fine
       const Eigen::VectorXd w = Eigen::VectorXd::Constant(n, 1.0 / n);
@@ -105,7 +105,7 @@ TEST_CASE("random rectangular non-uniform problems satisfy all optimality certif
   const int shapes[][2] = {{1, 5}, {5, 1}, {3, 8}, {8, 3}, {17, 9}, {40, 25}, {60, 120}, {150, 70}};
   for (const auto& shape : shapes) {
     const int n = shape[0], m = shape[1];
-    const ExactCostMatrix c = random_cost(rng, n, m) * 3.0;
+    const RowMatrix<double> c = random_cost(rng, n, m) * 3.0;
     const Eigen::VectorXd a = random_weights(rng, n, 2.5), b = random_weights(rng, m, 2.5);
     CAPTURE(n);
     CAPTURE(m);
@@ -117,9 +117,9 @@ TEST_CASE("random rectangular non-uniform problems satisfy all optimality certif
 
 TEST_CASE("the plan is the same on a strided view and on a compact copy") {
   otdf::Rng rng(3);
-  const ExactCostMatrix big = random_cost(rng, 30, 40);
+  const RowMatrix<double> big = random_cost(rng, 30, 40);
   const auto view = big.block(2, 5, 20, 30);
-  const ExactCostMatrix copy = view;
+  const RowMatrix<double> copy = view;
   const Eigen::VectorXd a = random_weights(rng, 20, 1.0), b = random_weights(rng, 30, 1.0);
   const ExactOutput x = solve_exact(view, a, b), y = solve_exact(copy, a, b);
   const Eigen::MatrixXd column_major = view;  // Eigen::Ref makes a row-major temporary
@@ -136,7 +136,7 @@ TEST_CASE("the plan is the same on a strided view and on a compact copy") {
 TEST_CASE("zero-mass bins are removed and mapped back") {
   otdf::Rng rng(5);
   const int n = 12, m = 9;
-  const ExactCostMatrix c = random_cost(rng, n, m);
+  const RowMatrix<double> c = random_cost(rng, n, m);
   Eigen::VectorXd a = random_weights(rng, n, 1.0), b = random_weights(rng, m, 1.0);
   for (int i : {0, 4, 11}) a[i] = 0.0;
   for (int j : {3, 8}) b[j] = 0.0;
@@ -154,7 +154,7 @@ TEST_CASE("zero-mass bins are removed and mapped back") {
     if (a[i] > 0) rows.push_back(i);
   for (int j = 0; j < m; ++j)
     if (b[j] > 0) cols.push_back(j);
-  const ExactCostMatrix c_red = c(rows, cols);
+  const RowMatrix<double> c_red = c(rows, cols);
   const Eigen::VectorXd a_red = a(rows), b_red = b(cols);
   CHECK(solve_exact(c_red, a_red, b_red).cost == doctest::Approx(out.cost).epsilon(1e-12));
 
@@ -171,7 +171,7 @@ TEST_CASE("zero-mass bins are removed and mapped back") {
 TEST_CASE("degenerate problems") {
   otdf::Rng rng(9);
   SUBCASE("1 x 1") {
-    ExactCostMatrix c(1, 1);
+    RowMatrix<double> c(1, 1);
     c(0, 0) = 2.5;
     const Eigen::VectorXd w = Eigen::VectorXd::Constant(1, 0.7);
     const ExactOutput out = solve_exact(c, w, w);
@@ -181,7 +181,7 @@ TEST_CASE("degenerate problems") {
     check_certificates(c, w, w, out);
   }
   SUBCASE("one row: the plan is b") {
-    const ExactCostMatrix c = random_cost(rng, 1, 6);
+    const RowMatrix<double> c = random_cost(rng, 1, 6);
     const Eigen::VectorXd a = Eigen::VectorXd::Constant(1, 1.0), b = random_weights(rng, 6, 1.0);
     const ExactOutput out = solve_exact(c, a, b);
     CHECK((out.dense_plan().row(0).transpose() - b).cwiseAbs().maxCoeff() <= 1e-15);
@@ -189,24 +189,24 @@ TEST_CASE("degenerate problems") {
     check_certificates(c, a, b, out);
   }
   SUBCASE("one column: the plan is a") {
-    const ExactCostMatrix c = random_cost(rng, 6, 1);
+    const RowMatrix<double> c = random_cost(rng, 6, 1);
     const Eigen::VectorXd a = random_weights(rng, 6, 1.0), b = Eigen::VectorXd::Constant(1, 1.0);
     const ExactOutput out = solve_exact(c, a, b);
     CHECK((out.dense_plan().col(0) - a).cwiseAbs().maxCoeff() <= 1e-15);
     check_certificates(c, a, b, out);
   }
   SUBCASE("all-equal costs: every feasible plan is optimal") {
-    const ExactCostMatrix c = ExactCostMatrix::Constant(7, 4, 0.3);
+    const RowMatrix<double> c = RowMatrix<double>::Constant(7, 4, 0.3);
     const Eigen::VectorXd a = random_weights(rng, 7, 1.0), b = random_weights(rng, 4, 1.0);
     const ExactOutput out = solve_exact(c, a, b);
     CHECK(out.cost == doctest::Approx(0.3));
     check_certificates(c, a, b, out);
   }
   SUBCASE("ties: two equally good assignments") {
-    ExactCostMatrix c(2, 2);
+    RowMatrix<double> c(2, 2);
     c << 0.0, 1.0, 1.0, 0.0;
     c.array() += 1.0;
-    ExactCostMatrix t = ExactCostMatrix::Ones(2, 2);
+    RowMatrix<double> t = RowMatrix<double>::Ones(2, 2);
     const Eigen::VectorXd w = Eigen::VectorXd::Constant(2, 0.5);
     check_certificates(t, w, w, solve_exact(t, w, w));
     const ExactOutput out = solve_exact(c, w, w);
@@ -214,7 +214,7 @@ TEST_CASE("degenerate problems") {
     check_certificates(c, w, w, out);
   }
   SUBCASE("integer costs with many ties, rectangular") {
-    const ExactCostMatrix c = integer_cost(rng, 30, 20, 3);
+    const RowMatrix<double> c = integer_cost(rng, 30, 20, 3);
     const Eigen::VectorXd a = Eigen::VectorXd::Constant(30, 1.0 / 30), b = Eigen::VectorXd::Constant(20, 1.0 / 20);
     check_certificates(c, a, b, solve_exact(c, a, b));
   }
@@ -222,14 +222,14 @@ TEST_CASE("degenerate problems") {
 
 TEST_CASE("plan accessors") {
   otdf::Rng rng(13);
-  const ExactCostMatrix c = random_cost(rng, 8, 5);
+  const RowMatrix<double> c = random_cost(rng, 8, 5);
   const Eigen::VectorXd a = random_weights(rng, 8, 1.0), b = random_weights(rng, 5, 1.0);
   const ExactOutput out = solve_exact(c, a, b);
-  const ExactCostMatrix p = out.dense_plan();
+  const RowMatrix<double> p = out.dense_plan();
   CHECK((p.rowwise().sum() - out.row_marginal()).cwiseAbs().maxCoeff() <= 1e-15);
   CHECK((p.colwise().sum().transpose() - out.col_marginal()).cwiseAbs().maxCoeff() <= 1e-15);
   CHECK((p.array() * c.array()).sum() == doctest::Approx(out.cost).epsilon(1e-14));
-  const ExactCostMatrix d = random_cost(rng, 8, 5);
+  const RowMatrix<double> d = random_cost(rng, 8, 5);
   const Eigen::VectorXd expected = (p.array() * d.array()).rowwise().sum();
   CHECK((out.row_costs(d) - expected).cwiseAbs().maxCoeff() <= 1e-15);
   CHECK_THROWS_AS((void)out.row_costs(random_cost(rng, 5, 8)), otdf::InvalidArgument);
@@ -242,7 +242,7 @@ TEST_CASE("plan accessors") {
 
 TEST_CASE("duals are centred unless asked otherwise") {
   otdf::Rng rng(17);
-  const ExactCostMatrix c = random_cost(rng, 9, 6);
+  const RowMatrix<double> c = random_cost(rng, 9, 6);
   const Eigen::VectorXd a = random_weights(rng, 9, 1.0), b = random_weights(rng, 6, 1.0);
   const ExactOutput centred = solve_exact(c, a, b);
   CHECK(a.dot(centred.u) == doctest::Approx(b.dot(centred.v)));
@@ -255,7 +255,7 @@ TEST_CASE("duals are centred unless asked otherwise") {
 
 TEST_CASE("an iteration cap is reported as max_iterations") {
   otdf::Rng rng(19);
-  const ExactCostMatrix c = random_cost(rng, 40, 30);
+  const RowMatrix<double> c = random_cost(rng, 40, 30);
   const Eigen::VectorXd a = random_weights(rng, 40, 1.0), b = random_weights(rng, 30, 1.0);
   otdf::ot::ExactOptions capped;
   capped.max_iterations = 3;
@@ -268,7 +268,7 @@ TEST_CASE("an iteration cap is reported as max_iterations") {
 
 TEST_CASE("masses equal up to 1e-9 are accepted and b is rescaled to sum(a)") {
   otdf::Rng rng(23);
-  const ExactCostMatrix c = random_cost(rng, 6, 7);
+  const RowMatrix<double> c = random_cost(rng, 6, 7);
   const Eigen::VectorXd a = random_weights(rng, 6, 1.0);
   const Eigen::VectorXd b = random_weights(rng, 7, 1.0 + 5e-10);
   const ExactOutput out = solve_exact(c, a, b);
@@ -279,9 +279,9 @@ TEST_CASE("masses equal up to 1e-9 are accepted and b is rescaled to sum(a)") {
 
 TEST_CASE("bad input is rejected with a message naming the culprit") {
   otdf::Rng rng(29);
-  const ExactCostMatrix c = random_cost(rng, 4, 3);
+  const RowMatrix<double> c = random_cost(rng, 4, 3);
   const Eigen::VectorXd a = Eigen::VectorXd::Constant(4, 0.25), b = Eigen::VectorXd::Constant(3, 1.0 / 3);
-  auto message = [&](const ExactCostMatrix& cc, const Eigen::VectorXd& aa, const Eigen::VectorXd& bb) {
+  auto message = [&](const RowMatrix<double>& cc, const Eigen::VectorXd& aa, const Eigen::VectorXd& bb) {
     try {
       (void)solve_exact(cc, aa, bb);
     } catch (const otdf::InvalidArgument& e) {
@@ -308,11 +308,11 @@ TEST_CASE("bad input is rejected with a message naming the culprit") {
   CHECK(contains(message(c, a, badb), "b[2]"));
   CHECK(contains(message(c, Eigen::VectorXd::Constant(3, 1.0 / 3), b), "a has 3 entries"));
   CHECK(contains(message(c, a, Eigen::VectorXd::Constant(4, 0.25)), "b has 4 entries"));
-  CHECK(contains(message(ExactCostMatrix(0, 3), Eigen::VectorXd(0), b), "empty"));
-  ExactCostMatrix nan_cost = c;
+  CHECK(contains(message(RowMatrix<double>(0, 3), Eigen::VectorXd(0), b), "empty"));
+  RowMatrix<double> nan_cost = c;
   nan_cost(2, 1) = std::numeric_limits<double>::quiet_NaN();
   CHECK(contains(message(nan_cost, a, b), "cost(2, 1)"));
-  ExactCostMatrix inf_cost = c;
+  RowMatrix<double> inf_cost = c;
   inf_cost(0, 2) = -std::numeric_limits<double>::infinity();
   CHECK(contains(message(inf_cost, a, b), "cost(0, 2)"));
   CHECK(message(c, a, b) == "no error");
@@ -324,7 +324,7 @@ TEST_CASE("bad input is rejected with a message naming the culprit") {
 
 TEST_CASE("solves are deterministic") {
   otdf::Rng rng(31);
-  const ExactCostMatrix c = random_cost(rng, 50, 35);
+  const RowMatrix<double> c = random_cost(rng, 50, 35);
   const Eigen::VectorXd a = random_weights(rng, 50, 1.0), b = random_weights(rng, 35, 1.0);
   const ExactOutput x = solve_exact(c, a, b), y = solve_exact(c, a, b);
   CHECK(x.cost == y.cost);

@@ -4,8 +4,9 @@
 #include <vector>
 
 #include "otdf/core/random.hpp"
-#include "otdf/ot/scores.hpp"
+#include "otdf/ot/deviation_scores.hpp"
 
+using namespace otdf;
 using namespace otdf::ot;
 using Mat = RowMatrix<double>;
 
@@ -93,22 +94,17 @@ TEST_CASE("scores rank transitions from the target distribution above shifted on
   xs.topRows(100) = gaussian(100, 4, 5, 2.0);
   xs.bottomRows(100) = gaussian(100, 4, 6, -2.0);
   const Mat xt = gaussian(80, 4, 7, 2.0);
-  for (auto solver : {SolverKind::sinkhorn, SolverKind::exact}) {
-    ScoreOptions opt;
-    opt.solver = solver;
-    opt.cost = CostKind::sqeuclidean;
-    const auto r = deviation_scores(xs, xt, opt);
+  const ScoreOptions opt;
+  for (const auto& r : {deviation_scores(xs, xt, SqEuclidean{}, Sinkhorn{}, opt),
+                        deviation_scores(xs, xt, SqEuclidean{}, NetworkSimplex{}, opt)})
     CHECK(r.score.head(100).minCoeff() > r.score.tail(100).maxCoeff());
-  }
 }
 
 TEST_CASE("exact solver scores: -sum_j P_ij C_ij with the exact plan") {
   const Mat xs = gaussian(12, 3, 8), xt = gaussian(12, 3, 9);
   ScoreOptions opt;
-  opt.solver = SolverKind::exact;
-  opt.cost = CostKind::sqeuclidean;
   opt.scale = CostScale::none();
-  const auto r = deviation_scores(xs, xt, opt);
+  const auto r = deviation_scores(xs, xt, SqEuclidean{}, NetworkSimplex{}, opt);
   // Uniform equal-size problem: the plan is a permutation with mass 1/n; the total equals
   // minus the optimal assignment cost / n found by the solver independently of scoring.
   Mat c(12, 12);
@@ -122,7 +118,9 @@ TEST_CASE("UOTDF rule: z-scored masked features, row marginal normalized to mean
   const Mat xs = gaussian(90, 8, 10), xt = gaussian(30, 8, 11, 0.5);
   auto opt = ScoreOptions::uotdf_defaults();
   opt.chunk = 0;
-  const auto r = deviation_scores(xs, xt, opt);
+  const auto r = deviation_scores(xs, xt, uotdf_cost(), uotdf_solver(), opt);
+  // uotdf_scores: the same composition with UOTDF's defaults.
+  CHECK((uotdf_scores(xs, xt, Euclidean{}, uotdf_solver(), opt).score - r.score).cwiseAbs().maxCoeff() == 0.0);
   CHECK(r.score.mean() == doctest::Approx(1.0));
   // Independent recomputation of the preprocessing, then the same solve on it.
   Mat all(120, 8);
@@ -143,20 +141,32 @@ TEST_CASE("UOTDF rule: z-scored masked features, row marginal normalized to mean
   CHECK((marg - r.score).cwiseAbs().maxCoeff() < 1e-12);
   // Explicit mask width
   opt.mask_dims = 13;  // wider than the features: all 8 kept
-  CHECK(deviation_scores(xs, xt, opt).score.size() == 90);
+  CHECK(uotdf_scores(xs, xt, uotdf_cost(), uotdf_solver(), opt).score.size() == 90);
 }
 
 TEST_CASE("bad options and data are errors naming the parameter") {
   const Mat xs = gaussian(10, 3, 12), xt = gaussian(10, 3, 13);
   ScoreOptions opt;
-  opt.tau_a = 0.5;  // balanced solver
-  CHECK_THROWS_AS(deviation_scores(xs, xt, opt), otdf::InvalidArgument);
+  opt.tau_a = 0.5;  // an unbalanced problem for a solver of balanced problems
+  CHECK_THROWS_WITH_AS(deviation_scores(xs, xt, Cosine{}, NetworkSimplex{}, opt), doctest::Contains("tau_a"),
+                       otdf::InvalidArgument);
   opt = ScoreOptions{};
-  opt.rule = ScoreRule::uotdf;  // with the balanced solver
-  CHECK_THROWS_WITH_AS(deviation_scores(xs, xt, opt), doctest::Contains("--solver unbalanced"), otdf::InvalidArgument);
+  opt.rule = ScoreRule::uotdf;  // on a balanced problem
+  CHECK_THROWS_WITH_AS(deviation_scores(xs, xt, opt), doctest::Contains("tau_a must be < 1"), otdf::InvalidArgument);
   opt = ScoreOptions{};
-  opt.max_iterations = 0;
-  CHECK_THROWS_WITH_AS(deviation_scores(xs, xt, opt), doctest::Contains("--max-iterations"), otdf::InvalidArgument);
+  // Solver settings are the solver's; messages name parameters, not command-line flags.
+  CHECK_THROWS_WITH_AS(Sinkhorn({.max_iterations = 0}), doctest::Contains("max_iterations must be >= 1"),
+                       otdf::InvalidArgument);
+  CHECK_THROWS_WITH_AS(NetworkSimplex({.max_iterations = -1}), doctest::Contains("max_iterations must be >= 0"),
+                       otdf::InvalidArgument);
+  opt.epsilon = -1.0;
+  try {
+    (void)deviation_scores(xs, xt, opt);
+    FAIL("no error");
+  } catch (const otdf::InvalidArgument& e) {
+    CHECK(std::string(e.what()).find("--") == std::string::npos);
+    CHECK(std::string(e.what()).find("epsilon") != std::string::npos);
+  }
   opt = ScoreOptions{};
   opt.chunk = -1;
   CHECK_THROWS_AS(deviation_scores(xs, xt, opt), otdf::InvalidArgument);

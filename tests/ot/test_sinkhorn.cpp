@@ -64,7 +64,7 @@ TEST_CASE("sinkhorn: analytic 2x2 plan with unequal marginals (closed form of th
   const LinearProblem prob(t.geom, a, b);
   for (auto path : {SinkhornPath::kernel, SinkhornPath::log}) {
     const auto out = sinkhorn(prob, {.threshold = 1e-15, .max_iterations = 5000, .path = path});
-    CHECK(out.converged);
+    CHECK(out.converged());
     const Mat plan = out.plan();
     CHECK(plan(0, 0) == doctest::Approx(x).epsilon(1e-12));
     CHECK(plan(0, 1) == doctest::Approx(a[0] - x).epsilon(1e-12));
@@ -164,11 +164,11 @@ TEST_CASE("sinkhorn: error bookkeeping and stopping follow ott's fixed-point loo
   const double thr = full.errors[3] * 1.0001;
   const auto stop = sinkhorn(prob, {.threshold = thr});
   CHECK(stop.iterations == 40);
-  CHECK(stop.converged);
+  CHECK(stop.converged());
   CHECK(stop.error < thr);
   CHECK(stop.errors[2] >= thr);
-  CHECK(!full.converged);  // threshold 0 is never reached
-  CHECK(full.converged == (full.error < 0.0));
+  CHECK(!full.converged());  // threshold 0 is never reached
+  CHECK(full.converged() == (full.error < 0.0));
 }
 
 TEST_CASE("sinkhorn: the entropic cost converges to the exact OT cost as epsilon shrinks") {
@@ -191,7 +191,7 @@ TEST_CASE("sinkhorn: the entropic cost converges to the exact OT cost as epsilon
   for (double rel : {0.5, 0.2, 0.1, 0.05, 0.03}) {
     const PointCloud<SqEuclidean> g(x, y, {.scale = CostScale::none(), .epsilon = Epsilon::relative(rel)});
     const auto out = sinkhorn(LinearProblem(g), {.threshold = 1e-12, .max_iterations = 20000});
-    CHECK(out.converged);
+    CHECK(out.converged());
     const double gap = out.transport_cost() - exact;
     CAPTURE(rel);
     CHECK(gap > -1e-9);

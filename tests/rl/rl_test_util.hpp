@@ -8,7 +8,7 @@
 
 #include "otdf/core/random.hpp"
 #include "otdf/nn/parameter.hpp"
-#include "otdf/rl/replay.hpp"
+#include "otdf/rl/transition_buffer.hpp"
 
 namespace otdf::rl::testing {
 
@@ -86,7 +86,7 @@ struct QuadraticTerm {
   typename G::Scalar operator()(const S& s, const A& a, G& g) const {
     using T = typename G::Scalar;
     const Index B = a.rows();
-    nn::ensure_shape(g, B, a.cols());
+    otdf::ensure_shape(g, B, a.cols());
     T v = 0;
     for (Index i = 0; i < B; ++i)
       for (Index d = 0; d < a.cols(); ++d) {

@@ -65,7 +65,7 @@ TEST_CASE("IQL actor loss, both weightings: value from first principles and fini
     NoActorTerm none;
     Rng rv(1);
     const double loss = iql.actor_loss(b, adv, rv, none);
-    const Matrix<double> det = iql.actor().deterministic_action();
+    const RowMatrix<double> det = iql.actor().deterministic_action();
     double mean_e = 0, mean_bc = 0, awr = 0;
     for (Index i = 0; i < 9; ++i) {
       const double e = std::min(std::exp(3.0 * adv[i]), 100.0), bc = (det.row(i) - b.actions.row(i)).squaredNorm();
@@ -102,16 +102,16 @@ TEST_CASE("IQL: unit weights give exactly the unweighted loss; weights scale per
   auto b = random_batch<double>(7, 3, 2, rng, false);
   const double weighted = iql.q_loss(b);
   // independent: V(s') and both Qs evaluated directly
-  const Matrix<double> vn = iql.v().forward(b.next_states);
-  const Matrix<double> q1 = iql.q().q1.forward(b.states, b.actions);
-  const Matrix<double> q2 = iql.q().q2.forward(b.states, b.actions);
+  const RowMatrix<double> vn = iql.v().forward(b.next_states);
+  const RowMatrix<double> q1 = iql.q().q1.forward(b.states, b.actions);
+  const RowMatrix<double> q2 = iql.q().q2.forward(b.states, b.actions);
   double plain = 0;
   for (Index i = 0; i < 7; ++i) {
     const double y = b.rewards[i] + 0.99 * b.not_done[i] * vn(i, 0);
     plain += ((q1(i, 0) - y) * (q1(i, 0) - y) + (q2(i, 0) - y) * (q2(i, 0) - y)) / 7.0;
   }
   CHECK(weighted == doctest::Approx(plain).epsilon(1e-13));
-  Matrix<double> d1, d2;
+  RowMatrix<double> d1, d2;
   const Vector<double> y = Vector<double>::Random(7);
   const Vector<double> ones = Vector<double>::Ones(7);
   CHECK(loss::weighted_mse(q1, y, ones, d1) == loss::weighted_mse(q1, y, Vector<double>(), d2));
@@ -119,7 +119,7 @@ TEST_CASE("IQL: unit weights give exactly the unweighted loss; weights scale per
   // a zero weight removes a sample's contribution
   Vector<double> w = ones;
   w[3] = 0;
-  Matrix<double> q1b = q1;
+  RowMatrix<double> q1b = q1;
   q1b(3, 0) += 10;
   CHECK(loss::weighted_mse(q1b, y, w, d1) == doctest::Approx(loss::weighted_mse(q1, y, w, d2)));
 }
@@ -127,7 +127,7 @@ TEST_CASE("IQL: unit weights give exactly the unweighted loss; weights scale per
 TEST_CASE("IQL expectile: asymmetric weights tau and 1 - tau") {
   Vector<double> u(2);
   u << 2.0, -2.0;
-  Matrix<double> dv;
+  RowMatrix<double> dv;
   CHECK(loss::expectile(u, 0.7, dv) == doctest::Approx((0.7 * 4 + 0.3 * 4) / 2));
   CHECK(dv(0, 0) == doctest::Approx(-2 * 0.7 * 2 / 2));
   CHECK(dv(1, 0) == doctest::Approx(2 * 0.3 * 2 / 2));
@@ -151,12 +151,12 @@ TEST_CASE("IQL step: Polyak target every step, cosine actor LR, V(s') after the 
   IQL<double> ref(3, 2, 1.0, c, rng);
   nn::copy_values(ref.parameters(), iql.parameters());
   nn::copy_values(ref.q_target().parameters(), iql.q_target().parameters());
-  const Matrix<double> v_before = ref.v().forward(b.next_states);
+  const RowMatrix<double> v_before = ref.v().forward(b.next_states);
   ref.value_loss(b);  // no optimizer step here: V unchanged
-  const Matrix<double> v_same = ref.v().forward(b.next_states);
+  const RowMatrix<double> v_same = ref.v().forward(b.next_states);
   CHECK(v_before == v_same);
   iql.train_step(b, rng);  // now V moves in its step; the Q target must see the moved V
-  const Matrix<double> v_after = iql.v().forward(b.next_states);
+  const RowMatrix<double> v_after = iql.v().forward(b.next_states);
   CHECK((v_after - v_before).norm() > 0);
 }
 
@@ -251,7 +251,7 @@ TEST_CASE("IQL bandit: per-sample weighting converges toward the best logged act
       }
       iql.train_step(b, rng);
     }
-    Matrix<float> s = Matrix<float>::Zero(1, 1);
+    RowMatrix<float> s = RowMatrix<float>::Zero(1, 1);
     return static_cast<double>(iql.act(s)(0, 0));
   };
   // per_sample (the IQL paper): the advantage-weighted mean of the logged actions

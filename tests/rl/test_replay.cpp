@@ -4,8 +4,9 @@
 
 #include <xtensor/xbuilder.hpp>
 
+#include "otdf/data/dataset.hpp"
 #include "otdf/rl/backbone.hpp"
-#include "otdf/rl/replay.hpp"
+#include "otdf/rl/transition_buffer.hpp"
 
 using namespace otdf;
 using namespace otdf::rl;

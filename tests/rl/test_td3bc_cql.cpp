@@ -35,7 +35,7 @@ TEST_CASE("TD3+BC losses: gradients match finite differences (double)") {
   TD3BC<double> agent(4, 2, 1.0, small_td3(), rng);
   const auto b = random_batch<double>(8, 4, 2, rng);
   agent.draw_target_noise(8, 2, rng);
-  const Matrix<double> noise = agent.target_noise();
+  const RowMatrix<double> noise = agent.target_noise();
   SUBCASE("weighted twin critic loss") {
     nn::ParameterList<double> ps = nn::concat(agent.q1().parameters(), agent.q2().parameters());
     nn::zero_grad(ps);
@@ -104,7 +104,7 @@ TEST_CASE("TD3+BC and CQL: unit weights give exactly the unweighted critic loss"
   unweighted.weights.resize(0);  // empty weights: the plain mean
   TD3BC<double> td3(3, 2, 1.0, small_td3(), rng);
   td3.draw_target_noise(7, 2, rng);
-  const Matrix<double> noise = td3.target_noise();
+  const RowMatrix<double> noise = td3.target_noise();
   // equal up to the compiler's FMA contraction choices (-O3 may fuse the two paths differently)
   CHECK(td3.critic_loss(b, noise) == doctest::Approx(td3.critic_loss(unweighted, noise)).epsilon(1e-14));
   CQL<double> cql(3, 2, 1.0, small_cql(), rng);
@@ -141,6 +141,6 @@ TEST_CASE_TEMPLATE("backbone determinism (100 steps) and bit-identical resume", 
   run(a, ra, d1, 21);
   run(resumed, rr, d2, 21);
   CHECK(same_values(a.parameters(), resumed.parameters()));
-  Matrix<float> obs = Matrix<float>::Ones(3, 4);
+  RowMatrix<float> obs = RowMatrix<float>::Ones(3, 4);
   CHECK(a.act(obs) == resumed.act(obs));
 }

@@ -1,18 +1,17 @@
 #pragma once
 // What a behavior model must provide to serve as the OTDF policy constraint log beta_hat(a|s):
 // pre-training on a (target) dataset and a per-sample log-likelihood with its exact gradient
-// with respect to the action (the policy's sampled action is differentiated through it).
+// with respect to the action (the policy's sampled action is differentiated through it), built
+// like an rl::Backbone from (state_dim, action_dim, max_action, Config, Rng&).
 #include <concepts>
 #include <functional>
+#include <string>
 
 #include "otdf/core/random.hpp"
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
+#include "otdf/nn/checkpoint.hpp"
 
 namespace otdf::behavior {
-
-using nn::ConstMatrixRef;
-using nn::Matrix;
-using nn::Vector;
 
 // Pre-training schedule (OTDF: 10^4 steps, Adam 1e-3, batch 128, uniform with replacement).
 struct FitConfig {
@@ -30,17 +29,27 @@ struct FitResult {
   long long steps = 0;
 };
 
+// How a model is built and configured (the same form as rl::Backbone):
+//   typename M::Config; M(state_dim, action_dim, max_action, const Config&, Rng&)
+//   (models that do not need max_action ignore it).
 // fit(states, actions, rng, cfg): train on the rows of (states, actions).
 // log_prob(states, actions, rng, d_actions): per-row log-likelihood (B); when d_actions is
 // not null it receives d log_prob_i / d a_i (B x A). Stochastic estimators draw from rng.
+// save(ck, prefix) / load(ck, prefix): the model's complete state in a checkpoint (a run
+// resumes without pre-training again), under keys that start with prefix.
 template <class M>
-concept BehaviorModel = requires(M m, const M cm, ConstMatrixRef<typename M::Scalar> x, Rng& rng,
-                                 Matrix<typename M::Scalar>* grad, FitConfig cfg) {
-  typename M::Scalar;
-  { cm.state_dim() } -> std::convertible_to<Eigen::Index>;
-  { cm.action_dim() } -> std::convertible_to<Eigen::Index>;
-  { m.fit(x, x, rng, cfg) } -> std::same_as<FitResult>;
-  { m.log_prob(x, x, rng, grad) } -> std::convertible_to<const Vector<typename M::Scalar>&>;
-};
+concept BehaviorModel =
+    requires(M m, const M cm, ConstMatrixRef<typename M::Scalar> x, Rng& rng, RowMatrix<typename M::Scalar>* grad,
+             FitConfig cfg, nn::Checkpoint& ck, const nn::Checkpoint& cck, const std::string& prefix) {
+      typename M::Scalar;
+      typename M::Config;
+      requires std::constructible_from<M, Index, Index, typename M::Scalar, const typename M::Config&, Rng&>;
+      { cm.state_dim() } -> std::convertible_to<Index>;
+      { cm.action_dim() } -> std::convertible_to<Index>;
+      { m.fit(x, x, rng, cfg) } -> std::same_as<FitResult>;
+      { m.log_prob(x, x, rng, grad) } -> std::convertible_to<const Vector<typename M::Scalar>&>;
+      m.save(ck, prefix);
+      m.load(cck, prefix);
+    };
 
 }  // namespace otdf::behavior

@@ -72,7 +72,9 @@ class CVAE {
   static constexpr T log_std_min = T(-4);
   static constexpr T log_std_max = T(15);
 
-  CVAE(Eigen::Index state_dim, Eigen::Index action_dim, T max_action, Rng& rng, CvaeConfig cfg = {})
+  using Config = CvaeConfig;
+
+  CVAE(Eigen::Index state_dim, Eigen::Index action_dim, T max_action, const Config& cfg, Rng& rng)
       : S_(state_dim), A_(action_dim), L_(cfg.latent > 0 ? cfg.latent : 2 * action_dim), max_action_(max_action),
         cfg_(cfg),
         encoder_({S_ + A_, cfg.hidden, cfg.hidden, 2 * L_}, rng),
@@ -102,26 +104,26 @@ class CVAE {
   T loss_with_noise(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions, const ConstMatrixRef<T>& eps) {
     const Eigen::Index B = check_batch(states, actions);
     otdf::detail::require(eps.rows() == B && eps.cols() == L_, "CVAE: noise must be B x latent_dim");
-    Matrix<T>& ein = encoder_.input_buffer(B);
+    RowMatrix<T>& ein = encoder_.input_buffer(B);
     ein.leftCols(S_) = states;
     ein.rightCols(A_) = actions;
     posterior(encoder_.forward_input());
-    nn::ensure_shape(z_, B, L_);
+    otdf::ensure_shape(z_, B, L_);
     z_ = (mu_.array() + std_.array() * eps.array()).matrix();
-    Matrix<T>& din = decoder_.input_buffer(B);
+    RowMatrix<T>& din = decoder_.input_buffer(B);
     din.leftCols(S_) = states;
     din.rightCols(L_) = z_;
-    const Matrix<T>& out = decoder_.forward_input();
+    const RowMatrix<T>& out = decoder_.forward_input();
 
     const T nBA = static_cast<T>(B * A_), nBL = static_cast<T>(B * L_);
-    nn::ensure_shape(dout_, B, A_);
+    otdf::ensure_shape(dout_, B, A_);
     dout_ = max_action_ * out - actions;  // recon - a
     const T mse = dout_.squaredNorm() / nBA;
     const T kl = T(-0.5) * (T(1) + T(2) * log_std_.array() - mu_.array().square() - std_.array().square()).sum() / nBL;
     dout_ *= T(2) * max_action_ / nBA;
-    const Matrix<T>& dx = *decoder_.backward(dout_, true);
+    const RowMatrix<T>& dx = *decoder_.backward(dout_, true);
     const auto dz = dx.rightCols(L_).array();
-    nn::ensure_shape(dhead_, B, 2 * L_);
+    otdf::ensure_shape(dhead_, B, 2 * L_);
     // d(0.5 KL)/d mu = 0.5 mu / (B L); d(0.5 KL)/d log_std = 0.5 (sigma^2 - 1) / (B L).
     dhead_.leftCols(L_) = (dz + T(0.5) * mu_.array() / nBL).matrix();
     dhead_.rightCols(L_) =
@@ -132,7 +134,7 @@ class CVAE {
 
   // One Adam step on a batch (noise drawn from rng); returns the loss before the step.
   T train_step(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions, Rng& rng) {
-    nn::ensure_shape(eps_train_, states.rows(), L_);
+    otdf::ensure_shape(eps_train_, states.rows(), L_);
     fill_normal(eps_train_, rng);
     opt_.zero_grad();
     const T loss = loss_with_noise(states, actions, eps_train_);
@@ -144,43 +146,43 @@ class CVAE {
     check_batch(states, actions);
     opt_.set_lr(cfg.lr);
     return detail::fit_loop<T>(states, actions, rng, cfg, batch_s_, batch_a_, "CVAE",
-                               [&](const Matrix<T>& s, const Matrix<T>& a) { return train_step(s, a, rng); });
+                               [&](const RowMatrix<T>& s, const RowMatrix<T>& a) { return train_step(s, a, rng); });
   }
 
   // The last pre-training batch and its encoder noise (for traces of the training run).
-  [[nodiscard]] const Matrix<T>& last_fit_states() const { return batch_s_; }
-  [[nodiscard]] const Matrix<T>& last_fit_actions() const { return batch_a_; }
-  [[nodiscard]] const Matrix<T>& last_fit_noise() const { return eps_train_; }
+  [[nodiscard]] const RowMatrix<T>& last_fit_states() const { return batch_s_; }
+  [[nodiscard]] const RowMatrix<T>& last_fit_actions() const { return batch_a_; }
+  [[nodiscard]] const RowMatrix<T>& last_fit_noise() const { return eps_train_; }
 
   // ---- dataset log-likelihood ---------------------------------------------------------
   // Per-row log-likelihood (B); d_actions (if not null) receives d log_prob_i / d a_i.
   // Draws B * M * L standard normals from rng (row (i, k) = i * M + k).
   const Vector<T>& log_prob(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions, Rng& rng,
-                            Matrix<T>* d_actions = nullptr) {
-    nn::ensure_shape(eps_lp_, states.rows() * cfg_.samples, L_);
+                            RowMatrix<T>* d_actions = nullptr) {
+    otdf::ensure_shape(eps_lp_, states.rows() * cfg_.samples, L_);
     fill_normal(eps_lp_, rng);
     return log_prob_with_noise(states, actions, eps_lp_, d_actions);
   }
 
   // The latent noise of the last log_prob call: row i * M + k = state i, sample k.
-  [[nodiscard]] const Matrix<T>& last_log_prob_noise() const { return eps_lp_; }
+  [[nodiscard]] const RowMatrix<T>& last_log_prob_noise() const { return eps_lp_; }
 
   const Vector<T>& log_prob_with_noise(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions,
-                                       const ConstMatrixRef<T>& eps, Matrix<T>* d_actions = nullptr) {
+                                       const ConstMatrixRef<T>& eps, RowMatrix<T>* d_actions = nullptr) {
     const Eigen::Index B = check_batch(states, actions);
     const int M = cfg_.samples;
     otdf::detail::require(eps.rows() == B * M && eps.cols() == L_, "CVAE::log_prob: noise must be (B*M) x latent_dim");
     const bool grad = d_actions != nullptr;
 
-    nn::ensure_shape(enc_ws_.input, B, S_ + A_);
+    otdf::ensure_shape(enc_ws_.input, B, S_ + A_);
     enc_ws_.input.leftCols(S_) = states;
     enc_ws_.input.rightCols(A_) = actions;
     posterior(encoder_.forward(enc_ws_));
 
-    nn::ensure_shape(value_, B, 1);
+    otdf::ensure_shape(value_, B, 1);
     if (grad) {
-      nn::ensure_shape(dhead_lp_, B, 2 * L_);
-      nn::ensure_shape(da_direct_, B, A_);
+      otdf::ensure_shape(dhead_lp_, B, 2 * L_);
+      otdf::ensure_shape(da_direct_, B, A_);
     }
     const int nt = resolve_threads(cfg_.threads);
     const Eigen::Index n_tiles = tile_count(B, nt);
@@ -193,8 +195,8 @@ class CVAE {
       decode_tile(states, actions, eps, t * B / n_tiles, (t + 1) * B / n_tiles, grad, tiles_[static_cast<std::size_t>(t)]);
 
     if (grad) {
-      const Matrix<T>& dx = encoder_.input_gradient(dhead_lp_, enc_ws_);
-      nn::ensure_shape(*d_actions, B, A_);
+      const RowMatrix<T>& dx = encoder_.input_gradient(dhead_lp_, enc_ws_);
+      otdf::ensure_shape(*d_actions, B, A_);
       d_actions->noalias() = dx.rightCols(A_) + da_direct_;
     }
     return value_;
@@ -213,10 +215,10 @@ class CVAE {
  private:
   struct Tile {
     nn::MlpWorkspace<T> ws;
-    Matrix<T> dout;    // d log_prob / d(decoder output), one row per (state, sample)
-    Matrix<T> weight;  // softmax weights of the samples, one row per state
+    RowMatrix<T> dout;    // d log_prob / d(decoder output), one row per (state, sample)
+    RowMatrix<T> weight;  // softmax weights of the samples, one row per state
     Vector<T> term;
-    nn::RowVector<T> diff, dz;  // per-sample scratch rows
+    otdf::RowVector<T> diff, dz;  // per-sample scratch rows
   };
 
   Eigen::Index check_batch(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions) const {
@@ -227,17 +229,17 @@ class CVAE {
     return states.rows();
   }
 
-  static void fill_normal(Matrix<T>& m, Rng& rng) {
+  static void fill_normal(RowMatrix<T>& m, Rng& rng) {
     for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<T>(rng.normal());
   }
 
   // Encoder head -> mu, clamped log_std, std and the clamp's gradient mask.
-  void posterior(const Matrix<T>& head) {
+  void posterior(const RowMatrix<T>& head) {
     const Eigen::Index B = head.rows();
-    nn::ensure_shape(mu_, B, L_);
-    nn::ensure_shape(log_std_, B, L_);
-    nn::ensure_shape(std_, B, L_);
-    nn::ensure_shape(mask_, B, L_);
+    otdf::ensure_shape(mu_, B, L_);
+    otdf::ensure_shape(log_std_, B, L_);
+    otdf::ensure_shape(std_, B, L_);
+    otdf::ensure_shape(mask_, B, L_);
     mu_ = head.leftCols(L_);
     const auto raw = head.rightCols(L_).array();
     log_std_ = raw.cwiseMax(log_std_min).cwiseMin(log_std_max).matrix();
@@ -257,15 +259,15 @@ class CVAE {
                    Eigen::Index i0, Eigen::Index i1, bool grad, Tile& tile) {
     const int M = cfg_.samples;
     const Eigen::Index rows = (i1 - i0) * M;
-    Matrix<T>& in = tile.ws.input;
-    nn::ensure_shape(in, rows, S_ + L_);
+    RowMatrix<T>& in = tile.ws.input;
+    otdf::ensure_shape(in, rows, S_ + L_);
     for (Eigen::Index i = i0; i < i1; ++i)
       for (int k = 0; k < M; ++k) {
         const Eigen::Index r = (i - i0) * M + k;
         in.row(r).head(S_) = states.row(i);
         in.row(r).tail(L_) = mu_.row(i).array() + std_.row(i).array() * eps.row(i * M + k).array();
       }
-    const Matrix<T>& out = decoder_.forward(tile.ws);
+    const RowMatrix<T>& out = decoder_.forward(tile.ws);
 
     const T var = static_cast<T>(cfg_.beta / 4.0);
     const T inv_var = T(1) / var;
@@ -274,12 +276,12 @@ class CVAE {
     const T wp = static_cast<T>(E::prior_weight), wq = static_cast<T>(E::posterior_weight);
     const T offset = static_cast<T>(E::log_offset(M));
     if (grad) {
-      nn::ensure_shape(tile.dout, rows, A_);
-      nn::ensure_shape(tile.weight, i1 - i0, M);
-      nn::ensure_shape(tile.diff, 1, A_);
-      nn::ensure_shape(tile.dz, 1, L_);
+      otdf::ensure_shape(tile.dout, rows, A_);
+      otdf::ensure_shape(tile.weight, i1 - i0, M);
+      otdf::ensure_shape(tile.diff, 1, A_);
+      otdf::ensure_shape(tile.dz, 1, L_);
     }
-    nn::ensure_shape(tile.term, M, 1);
+    otdf::ensure_shape(tile.term, M, 1);
     for (Eigen::Index i = i0; i < i1; ++i) {
       const Eigen::Index r0 = (i - i0) * M;
       for (int k = 0; k < M; ++k) {
@@ -305,7 +307,7 @@ class CVAE {
       }
     }
     if (!grad) return;
-    const Matrix<T>& dx = decoder_.input_gradient(tile.dout, tile.ws);
+    const RowMatrix<T>& dx = decoder_.input_gradient(tile.dout, tile.ws);
     for (Eigen::Index i = i0; i < i1; ++i) {
       const Eigen::Index r0 = (i - i0) * M;
       auto dmu = dhead_lp_.row(i).head(L_);
@@ -329,12 +331,12 @@ class CVAE {
   nn::MLP<T> encoder_, decoder_;
   nn::Adam<T> opt_;
   // training workspaces
-  Matrix<T> mu_, log_std_, std_, mask_, z_, dout_, dhead_, eps_train_, batch_s_, batch_a_;
+  RowMatrix<T> mu_, log_std_, std_, mask_, z_, dout_, dhead_, eps_train_, batch_s_, batch_a_;
   // log_prob workspaces (written by disjoint rows from the tile threads)
   nn::MlpWorkspace<T> enc_ws_;
   std::vector<Tile> tiles_;
   Vector<T> value_;
-  Matrix<T> dhead_lp_, da_direct_, eps_lp_;
+  RowMatrix<T> dhead_lp_, da_direct_, eps_lp_;
 };
 
 }  // namespace otdf::behavior

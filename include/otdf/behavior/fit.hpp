@@ -13,13 +13,13 @@ namespace otdf::behavior::detail {
 
 template <class T, class Step>
 FitResult fit_loop(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions, Rng& rng,
-                   const FitConfig& cfg, Matrix<T>& batch_s, Matrix<T>& batch_a, const std::string& label,
+                   const FitConfig& cfg, RowMatrix<T>& batch_s, RowMatrix<T>& batch_a, const std::string& label,
                    Step&& step) {
   otdf::detail::require(states.rows() == actions.rows() && states.rows() > 0,
                         label + ".fit: states and actions need the same, positive number of rows");
   otdf::detail::require(cfg.steps >= 0 && cfg.batch > 0 && cfg.lr > 0, label + ".fit: invalid FitConfig");
-  nn::ensure_shape(batch_s, cfg.batch, states.cols());
-  nn::ensure_shape(batch_a, cfg.batch, actions.cols());
+  otdf::ensure_shape(batch_s, cfg.batch, states.cols());
+  otdf::ensure_shape(batch_a, cfg.batch, actions.cols());
   const auto n = static_cast<std::uint64_t>(states.rows());
   const long long tail = std::min<long long>(100, cfg.steps);
   double tail_sum = 0;

@@ -9,11 +9,16 @@
 
 #include "otdf/behavior/concepts.hpp"
 #include "otdf/behavior/fit.hpp"
+#include "otdf/nn/checkpoint.hpp"
 #include "otdf/nn/mlp.hpp"
 #include "otdf/nn/optim.hpp"
 #include "otdf/nn/policies.hpp"
 
 namespace otdf::behavior {
+
+struct GaussianBehaviorConfig {
+  nn::HiddenLayers hidden{};  // 2 x 256
+};
 
 template <class T = float>
 class GaussianBehavior {
@@ -22,21 +27,30 @@ class GaussianBehavior {
   static constexpr T log_std_min = T(-5);
   static constexpr T log_std_max = T(2);
 
-  GaussianBehavior(Eigen::Index state_dim, Eigen::Index action_dim, Rng& rng, nn::HiddenLayers h = {})
-      : A_(action_dim), net_(nn::mlp_widths(state_dim, h, 2 * action_dim), rng), opt_(net_.parameters()) {}
+  using Config = GaussianBehaviorConfig;
+
+  // max_action is not used (the Gaussian is unbounded); the argument keeps the BehaviorModel form.
+  GaussianBehavior(Eigen::Index state_dim, Eigen::Index action_dim, T /*max_action*/, const Config& cfg, Rng& rng)
+      : A_(action_dim), cfg_(cfg), net_(nn::mlp_widths(state_dim, cfg.hidden, 2 * action_dim), rng),
+        opt_(net_.parameters()) {}
   GaussianBehavior(const GaussianBehavior&) = delete;
   GaussianBehavior& operator=(const GaussianBehavior&) = delete;
 
   [[nodiscard]] Eigen::Index state_dim() const { return net_.in_features(); }
   [[nodiscard]] Eigen::Index action_dim() const { return A_; }
+  [[nodiscard]] const Config& config() const { return cfg_; }
   nn::MLP<T>& net() { return net_; }
   nn::ParameterList<T> parameters() { return net_.parameters(); }
+
+  // The weights (the optimizer state is not kept: the model is frozen after pre-training).
+  void save(nn::Checkpoint& ck, const std::string& prefix) { nn::save_parameters(ck, prefix, parameters()); }
+  void load(const nn::Checkpoint& ck, const std::string& prefix) { nn::load_parameters(ck, prefix, parameters()); }
 
   // Negative mean log-likelihood of a batch; accumulates its gradient.
   T loss(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions) {
     const Eigen::Index B = evaluate(states, actions);
     const T inv_b = T(1) / static_cast<T>(B);
-    nn::ensure_shape(dhead_, B, 2 * A_);
+    otdf::ensure_shape(dhead_, B, 2 * A_);
     // -log N: d/dmu = -(a - mu)/s^2, d/dlog_s = 1 - (a - mu)^2/s^2.
     dhead_.leftCols(A_) = (-inv_b * z_.array() / std_.array()).matrix();
     dhead_.rightCols(A_) = (inv_b * (T(1) - z_.array().square()) * mask_.array()).matrix();
@@ -47,7 +61,7 @@ class GaussianBehavior {
   FitResult fit(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions, Rng& rng, FitConfig cfg = {}) {
     opt_.set_lr(cfg.lr);
     return detail::fit_loop<T>(states, actions, rng, cfg, batch_s_, batch_a_, "GaussianBehavior",
-                               [&](const Matrix<T>& s, const Matrix<T>& a) {
+                               [&](const RowMatrix<T>& s, const RowMatrix<T>& a) {
                                  opt_.zero_grad();
                                  const T l = loss(s, a);
                                  opt_.step();
@@ -56,10 +70,10 @@ class GaussianBehavior {
   }
 
   const Vector<T>& log_prob(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions, Rng&,
-                            Matrix<T>* d_actions = nullptr) {
+                            RowMatrix<T>* d_actions = nullptr) {
     evaluate(states, actions);
     if (d_actions) {
-      nn::ensure_shape(*d_actions, states.rows(), A_);
+      otdf::ensure_shape(*d_actions, states.rows(), A_);
       *d_actions = (-z_.array() / std_.array()).matrix();
     }
     return value_;
@@ -70,12 +84,12 @@ class GaussianBehavior {
   Eigen::Index evaluate(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions) {
     otdf::detail::require(actions.cols() == A_ && states.rows() == actions.rows() && states.rows() > 0,
                           "GaussianBehavior: expected matching B x state_dim and B x action_dim batches");
-    const Matrix<T>& head = net_.forward(states);
+    const RowMatrix<T>& head = net_.forward(states);
     const Eigen::Index B = head.rows();
-    nn::ensure_shape(std_, B, A_);
-    nn::ensure_shape(mask_, B, A_);
-    nn::ensure_shape(z_, B, A_);
-    nn::ensure_shape(value_, B, 1);
+    otdf::ensure_shape(std_, B, A_);
+    otdf::ensure_shape(mask_, B, A_);
+    otdf::ensure_shape(z_, B, A_);
+    otdf::ensure_shape(value_, B, 1);
     const auto raw = head.rightCols(A_).array();
     const auto log_std = raw.cwiseMax(log_std_min).cwiseMin(log_std_max);
     std_ = log_std.exp().matrix();
@@ -87,9 +101,10 @@ class GaussianBehavior {
   }
 
   Eigen::Index A_;
+  Config cfg_;
   nn::MLP<T> net_;
   nn::Adam<T> opt_;
-  Matrix<T> std_, mask_, z_, dhead_, batch_s_, batch_a_;
+  RowMatrix<T> std_, mask_, z_, dhead_, batch_s_, batch_a_;
   Vector<T> value_;
 };
 

@@ -1,7 +1,8 @@
 #pragma once
 // In-memory transition dataset in the D4RL layout, held in xtensor arrays (row = transition),
-// with zero-copy Eigen views for the math.
-#include <Eigen/Core>
+// with zero-copy Eigen views for the math. The only header of the library that includes
+// xtensor: everything above data/ takes a data::TransitionView (data/transitions.hpp).
+#include "otdf/core/eigen.hpp"
 #include <cstddef>
 #include <map>
 #include <optional>
@@ -10,17 +11,9 @@
 #include <xtensor/xtensor.hpp>
 
 #include "otdf/core/error.hpp"
+#include "otdf/data/transitions.hpp"
 
 namespace otdf::data {
-
-template <class T>
-using RowMatrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-template <class T>
-using ConstMatrixMap = Eigen::Map<const RowMatrix<T>>;
-template <class T>
-using MatrixMap = Eigen::Map<RowMatrix<T>>;
-template <class T>
-using ConstVectorMap = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, 1>>;
 
 // A dataset or attribute of the file that is not one of the transition arrays (D4RL's
 // infos/*, metadata/*, ...). Kept verbatim so a load/save round trip loses nothing.
@@ -50,22 +43,18 @@ struct TransitionDataset {
   [[nodiscard]] ConstMatrixMap<float> obs() const { return view(observations); }
   [[nodiscard]] ConstMatrixMap<float> act() const { return view(actions); }
   [[nodiscard]] ConstMatrixMap<float> next_obs() const { return view(next_observations); }
+  // The arrays as a TransitionView (no copy).
+  [[nodiscard]] TransitionView view() const { return {obs(), act(), rew(), next_obs(), term()}; }
+  operator TransitionView() const { return view(); }  // NOLINT: a dataset is usable wherever a view is
   [[nodiscard]] ConstVectorMap<float> rew() const { return {rewards.data(), static_cast<Eigen::Index>(rewards.size())}; }
   [[nodiscard]] ConstVectorMap<float> term() const { return {terminals.data(), static_cast<Eigen::Index>(terminals.size())}; }
 
-  // Throws DataError naming the array when shapes disagree.
+  // Throws DataError naming `where` and the array when shapes disagree.
   void check_shapes(const std::string& where = "dataset") const {
-    const std::size_t n = observations.shape(0);
-    auto need = [&](bool ok, const std::string& what) {
-      if (!ok) throw DataError(where + ": " + what);
-    };
-    need(n > 0, "'observations' is empty");
-    need(actions.shape(0) == n, "'actions' has " + std::to_string(actions.shape(0)) + " rows, 'observations' has " + std::to_string(n));
-    need(next_observations.shape(0) == n && next_observations.shape(1) == observations.shape(1),
-         "'next_observations' shape does not match 'observations'");
-    need(rewards.size() == n, "'rewards' has " + std::to_string(rewards.size()) + " rows, expected " + std::to_string(n));
-    need(terminals.size() == n, "'terminals' has " + std::to_string(terminals.size()) + " rows, expected " + std::to_string(n));
-    if (timeouts) need(timeouts->size() == n, "'timeouts' has " + std::to_string(timeouts->size()) + " rows, expected " + std::to_string(n));
+    view().check_shapes(where);
+    if (timeouts && timeouts->size() != size())
+      throw DataError(where + ": 'timeouts' has " + std::to_string(timeouts->size()) + " rows, expected " +
+                      std::to_string(size()));
   }
 
  private:

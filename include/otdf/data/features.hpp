@@ -1,11 +1,14 @@
 #pragma once
 // Transition features for optimal transport: rows x = [s, a, s'] (OTDF's order), in double.
-#include <Eigen/Core>
+#include "otdf/core/eigen.hpp"
+#include <array>
 #include <string>
+#include <string_view>
 
+#include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/core/hash.hpp"
-#include "otdf/data/dataset.hpp"
+#include "otdf/data/transitions.hpp"
 
 namespace otdf::data {
 
@@ -13,20 +16,28 @@ namespace otdf::data {
 // official OTDF target loader, s' = observations[i+1] with the last row dropped.
 enum class NextObs { stored, shifted };
 
-inline NextObs parse_next_obs(const std::string& s) {
-  if (s == "stored") return NextObs::stored;
-  if (s == "shifted") return NextObs::shifted;
-  throw InvalidArgument("--next-obs must be 'stored' or 'shifted', got '" + s + "'");
-}
-inline const char* to_string(NextObs m) { return m == NextObs::stored ? "stored" : "shifted"; }
+}  // namespace otdf::data
+
+template <>
+struct otdf::EnumNames<otdf::data::NextObs> {
+  static constexpr const char* parameter = "next_obs";
+  static constexpr std::array<EnumName<data::NextObs>, 2> names{
+      {{data::NextObs::stored, "stored"}, {data::NextObs::shifted, "shifted"}}};
+};
+
+namespace otdf::data {
+
+using otdf::to_string;
+// "next_obs must be stored or shifted, got '...'" otherwise.
+inline NextObs parse_next_obs(std::string_view s) { return parse_enum<NextObs>(s); }
 
 // Number of feature rows the dataset yields under `mode`.
-inline std::size_t feature_rows(const TransitionDataset& d, NextObs mode) {
+inline std::size_t feature_rows(const TransitionView& d, NextObs mode) {
   return mode == NextObs::stored ? d.size() : (d.size() > 0 ? d.size() - 1 : 0);
 }
 
 // N x (2 obs_dim + act_dim) feature matrix [s, a, s'].
-inline RowMatrix<double> transition_features(const TransitionDataset& d, NextObs mode = NextObs::stored) {
+inline RowMatrix<double> transition_features(const TransitionView& d, NextObs mode = NextObs::stored) {
   const auto n = static_cast<Eigen::Index>(feature_rows(d, mode));
   if (n == 0) throw DataError("cannot build transition features: the dataset has too few rows");
   const auto od = static_cast<Eigen::Index>(d.obs_dim()), ad = static_cast<Eigen::Index>(d.act_dim());

@@ -10,7 +10,7 @@
 //   /chunks/epsilon        (K,) float64   epsilon used
 //   attributes on "/": settings (strings / numbers), source_rows, source_hash, target_rows,
 //   target_hash, otdf_version.
-#include <Eigen/Core>
+#include "otdf/core/eigen.hpp"
 #include <filesystem>
 #include <map>
 #include <string>

@@ -5,6 +5,6 @@
 #include "otdf/env/robots.hpp"
 #include "otdf/env/shifts.hpp"
 #include "otdf/env/gym_env.hpp"
-#include "otdf/env/scores.hpp"
+#include "otdf/env/normalized_score.hpp"
 #include "otdf/env/rollout.hpp"
-#include "otdf/env/replay.hpp"
+#include "otdf/env/state_replay.hpp"

@@ -1,7 +1,7 @@
 #pragma once
-// Gym MuJoCo environments (-v2 == -v3 with defaults) on the MuJoCo C API, and the small
-// environment concept the rollout and replay code is written against.
-#include <Eigen/Core>
+// Gym MuJoCo environments (-v2 == -v3 with defaults) on the MuJoCo C API; GymEnv satisfies
+// env::RestorableEnvironment (env/environment.hpp).
+#include "otdf/core/eigen.hpp"
 #include <algorithm>
 #include <cmath>
 #include <concepts>
@@ -11,47 +11,12 @@
 
 #include "otdf/core/error.hpp"
 #include "otdf/core/random.hpp"
+#include "otdf/env/environment.hpp"
 #include "otdf/env/model.hpp"
 #include "otdf/env/robots.hpp"
 #include "otdf/env/shifts.hpp"
 
 namespace otdf::env {
-
-// Result of one environment step. `obs` views the environment's own buffer and stays valid
-// until the next reset/step/restore.
-struct StepResult {
-  Eigen::Map<const Eigen::VectorXd> obs;
-  double reward;
-  bool terminal;  // the MDP ended (unhealthy state)
-  bool timeout;   // the time limit was reached without a terminal state
-
-  StepResult(Eigen::Map<const Eigen::VectorXd> o, double r, bool term, bool tout)
-      : obs(o), reward(r), terminal(term), timeout(tout) {}
-  StepResult(const StepResult&) = default;
-  StepResult& operator=(const StepResult& o) {
-    new (&obs) Eigen::Map<const Eigen::VectorXd>(o.obs.data(), o.obs.size());  // re-seat the view (Eigen idiom)
-    reward = o.reward;
-    terminal = o.terminal;
-    timeout = o.timeout;
-    return *this;
-  }
-  [[nodiscard]] bool done() const { return terminal || timeout; }
-};
-
-// What a simulator must provide to be evaluated or replayed by otdf. `restore` sets the
-// simulator state from an observation (positions left out of the observation are set to
-// 0) and returns false when the observation does not determine the state exactly.
-template <class E>
-concept Environment = std::copy_constructible<E> &&
-    requires(E e, const E ce, Rng& rng, const Eigen::VectorXd& v) {
-      { ce.obs_dim() } -> std::convertible_to<int>;
-      { ce.act_dim() } -> std::convertible_to<int>;
-      { ce.action_low() } -> std::convertible_to<Eigen::VectorXd>;
-      { ce.action_high() } -> std::convertible_to<Eigen::VectorXd>;
-      { e.reset(rng) } -> std::convertible_to<Eigen::Map<const Eigen::VectorXd>>;
-      { e.step(v) } -> std::same_as<StepResult>;
-      { e.restore(v) } -> std::convertible_to<bool>;
-    };
 
 struct EnvOptions {
   std::vector<Shift> shifts;
@@ -258,7 +223,7 @@ class GymEnv {
   Eigen::VectorXd obs_;
 };
 
-static_assert(Environment<GymEnv>);
+static_assert(RestorableEnvironment<GymEnv>);
 
 // Convenience: the robot in a named OTDF target domain ("none", "kinematic", "morph", "gravity").
 inline GymEnv make_env(Robot robot, const std::string& shift = "none", Inertia inertia = Inertia::legacy) {

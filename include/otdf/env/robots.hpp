@@ -5,6 +5,7 @@
 #include <limits>
 #include <string>
 
+#include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/env/model.hpp"
 
@@ -376,13 +377,19 @@ inline const RobotSpec& robot_spec(Robot r) {
   return specs[static_cast<int>(r)];
 }
 
-inline const char* robot_name(Robot r) { return robot_spec(r).name; }
+}  // namespace otdf::env
 
-inline Robot robot_from_name(const std::string& name) {
-  for (Robot r : all_robots)
-    if (name == robot_name(r)) return r;
-  if (name == "walker") return Robot::walker2d;
-  throw InvalidArgument("unknown robot '" + name + "' (expected halfcheetah, hopper, walker2d or ant)");
-}
+template <>
+struct otdf::EnumNames<otdf::env::Robot> {
+  using R = otdf::env::Robot;
+  static constexpr const char* parameter = "robot";
+  static constexpr std::array<EnumName<R>, 5> names{
+      {{R::halfcheetah, "halfcheetah"}, {R::hopper, "hopper"}, {R::walker2d, "walker2d"}, {R::ant, "ant"}, {R::walker2d, "walker"}}};
+};
+
+namespace otdf::env {
+
+inline const char* robot_name(Robot r) { return to_string(r); }
+inline Robot robot_from_name(std::string_view name) { return parse_enum<Robot>(name); }
 
 }  // namespace otdf::env

@@ -2,7 +2,7 @@
 // Policy evaluation: N episodes stepped side by side, the policy evaluated as ONE batch per
 // step (all N rows, finished episodes included, so the batch never changes shape and the
 // results do not depend on when episodes end), environments stepped in parallel.
-#include <Eigen/Core>
+#include "otdf/core/eigen.hpp"
 #include <cmath>
 #include <concepts>
 #include <cstdint>
@@ -13,17 +13,15 @@
 #include "otdf/core/parallel.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/env/gym_env.hpp"
-#include "otdf/env/scores.hpp"
+#include "otdf/env/normalized_score.hpp"
 
 namespace otdf::env {
-
-using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 // Maps a (batch, obs_dim) row-major batch of observations to (batch, act_dim) actions
 // (the deterministic action).
 template <class P>
-concept BatchPolicy = requires(P& p, const RowMatrixXd& obs) {
-  { p(obs) } -> std::convertible_to<RowMatrixXd>;
+concept BatchPolicy = requires(P& p, const RowMatrix<double>& obs) {
+  { p(obs) } -> std::convertible_to<RowMatrix<double>>;
 };
 
 struct EvalResult {
@@ -41,7 +39,7 @@ EvalResult evaluate_episodes(const E& prototype, P&& policy, int episodes, const
   std::vector<E> envs(n, prototype);
   std::vector<Rng> rngs;
   rngs.reserve(n);
-  RowMatrixXd obs(episodes, prototype.obs_dim());
+  RowMatrix<double> obs(episodes, prototype.obs_dim());
   for (std::size_t i = 0; i < n; ++i) {
     rngs.push_back(rng.fork(i));
     obs.row(static_cast<Eigen::Index>(i)) = envs[i].reset(rngs[i]).transpose();
@@ -52,7 +50,7 @@ EvalResult evaluate_episodes(const E& prototype, P&& policy, int episodes, const
   std::vector<char> active(n, 1);
   std::size_t remaining = n;
   const int nt = resolve_threads(threads);
-  RowMatrixXd act;
+  RowMatrix<double> act;
   while (remaining > 0) {
     act = policy(obs);
     if (act.rows() != obs.rows() || act.cols() != prototype.act_dim())
@@ -64,11 +62,11 @@ EvalResult evaluate_episodes(const E& prototype, P&& policy, int episodes, const
       const auto k = static_cast<std::size_t>(i);
       if (!active[k]) continue;
       const Eigen::VectorXd a = act.row(i).transpose();
-      const StepResult r = envs[k].step(a);
+      const auto r = envs[k].step(a);
       res.returns[k] += r.reward;
       ++res.lengths[k];
       obs.row(i) = r.obs.transpose();
-      if (r.done()) active[k] = 0;
+      if (r.terminal || r.timeout) active[k] = 0;
     }
     remaining = 0;
     for (char a : active) remaining += a ? 1 : 0;

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "otdf/algo/presets.hpp"
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/core/error.hpp"
 
@@ -289,11 +290,8 @@ inline TrainConfig load_run_config(const std::filesystem::path& path, const Warn
   return c;
 }
 
-// The official per-task reg_weight: 0.1 for HalfCheetah kinematic (official run.sh), else
-// the argparse default 0.5.
-inline double default_reg_weight(const std::string& robot, const std::string& shift) {
-  return robot == "halfcheetah" && shift == "kinematic" ? 0.1 : 0.5;
-}
+// The official per-task reg_weight (0.1 for HalfCheetah kinematic, else 0.5): algo/presets.hpp.
+using algo::default_reg_weight;
 
 // Range checks; every message names the key. Paths are checked by the caller (it knows
 // which are needed for the algorithm).
@@ -301,9 +299,9 @@ inline void validate(const TrainConfig& c) {
   auto need = [](bool ok, const std::string& key, const std::string& why) {
     if (!ok) throw InvalidArgument("config key '" + key + "' " + why);
   };
-  auto one_of = [&](const std::string& key, const std::string& v, std::initializer_list<const char*> allowed) {
+  auto one_of = [&](const std::string& key, const std::string& v, const std::vector<std::string>& allowed) {
     std::string list;
-    for (const char* a : allowed) {
+    for (const std::string& a : allowed) {
       if (v == a) return;
       list += std::string(list.empty() ? "" : ", ") + a;
     }
@@ -311,7 +309,7 @@ inline void validate(const TrainConfig& c) {
   };
   one_of("robot", c.robot, {"halfcheetah", "hopper", "walker2d", "ant"});
   one_of("shift", c.shift, {"kinematic", "morph", "gravity", "none"});
-  one_of("algo", c.algo, {"otdf", "uotdf", "iql", "iql-star"});
+  one_of("algo", c.algo, enum_choices<algo::Algo>());
   one_of("backbone", c.backbone, {"iql", "td3bc", "cql"});
   one_of("next_obs", c.next_obs, {"stored", "shifted"});
   need(c.batch_size >= 2 && c.batch_size <= 1000000, "batch_size", "must be in [2, 1e6], got " + std::to_string(c.batch_size));

@@ -27,6 +27,7 @@ struct PlotOptions {
   std::string x_label = "gradient step";
   std::string y_label = "normalized target score";
   int width = 860, height = 520;
+  std::vector<double> hlines;  // dashed horizontal reference lines (e.g. a target return)
 };
 
 namespace detail {
@@ -89,6 +90,33 @@ inline std::string svg_open(double W, double H, double title_x, const std::strin
   return o;
 }
 
+// The plot area of a figure and its y range.
+struct Frame {
+  double left, top, width, height, figure_height, y_lo, y_hi;
+};
+
+// Tick labels (y ticks outside the range skipped), the frame and the axis titles: what the
+// curve and the histogram writers draw alike.
+template <class PX, class PY>
+void axes(std::string& o, const Frame& f, const std::vector<double>& xt, const std::vector<double>& yt, PX px, PY py,
+          const std::string& x_label, const std::string& y_label) {
+  o += "<g fill=\"#333\">\n";
+  for (double t : xt)
+    o += "<text x=\"" + fmt(px(t)) + "\" y=\"" + fmt(f.top + f.height + 18) + "\" text-anchor=\"middle\">" +
+         fmt(t, 4) + "</text>\n";
+  for (double t : yt)
+    if (t >= f.y_lo && t <= f.y_hi)
+      o += "<text x=\"" + fmt(f.left - 8) + "\" y=\"" + fmt(py(t) + 4) + "\" text-anchor=\"end\">" + fmt(t, 4) +
+           "</text>\n";
+  o += "</g>\n";
+  o += "<rect x=\"" + fmt(f.left) + "\" y=\"" + fmt(f.top) + "\" width=\"" + fmt(f.width) + "\" height=\"" +
+       fmt(f.height) + "\" fill=\"none\" stroke=\"#333\"/>\n";
+  o += "<text x=\"" + fmt(f.left + f.width / 2) + "\" y=\"" + fmt(f.figure_height - 16) + "\" text-anchor=\"middle\">" +
+       xml_escape(x_label) + "</text>\n";
+  o += "<text x=\"18\" y=\"" + fmt(f.top + f.height / 2) + "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " +
+       fmt(f.top + f.height / 2) + ")\">" + xml_escape(y_label) + "</text>\n";
+}
+
 }  // namespace detail
 
 inline std::string render_svg(const std::vector<Series>& series, const PlotOptions& opt = {}) {
@@ -113,6 +141,7 @@ inline std::string render_svg(const std::vector<Series>& series, const PlotOptio
       }
     }
   }
+  for (double h : opt.hlines) widen(h, y0, y1);
   if (!std::isfinite(x0)) x0 = 0, x1 = 1, y0 = 0, y1 = 1;
   const auto xt = detail::nice_ticks(x0, x1), yt = detail::nice_ticks(y0, y1);
   const double xa = std::min(x0, xt.front()), xb = std::max(x1, xt.back());
@@ -128,18 +157,12 @@ inline std::string render_svg(const std::vector<Series>& series, const PlotOptio
   o += "<g stroke=\"#e0e0e0\" stroke-width=\"1\">\n";
   for (double t : xt) o += "<line x1=\"" + fmt(px(t)) + "\" y1=\"" + fmt(top) + "\" x2=\"" + fmt(px(t)) + "\" y2=\"" + fmt(top + ph) + "\"/>\n";
   for (double t : yt) o += "<line x1=\"" + fmt(left) + "\" y1=\"" + fmt(py(t)) + "\" x2=\"" + fmt(left + pw) + "\" y2=\"" + fmt(py(t)) + "\"/>\n";
-  o += "</g>\n<g fill=\"#333\">\n";
-  for (double t : xt)
-    o += "<text x=\"" + fmt(px(t)) + "\" y=\"" + fmt(top + ph + 18) + "\" text-anchor=\"middle\">" + fmt(t, 4) + "</text>\n";
-  for (double t : yt)
-    o += "<text x=\"" + fmt(left - 8) + "\" y=\"" + fmt(py(t) + 4) + "\" text-anchor=\"end\">" + fmt(t, 4) + "</text>\n";
   o += "</g>\n";
-  o += "<rect x=\"" + fmt(left) + "\" y=\"" + fmt(top) + "\" width=\"" + fmt(pw) + "\" height=\"" + fmt(ph) +
-       "\" fill=\"none\" stroke=\"#333\"/>\n";
-  o += "<text x=\"" + fmt(left + pw / 2) + "\" y=\"" + fmt(H - 16) + "\" text-anchor=\"middle\">" +
-       detail::xml_escape(opt.x_label) + "</text>\n";
-  o += "<text x=\"18\" y=\"" + fmt(top + ph / 2) + "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " +
-       fmt(top + ph / 2) + ")\">" + detail::xml_escape(opt.y_label) + "</text>\n";
+  detail::axes(o, {left, top, pw, ph, H, ya, yb}, xt, yt, px, py, opt.x_label, opt.y_label);
+  for (double h : opt.hlines)
+    if (std::isfinite(h))
+      o += "<line x1=\"" + fmt(left) + "\" y1=\"" + fmt(py(h)) + "\" x2=\"" + fmt(left + pw) + "\" y2=\"" + fmt(py(h)) +
+           "\" stroke=\"#777\" stroke-dasharray=\"6,4\"/>\n";
   // bands first, then lines on top
   for (std::size_t k = 0; k < series.size(); ++k) {
     const auto& s = series[k];
@@ -265,19 +288,7 @@ inline std::string render_histogram_svg(const std::vector<HistogramGroup>& group
     }
     o += "</g>\n";
   }
-  o += "<g fill=\"#333\">\n";
-  for (double t : xt)
-    o += "<text x=\"" + fmt(px(t)) + "\" y=\"" + fmt(top + ph + 18) + "\" text-anchor=\"middle\">" + fmt(t, 4) + "</text>\n";
-  for (double t : yt)
-    if (t >= ya && t <= yb)
-      o += "<text x=\"" + fmt(left - 8) + "\" y=\"" + fmt(py(t) + 4) + "\" text-anchor=\"end\">" + fmt(t, 4) + "</text>\n";
-  o += "</g>\n";
-  o += "<rect x=\"" + fmt(left) + "\" y=\"" + fmt(top) + "\" width=\"" + fmt(pw) + "\" height=\"" + fmt(ph) +
-       "\" fill=\"none\" stroke=\"#333\"/>\n";
-  o += "<text x=\"" + fmt(left + pw / 2) + "\" y=\"" + fmt(H - 16) + "\" text-anchor=\"middle\">" +
-       detail::xml_escape(opt.x_label) + "</text>\n";
-  o += "<text x=\"18\" y=\"" + fmt(top + ph / 2) + "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " +
-       fmt(top + ph / 2) + ")\">" + detail::xml_escape(opt.y_label) + "</text>\n";
+  detail::axes(o, {left, top, pw, ph, H, ya, yb}, xt, yt, px, py, opt.x_label, opt.y_label);
   o += "<g font-size=\"12\">\n";
   for (std::size_t k = 0; k < groups.size(); ++k) {
     const double ly = top + 10 + 20.0 * static_cast<double>(k), lx = left + pw + 14;

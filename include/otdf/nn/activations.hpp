@@ -5,7 +5,7 @@
 #include <string_view>
 
 #include "otdf/core/error.hpp"
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 namespace otdf::nn {
 

@@ -18,7 +18,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/core/error.hpp"

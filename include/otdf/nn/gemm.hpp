@@ -13,7 +13,7 @@
 
 #include <omp.h>
 
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 namespace otdf::nn {
 

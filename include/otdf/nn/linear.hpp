@@ -7,7 +7,7 @@
 #include "otdf/core/random.hpp"
 #include "otdf/nn/gemm.hpp"
 #include "otdf/nn/parameter.hpp"
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 namespace otdf::nn {
 
@@ -19,7 +19,7 @@ class Linear {
   // kaiming_uniform(a = sqrt(5)) on the weight equals U(-1/sqrt(in), 1/sqrt(in)); the bias
   // uses the same bound. Drawn weight first (row-major), then bias, as PyTorch does.
   Linear(Eigen::Index in, Eigen::Index out, Rng& rng)
-      : weight_(out, in), bias_(out), weight_grad_(Matrix<T>::Zero(out, in)), bias_grad_(RowVector<T>::Zero(out)) {
+      : weight_(out, in), bias_(out), weight_grad_(RowMatrix<T>::Zero(out, in)), bias_grad_(RowVector<T>::Zero(out)) {
     detail::require(in > 0 && out > 0, "Linear: sizes must be positive");
     const double bound = 1.0 / std::sqrt(static_cast<double>(in));
     for (Eigen::Index i = 0; i < weight_.size(); ++i) weight_.data()[i] = static_cast<T>(rng.uniform(-bound, bound));
@@ -29,12 +29,12 @@ class Linear {
   [[nodiscard]] Eigen::Index in_features() const { return weight_.cols(); }
   [[nodiscard]] Eigen::Index out_features() const { return weight_.rows(); }
 
-  Matrix<T>& weight() { return weight_; }
-  [[nodiscard]] const Matrix<T>& weight() const { return weight_; }
+  RowMatrix<T>& weight() { return weight_; }
+  [[nodiscard]] const RowMatrix<T>& weight() const { return weight_; }
   RowVector<T>& bias() { return bias_; }
   [[nodiscard]] const RowVector<T>& bias() const { return bias_; }
-  Matrix<T>& weight_grad() { return weight_grad_; }
-  [[nodiscard]] const Matrix<T>& weight_grad() const { return weight_grad_; }
+  RowMatrix<T>& weight_grad() { return weight_grad_; }
+  [[nodiscard]] const RowMatrix<T>& weight_grad() const { return weight_grad_; }
   RowVector<T>& bias_grad() { return bias_grad_; }
   [[nodiscard]] const RowVector<T>& bias_grad() const { return bias_grad_; }
 
@@ -51,7 +51,7 @@ class Linear {
     gemm(ctx, operand<T>(x), operand<T>(weight_).transposed(), y, true);
   }
   // y <- x W^T + b (convenience; allocates its packing buffers).
-  void forward(const ConstMatrixRef<T>& x, Matrix<T>& y) const {
+  void forward(const ConstMatrixRef<T>& x, RowMatrix<T>& y) const {
     GemmContext<T> ctx;
     ensure_shape(y, x.rows(), out_features());
     matmul(x, y, ctx);
@@ -74,9 +74,9 @@ class Linear {
   }
 
  private:
-  Matrix<T> weight_;
+  RowMatrix<T> weight_;
   RowVector<T> bias_;
-  Matrix<T> weight_grad_;
+  RowMatrix<T> weight_grad_;
   RowVector<T> bias_grad_;
 };
 

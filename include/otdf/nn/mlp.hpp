@@ -18,16 +18,16 @@
 #include "otdf/nn/activations.hpp"
 #include "otdf/nn/linear.hpp"
 #include "otdf/nn/parameter.hpp"
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 namespace otdf::nn {
 
 template <class T = float>
 struct MlpWorkspace {
-  Matrix<T> input;                // network input (callers may fill it in place)
-  std::vector<Matrix<T>> out;     // post-activation output of each layer
-  std::vector<Matrix<T>> grad;    // dL/d(pre-activation) of each layer
-  Matrix<T> input_grad;           // dL/d(input)
+  RowMatrix<T> input;                // network input (callers may fill it in place)
+  std::vector<RowMatrix<T>> out;     // post-activation output of each layer
+  std::vector<RowMatrix<T>> grad;    // dL/d(pre-activation) of each layer
+  RowMatrix<T> input_grad;           // dL/d(input)
   GemmContext<T> gemm;            // per-thread packing buffers of the products
 };
 
@@ -59,31 +59,31 @@ class MLP {
   // ---- own workspace (training) -----------------------------------------------------
   // The input buffer of the own workspace, shaped rows x in_features, to fill in place
   // (e.g. a concatenation) before forward_input().
-  Matrix<T>& input_buffer(Eigen::Index rows) {
+  RowMatrix<T>& input_buffer(Eigen::Index rows) {
     ensure_shape(ws_.input, rows, in_features());
     return ws_.input;
   }
-  const Matrix<T>& forward_input() { return forward(ws_); }
-  const Matrix<T>& forward(const ConstMatrixRef<T>& x) {
+  const RowMatrix<T>& forward_input() { return forward(ws_); }
+  const RowMatrix<T>& forward(const ConstMatrixRef<T>& x) {
     check_input(x.cols());
     input_buffer(x.rows()) = x;
     return forward(ws_);
   }
-  [[nodiscard]] const Matrix<T>& output() const { return ws_.out.back(); }
+  [[nodiscard]] const RowMatrix<T>& output() const { return ws_.out.back(); }
   [[nodiscard]] const Workspace& workspace() const { return ws_; }
 
   // Backward of the last forward(x). Accumulates weight gradients unless frozen; returns
   // dL/d(input) if asked (valid until the next call), else nullptr.
-  const Matrix<T>* backward(const ConstMatrixRef<T>& dout, bool want_input_grad = false) {
+  const RowMatrix<T>* backward(const ConstMatrixRef<T>& dout, bool want_input_grad = false) {
     backward_impl(dout, ws_, want_input_grad, frozen_ ? nullptr : &layers_);
     return want_input_grad ? &ws_.input_grad : nullptr;
   }
 
   // ---- caller-owned workspace (frozen evaluation, reentrant) ------------------------
-  const Matrix<T>& forward(Workspace& ws) const {
+  const RowMatrix<T>& forward(Workspace& ws) const {
     check_input(ws.input.cols());
     prepare(ws, ws.input.rows());
-    const Matrix<T>* x = &ws.input;
+    const RowMatrix<T>* x = &ws.input;
     for (std::size_t l = 0; l < layers_.size(); ++l) {
       layers_[l].affine(*x, ws.out[l], ws.gemm);
       apply_activation(activation(l), ws.out[l]);
@@ -91,7 +91,7 @@ class MLP {
     }
     return ws.out.back();
   }
-  const Matrix<T>& input_gradient(const ConstMatrixRef<T>& dout, Workspace& ws) const {
+  const RowMatrix<T>& input_gradient(const ConstMatrixRef<T>& dout, Workspace& ws) const {
     backward_impl(dout, ws, true, nullptr);
     return ws.input_grad;
   }
@@ -139,7 +139,7 @@ class MLP {
     ws.grad[L - 1] = dout;
     for (std::size_t l = L; l-- > 0;) {
       activation_backward(activation(l), ws.grad[l], ws.out[l]);
-      const Matrix<T>& x = l ? ws.out[l - 1] : ws.input;
+      const RowMatrix<T>& x = l ? ws.out[l - 1] : ws.input;
       if (sink) (*sink)[l].accumulate_grad(ws.grad[l], x, ws.gemm);
       if (l) {
         layers_[l].input_grad(ws.grad[l], ws.grad[l - 1], ws.gemm);

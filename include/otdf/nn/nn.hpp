@@ -8,4 +8,4 @@
 #include "otdf/nn/optim.hpp"
 #include "otdf/nn/parameter.hpp"
 #include "otdf/nn/policies.hpp"
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 #include "otdf/core/error.hpp"
 #include "otdf/nn/checkpoint.hpp"

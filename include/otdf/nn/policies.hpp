@@ -14,7 +14,7 @@
 #include "otdf/core/error.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/nn/mlp.hpp"
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 namespace otdf::nn {
 
@@ -54,8 +54,8 @@ class TanhGaussianPolicy {
 
   // Runs the network on a batch of states and caches mean, clamped log_std and std. Clears
   // the head gradients. Returns the deterministic action max_action * tanh(mean).
-  const Matrix<T>& forward(const ConstMatrixRef<T>& states) {
-    const Matrix<T>& out = net_.forward(states);
+  const RowMatrix<T>& forward(const ConstMatrixRef<T>& states) {
+    const RowMatrix<T>& out = net_.forward(states);
     const Eigen::Index B = out.rows(), A = action_dim_;
     ensure_shape(mean_, B, A);
     ensure_shape(log_std_, B, A);
@@ -74,25 +74,25 @@ class TanhGaussianPolicy {
     return det_;
   }
 
-  [[nodiscard]] const Matrix<T>& mean() const { return mean_; }
-  [[nodiscard]] const Matrix<T>& log_std() const { return log_std_; }
-  [[nodiscard]] const Matrix<T>& deterministic_action() const { return det_; }
+  [[nodiscard]] const RowMatrix<T>& mean() const { return mean_; }
+  [[nodiscard]] const RowMatrix<T>& log_std() const { return log_std_; }
+  [[nodiscard]] const RowMatrix<T>& deterministic_action() const { return det_; }
 
   // Reparameterized sample a = max_action * tanh(mean + std * eps), eps ~ N(0, I) drawn
   // row by row from rng.
-  const Matrix<T>& sample(Rng& rng) {
+  const RowMatrix<T>& sample(Rng& rng) {
     ensure_shape(eps_, mean_.rows(), action_dim_);
     for (Eigen::Index i = 0; i < eps_.size(); ++i) eps_.data()[i] = static_cast<T>(rng.normal());
     return apply_noise();
   }
   // Same with given noise (tests, common random numbers).
-  const Matrix<T>& sample_with_noise(const ConstMatrixRef<T>& eps) {
+  const RowMatrix<T>& sample_with_noise(const ConstMatrixRef<T>& eps) {
     detail::require(eps.rows() == mean_.rows() && eps.cols() == action_dim_, "sample_with_noise: noise shape");
     eps_ = eps;
     return apply_noise();
   }
-  [[nodiscard]] const Matrix<T>& sampled_action() const { return action_; }
-  [[nodiscard]] const Matrix<T>& noise() const { return eps_; }
+  [[nodiscard]] const RowMatrix<T>& sampled_action() const { return action_; }
+  [[nodiscard]] const RowMatrix<T>& noise() const { return eps_; }
 
   // log pi(a|s) of the last sample, summed over action dims, with the tanh correction
   // log(1 - tanh(x)^2) = 2 (log 2 - x - softplus(-2x)) (the max_action scale is not part of
@@ -149,7 +149,7 @@ class TanhGaussianPolicy {
   }
   // Pushes the collected head gradients into the MLP's weight gradients.
   void backward() { net_.backward(head_grad_); }
-  [[nodiscard]] const Matrix<T>& head_grad() const { return head_grad_; }
+  [[nodiscard]] const RowMatrix<T>& head_grad() const { return head_grad_; }
 
   ParameterList<T> parameters() { return net_.parameters(); }
   void zero_grad() { net_.zero_grad(); }
@@ -157,7 +157,7 @@ class TanhGaussianPolicy {
   void load(const Checkpoint& ck, const std::string& prefix) { net_.load(ck, prefix); }
 
  private:
-  const Matrix<T>& apply_noise() {
+  const RowMatrix<T>& apply_noise() {
     pre_ = (mean_.array() + std_.array() * eps_.array()).matrix();
     tanh_pre_ = pre_.array().tanh().matrix();
     action_ = (max_action_ * tanh_pre_.array()).matrix();
@@ -173,7 +173,7 @@ class TanhGaussianPolicy {
   MLP<T> net_;
   Eigen::Index action_dim_;
   T max_action_;
-  Matrix<T> mean_, log_std_, std_, clamp_mask_, det_, eps_, pre_, tanh_pre_, action_, head_grad_, diff_, dpre_;
+  RowMatrix<T> mean_, log_std_, std_, clamp_mask_, det_, eps_, pre_, tanh_pre_, action_, head_grad_, diff_, dpre_;
   Vector<T> logp_;
 };
 
@@ -184,7 +184,7 @@ class DeterministicActor {
   DeterministicActor(Eigen::Index state_dim, Eigen::Index action_dim, T max_action, Rng& rng, HiddenLayers h = {})
       : net_(mlp_widths(state_dim, h, action_dim), rng, Activation::Tanh), max_action_(max_action) {}
 
-  const Matrix<T>& forward(const ConstMatrixRef<T>& states) {
+  const RowMatrix<T>& forward(const ConstMatrixRef<T>& states) {
     action_ = max_action_ * net_.forward(states);
     return action_;
   }
@@ -204,7 +204,7 @@ class DeterministicActor {
  private:
   MLP<T> net_;
   T max_action_;
-  Matrix<T> action_, grad_;
+  RowMatrix<T> action_, grad_;
 };
 
 // Q(s, a) = MLP(concat(s, a)) -> 1, written into the MLP's input buffer without a copy.
@@ -215,17 +215,17 @@ class QNetwork {
       : net_(mlp_widths(state_dim + action_dim, h, 1), rng), state_dim_(state_dim), action_dim_(action_dim) {}
 
   // Returns Q as a B x 1 matrix.
-  const Matrix<T>& forward(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions) {
+  const RowMatrix<T>& forward(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions) {
     detail::require(states.rows() == actions.rows() && states.cols() == state_dim_ && actions.cols() == action_dim_,
                     "QNetwork: state/action shapes");
-    Matrix<T>& in = net_.input_buffer(states.rows());
+    RowMatrix<T>& in = net_.input_buffer(states.rows());
     in.leftCols(state_dim_) = states;
     in.rightCols(action_dim_) = actions;
     return net_.forward_input();
   }
   // dL/dQ (B x 1) -> weight gradients (unless frozen); returns dL/da if asked, else nullptr.
-  const Matrix<T>* backward(const ConstMatrixRef<T>& d_q, bool want_action_grad = false) {
-    const Matrix<T>* dx = net_.backward(d_q, want_action_grad);
+  const RowMatrix<T>* backward(const ConstMatrixRef<T>& d_q, bool want_action_grad = false) {
+    const RowMatrix<T>* dx = net_.backward(d_q, want_action_grad);
     if (!dx) return nullptr;
     ensure_shape(action_grad_, dx->rows(), action_dim_);
     action_grad_ = dx->rightCols(action_dim_);
@@ -241,7 +241,7 @@ class QNetwork {
  private:
   MLP<T> net_;
   Eigen::Index state_dim_, action_dim_;
-  Matrix<T> action_grad_;
+  RowMatrix<T> action_grad_;
 };
 
 // Two independent Q networks (drawn q1 first, then q2) with a joint parameter list, so one
@@ -253,9 +253,9 @@ class TwinQ {
       : q1(state_dim, action_dim, rng, h), q2(state_dim, action_dim, rng, h) {}
 
   // Element-wise min(Q1, Q2)(s, a) as a B x 1 matrix.
-  const Matrix<T>& min(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions) {
-    const Matrix<T>& a = q1.forward(states, actions);
-    const Matrix<T>& b = q2.forward(states, actions);
+  const RowMatrix<T>& min(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions) {
+    const RowMatrix<T>& a = q1.forward(states, actions);
+    const RowMatrix<T>& b = q2.forward(states, actions);
     ensure_shape(min_, a.rows(), 1);
     min_ = a.cwiseMin(b);
     return min_;
@@ -272,7 +272,7 @@ class TwinQ {
   QNetwork<T> q1, q2;
 
  private:
-  Matrix<T> min_;
+  RowMatrix<T> min_;
 };
 
 // V(s) = MLP(s) -> 1.
@@ -280,7 +280,7 @@ template <class T = float>
 class ValueNetwork {
  public:
   ValueNetwork(Eigen::Index state_dim, Rng& rng, HiddenLayers h = {}) : net_(mlp_widths(state_dim, h, 1), rng) {}
-  const Matrix<T>& forward(const ConstMatrixRef<T>& states) { return net_.forward(states); }
+  const RowMatrix<T>& forward(const ConstMatrixRef<T>& states) { return net_.forward(states); }
   void backward(const ConstMatrixRef<T>& d_v) { net_.backward(d_v); }
   MLP<T>& net() { return net_; }
   ParameterList<T> parameters() { return net_.parameters(); }

@@ -12,29 +12,11 @@
 #include <string>
 #include <string_view>
 
-#include <Eigen/Core>
+#include "otdf/core/eigen.hpp"
 
 #include "otdf/core/error.hpp"
 
 namespace otdf::ot {
-
-using Index = Eigen::Index;
-
-template <class S>
-using RowMatrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-template <class S>
-using Vector = Eigen::Matrix<S, Eigen::Dynamic, 1>;
-template <class S>
-using RowVector = Eigen::Matrix<S, 1, Eigen::Dynamic>;
-// Views of row-major point clouds / cost blocks; the outer stride is the distance between rows.
-template <class S>
-using ConstRowMap = Eigen::Map<const RowMatrix<S>, 0, Eigen::OuterStride<>>;
-template <class S>
-using RowMap = Eigen::Map<RowMatrix<S>, 0, Eigen::OuterStride<>>;
-template <class S>
-using ConstRowRef = Eigen::Ref<const RowVector<S>>;
-template <class S>
-using ConstVectorRef = Eigen::Ref<const Vector<S>>;
 
 // Map a whole row-major matrix (no copy).
 template <class S>

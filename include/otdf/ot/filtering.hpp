@@ -1,18 +1,30 @@
 #pragma once
 // Turning OT deviation scores into training-time data selection: per-batch normalization,
 // top-fraction filter and exponential weights (OTDF, algorithms.md §1.7), the UOTDF
-// threshold rule (§6), and a dataset-level percentile filter.
+// threshold rule (§6), the baselines' rules (KeepAll: IQL*, TargetOnly: IQL), a variant of
+// rules chosen at run time, and a dataset-level percentile filter.
 //
-// A filter rule is a policy for the trainer:
+// A filter rule is a policy object of the agent (algo::OTDF<..., Rule>, Config::rule):
 //   template <class R> concept BatchFilterRule = requires(const R& r, std::span<const double> s,
 //       BatchSelection& out) { r.select(s, out); };
 // select() receives the scores of one sampled source batch and fills the kept positions
-// (indices into the batch) and one weight per kept sample.
+// (indices into the batch) and one weight per kept sample. Two optional members state which
+// data a run uses (uses_source() defaults to true, needs_scores() to uses_source()):
+//   bool uses_source() const   : false = the run trains on the target data alone (IQL);
+//                                the agent samples no source rows and never calls select()
+//   bool needs_scores() const  : false = select() ignores the score values (KeepAll), so the
+//                                agent needs no OT scores; such a rule is a baseline, and the
+//                                agent then trains the plain backbone (no dataset constraint,
+//                                no behavior pre-training)
+// Read them through rule_uses_source(r) / rule_needs_scores(r).
 #include <algorithm>
 #include <cmath>
 #include <concepts>
 #include <numeric>
+#include <type_traits>
+#include <utility>
 #include <span>
+#include <variant>
 #include <vector>
 
 #include "otdf/core/error.hpp"
@@ -32,9 +44,25 @@ struct BatchSelection {
 };
 
 template <class R>
-concept BatchFilterRule = requires(const R& r, std::span<const double> scores, BatchSelection& out) {
-  r.select(scores, out);
-};
+concept BatchFilterRule = std::copy_constructible<R> &&
+                          requires(const R& r, std::span<const double> scores, BatchSelection& out) {
+                            r.select(scores, out);
+                          };
+
+// Whether a run with rule r samples source rows (optional member uses_source(), default true).
+template <BatchFilterRule R>
+constexpr bool rule_uses_source(const R& r) {
+  if constexpr (requires { { r.uses_source() } -> std::convertible_to<bool>; }) return r.uses_source();
+  else return true;
+}
+// Whether rule r reads the OT scores (optional member needs_scores(), default: whether it
+// uses source rows at all); a rule
+// that reads none is a baseline: no scores, no dataset constraint.
+template <BatchFilterRule R>
+constexpr bool rule_needs_scores(const R& r) {
+  if constexpr (requires { { r.needs_scores() } -> std::convertible_to<bool>; }) return r.needs_scores();
+  else return rule_uses_source(r);
+}
 
 // c' = (c - max c) / (max c - min c), in [-1, 0]; the closest sample gets 0. A batch whose
 // scores are all equal has no ordering: every sample gets 0 (the official code divides by 0).
@@ -71,9 +99,13 @@ struct TopFractionFilter {
   double proportion = 0.8;
   bool weighted = true;
 
-  [[nodiscard]] std::size_t kept_count(std::size_t batch) const {
+  void validate() const {
     otdf::detail::require(proportion > 0.0 && proportion <= 1.0,
-            "proportion must be in (0, 1], got " + std::to_string(proportion));
+                          "proportion must be in (0, 1], got " + std::to_string(proportion));
+  }
+
+  [[nodiscard]] std::size_t kept_count(std::size_t batch) const {
+    validate();
     // floor(B * xi) computed as the official int(batch_size * proportion)
     return static_cast<std::size_t>(static_cast<double>(batch) * proportion);
   }
@@ -87,8 +119,12 @@ struct TopFractionFilter {
   }
 };
 
-// No filter, weight 1 (IQL* and the xi = 1 ablation without weights).
+// IQL*: every sampled source row, weight 1, no scores (so no dataset constraint either).
+// (The "xi = 1, unweighted" OTDF ablation is TopFractionFilter{1.0, false}: it keeps the
+// constraint.)
 struct KeepAll {
+  [[nodiscard]] static constexpr bool uses_source() { return true; }
+  [[nodiscard]] static constexpr bool needs_scores() { return false; }
   void select(std::span<const double> scores, BatchSelection& out) const {
     out.clear();
     for (std::size_t i = 0; i < scores.size(); ++i) {
@@ -113,9 +149,55 @@ struct ThresholdClampFilter {
   }
 };
 
+// IQL: target data only. The agent samples no source rows, so select() is never called.
+struct TargetOnly {
+  [[nodiscard]] static constexpr bool uses_source() { return false; }
+  [[nodiscard]] static constexpr bool needs_scores() { return false; }
+  void select(std::span<const double>, BatchSelection& out) const { out.clear(); }
+};
+
+// One of several rules, chosen at run time (e.g. by a command-line preset); default: the
+// first alternative, default-constructed. select / uses_source / needs_scores forward to the
+// held rule, so one agent type serves every alternative.
+template <BatchFilterRule... R>
+struct FilterRuleVariant {
+  std::variant<R...> rule{};
+
+  FilterRuleVariant() = default;
+  template <class X>
+    requires(std::is_same_v<X, R> || ...)
+  FilterRuleVariant(X r) : rule(std::move(r)) {}  // NOLINT(google-explicit-constructor): a rule is a rule
+
+  void select(std::span<const double> scores, BatchSelection& out) const {
+    std::visit([&](const auto& r) { r.select(scores, out); }, rule);
+  }
+  [[nodiscard]] bool uses_source() const {
+    return std::visit([](const auto& r) { return rule_uses_source(r); }, rule);
+  }
+  [[nodiscard]] bool needs_scores() const {
+    return std::visit([](const auto& r) { return rule_needs_scores(r); }, rule);
+  }
+  void validate() const {
+    std::visit(
+        [](const auto& r) {
+          if constexpr (requires { r.validate(); }) r.validate();
+        },
+        rule);
+  }
+  template <class X>
+  [[nodiscard]] const X* get_if() const {
+    return std::get_if<X>(&rule);
+  }
+};
+
 static_assert(BatchFilterRule<TopFractionFilter>);
 static_assert(BatchFilterRule<KeepAll>);
 static_assert(BatchFilterRule<ThresholdClampFilter>);
+static_assert(BatchFilterRule<TargetOnly>);
+static_assert(BatchFilterRule<FilterRuleVariant<TopFractionFilter, KeepAll>>);
+static_assert(rule_needs_scores(TopFractionFilter{}) && rule_uses_source(TopFractionFilter{}));
+static_assert(!rule_needs_scores(KeepAll{}) && rule_uses_source(KeepAll{}));
+static_assert(!rule_needs_scores(TargetOnly{}) && !rule_uses_source(TargetOnly{}));
 
 // Dataset-level filter: the rows whose score is at or above the q-th percentile (q in
 // [0, 100], linear interpolation between order statistics as numpy's default).

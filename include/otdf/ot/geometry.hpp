@@ -14,7 +14,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <exception>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,6 +39,39 @@ struct CostScale {
   static CostScale median() { return {Kind::median, 1.0}; }
   static CostScale constant(double scale) { return {Kind::constant, scale}; }
 };
+
+// "max_cost", "mean", "median", "none", or a positive number s (C~ = C / s); nullopt otherwise.
+inline std::optional<CostScale> try_parse_scale(const std::string& s) {
+  if (s == "max_cost") return CostScale::max_cost();
+  if (s == "mean") return CostScale::mean();
+  if (s == "median") return CostScale::median();
+  if (s == "none") return CostScale::none();
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(s, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != s.size() || !(v > 0) || !std::isfinite(v)) return std::nullopt;
+  return CostScale::constant(v);
+}
+// Same; throws InvalidArgument naming the parameter `scale`.
+inline CostScale parse_scale(const std::string& s) {
+  if (auto v = try_parse_scale(s)) return *v;
+  throw InvalidArgument("scale must be max_cost, mean, median, none or a positive number, got '" + s + "'");
+}
+// The spelling parse_scale reads (constants via std::to_string, as score files record them).
+inline std::string to_string(const CostScale& s) {
+  switch (s.kind) {
+    case CostScale::Kind::none: return "none";
+    case CostScale::Kind::max_cost: return "max_cost";
+    case CostScale::Kind::mean: return "mean";
+    case CostScale::Kind::median: return "median";
+    case CostScale::Kind::constant: return std::to_string(s.value);
+  }
+  return "?";
+}
 
 // ε: relative to the mean of the scaled cost (ott's default / relative_epsilon=True) or absolute.
 struct Epsilon {

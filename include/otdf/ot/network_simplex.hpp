@@ -4,18 +4,8 @@
 // solved by a primal network simplex (block-search pivot rule) on the implicit complete
 // bipartite graph; see detail/network_simplex_tree.hpp and docs/ot.md, "Exact solver".
 // Mirrors POT's ot.emd; the output is ott-style (plan, duals, cost, status).
-// GCC 12 reports false -Wmaybe-uninitialized inside its AVX-512 intrinsics (GCC PR 105593)
-// when Eigen reductions are inlined with -march=native; the report is located where Eigen
-// (and <immintrin.h>) is first included, so it is silenced exactly there.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
-#include <Eigen/Core>
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -23,14 +13,15 @@
 #include <string>
 #include <vector>
 
+#include "otdf/core/eigen.hpp"
+#include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/ot/detail/network_simplex_tree.hpp"
+#include "otdf/ot/geometry.hpp"
+#include "otdf/ot/problem.hpp"
+#include "otdf/ot/solver.hpp"
 
 namespace otdf::ot {
-
-using ExactCostMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using ExactCostRef = Eigen::Ref<const ExactCostMatrix>;
-using ExactWeightsRef = Eigen::Ref<const Eigen::VectorXd>;
 
 enum class ExactStatus {
   optimal,         // all reduced costs >= -tolerance: the plan and duals are optimal
@@ -38,14 +29,19 @@ enum class ExactStatus {
   infeasible,      // artificial arcs still carry mass (numerical breakdown; never expected)
 };
 
-inline const char* to_string(ExactStatus s) {
-  switch (s) {
-    case ExactStatus::optimal: return "optimal";
-    case ExactStatus::max_iterations: return "max_iterations";
-    case ExactStatus::infeasible: return "infeasible";
-  }
-  return "unknown";
-}
+}  // namespace otdf::ot
+
+template <>
+struct otdf::EnumNames<otdf::ot::ExactStatus> {
+  using E = otdf::ot::ExactStatus;
+  static constexpr const char* parameter = "status";
+  static constexpr std::array<EnumName<E>, 3> names{
+      {{E::optimal, "optimal"}, {E::max_iterations, "max_iterations"}, {E::infeasible, "infeasible"}}};
+};
+
+namespace otdf::ot {
+
+using otdf::to_string;
 
 struct ExactOptions {
   std::int64_t max_iterations = 0;  // pivot cap; 0 = run to optimality (POT: numItermax)
@@ -67,12 +63,22 @@ struct ExactOutput {
   double cost = 0.0;            // sum over the plan of mass * C_ij
   std::int64_t iterations = 0;  // pivots, including the heuristic initial ones
   ExactStatus status = ExactStatus::optimal;
+  // The error record (LinearSolverOutput): one entry, ||colsum(P) - b||_1 against b as given.
+  std::vector<double> errors;
+  // C_ij of each plan entry as solved (the scaled cost C~ when solved from a LinearProblem),
+  // and the geometry's inv_scale (C~ = C * inv_scale; 1 for a matrix solve).
+  std::vector<double> plan_cost;
+  double inv_scale = 1.0;
 
   [[nodiscard]] bool converged() const { return status == ExactStatus::optimal; }
+  // Empty when the plan is optimal; otherwise why it must not be used.
+  [[nodiscard]] std::string failure() const {
+    return converged() ? std::string() : std::string("network simplex ended with status ") + to_string(status);
+  }
 
   // Dense n x m plan; meant for small problems.
-  [[nodiscard]] ExactCostMatrix dense_plan() const {
-    ExactCostMatrix p = ExactCostMatrix::Zero(n, m);
+  [[nodiscard]] RowMatrix<double> dense_plan() const {
+    RowMatrix<double> p = RowMatrix<double>::Zero(n, m);
     for (const auto& e : plan) p(e.i, e.j) += e.mass;
     return p;
   }
@@ -88,7 +94,7 @@ struct ExactOutput {
   }
   // For each row i, sum_j P_ij D_ij for another n x m matrix D (e.g. the unscaled cost, as
   // the OTDF score needs).
-  [[nodiscard]] Eigen::VectorXd row_costs(const ExactCostRef& d) const {
+  [[nodiscard]] Eigen::VectorXd row_costs(const ConstMatrixRef<double>& d) const {
     if (d.rows() != n || d.cols() != m) {
       throw InvalidArgument("ExactOutput::row_costs: D is " + std::to_string(d.rows()) + "x" +
                             std::to_string(d.cols()) + ", the plan is " + std::to_string(n) +
@@ -97,6 +103,18 @@ struct ExactOutput {
     Eigen::VectorXd r = Eigen::VectorXd::Zero(n);
     for (const auto& e : plan) r[e.i] += e.mass * d(e.i, e.j);
     return r;
+  }
+  // For each row i, sum_j P_ij D_ij with D the solved cost (CostView::scaled, C~) or C = C~ /
+  // inv_scale (CostView::unscaled, the default; OTDF's score is minus this). O(plan) time.
+  [[nodiscard]] Eigen::VectorXd row_transport_cost(CostView view = CostView::unscaled) const {
+    Eigen::VectorXd r = Eigen::VectorXd::Zero(n);
+    for (std::size_t k = 0; k < plan.size(); ++k) r[plan[k].i] += plan[k].mass * plan_cost[k];
+    if (view == CostView::unscaled) r /= inv_scale;
+    return r;
+  }
+  // <P, D>, D = C~ (default) or C.
+  [[nodiscard]] double transport_cost(CostView view = CostView::scaled) const {
+    return row_transport_cost(view).sum();
   }
 };
 
@@ -109,7 +127,7 @@ inline std::string describe_number(double x) {
   return s.str();
 }
 
-inline void validate_weights(const ExactWeightsRef& w, const char* name) {
+inline void validate_weights(const ConstVectorRef<double>& w, const char* name) {
   for (Eigen::Index k = 0; k < w.size(); ++k) {
     const double x = w[k];
     if (std::isnan(x)) {
@@ -122,8 +140,8 @@ inline void validate_weights(const ExactWeightsRef& w, const char* name) {
   }
 }
 
-inline void validate_exact_inputs(const ExactCostRef& cost, const ExactWeightsRef& a,
-                                  const ExactWeightsRef& b) {
+inline void validate_exact_inputs(const ConstMatrixRef<double>& cost, const ConstVectorRef<double>& a,
+                                  const ConstVectorRef<double>& b) {
   if (cost.rows() == 0 || cost.cols() == 0) {
     throw InvalidArgument("solve_exact: cost matrix is empty (" + std::to_string(cost.rows()) + "x" +
                           std::to_string(cost.cols()) + ")");
@@ -170,7 +188,7 @@ inline std::vector<Eigen::Index> positive_entries(const Eigen::VectorXd& w) {
 
 // Duals of zero-mass bins (not part of the solved problem): the largest values that keep
 // u_i + v_j <= C_ij, rows first against the solved columns, then columns against all rows.
-inline void fill_removed_duals(const ExactCostRef& cost, const std::vector<Eigen::Index>& rows,
+inline void fill_removed_duals(const ConstMatrixRef<double>& cost, const std::vector<Eigen::Index>& rows,
                                const std::vector<Eigen::Index>& cols, Eigen::VectorXd& u,
                                Eigen::VectorXd& v) {
   const Eigen::Index n = cost.rows(), m = cost.cols();
@@ -197,8 +215,9 @@ inline void fill_removed_duals(const ExactCostRef& cost, const std::vector<Eigen
 // copied by Eigen::Ref), a: n, b: m, non-negative with |sum a - sum b| <= 1e-9 max(sum a, sum b);
 // b is rescaled to sum(a) (as POT does). Zero-mass bins are removed before solving.
 // Throws otdf::InvalidArgument on bad input (the message names the parameter and index).
-inline ExactOutput solve_exact(const ExactCostRef& cost, const ExactWeightsRef& a,
-                               const ExactWeightsRef& b, const ExactOptions& options = {}) {
+namespace detail {
+inline ExactOutput solve_exact_matrix(const ConstMatrixRef<double>& cost, const ConstVectorRef<double>& a,
+                                      const ConstVectorRef<double>& b, const ExactOptions& options) {
   detail::validate_exact_inputs(cost, a, b);
   if (options.max_iterations < 0) {
     throw InvalidArgument("solve_exact: options.max_iterations = " + std::to_string(options.max_iterations) +
@@ -223,7 +242,7 @@ inline ExactOutput solve_exact(const ExactCostRef& cost, const ExactWeightsRef& 
   }
   const bool compact = static_cast<Eigen::Index>(rows.size()) == n &&
                        static_cast<Eigen::Index>(cols.size()) == m;
-  ExactCostMatrix reduced;  // only materialised when zero-mass bins were removed
+  RowMatrix<double> reduced;  // only materialised when zero-mass bins were removed
   const double* cost_ptr = cost.data();
   std::ptrdiff_t stride = cost.outerStride();
   if (!compact) {
@@ -259,7 +278,9 @@ inline ExactOutput solve_exact(const ExactCostRef& cost, const ExactWeightsRef& 
   if (out.status == ExactStatus::optimal && artificial > 1e-9 * mass) out.status = ExactStatus::infeasible;
   std::sort(out.plan.begin(), out.plan.end(),
             [](const PlanEntry& x, const PlanEntry& y) { return x.i != y.i ? x.i < y.i : x.j < y.j; });
-  for (const auto& e : out.plan) out.cost += e.mass * cost(e.i, e.j);
+  out.plan_cost.reserve(out.plan.size());
+  for (const auto& e : out.plan) out.plan_cost.push_back(cost(e.i, e.j));
+  for (std::size_t k = 0; k < out.plan.size(); ++k) out.cost += out.plan[k].mass * out.plan_cost[k];
 
   // Duals from LEMON-convention potentials: u_i = -pi_i, v_j = pi_{n+j}.
   for (int i = 0; i < nr; ++i) out.u[rows[i]] = -simplex.potential(i);
@@ -272,5 +293,62 @@ inline ExactOutput solve_exact(const ExactCostRef& cost, const ExactWeightsRef& 
   if (!compact) detail::fill_removed_duals(cost, rows, cols, out.u, out.v);
   return out;
 }
+}  // namespace detail
+
+// POT-style entry point (ot.emd): a dense cost matrix and the two weight vectors.
+inline ExactOutput solve_exact(const ConstMatrixRef<double>& cost, const ConstVectorRef<double>& a,
+                               const ConstVectorRef<double>& b, const ExactOptions& options = {}) {
+  ExactOutput out = detail::solve_exact_matrix(cost, a, b, options);
+  out.errors.push_back((out.col_marginal() - b).lpNorm<1>());
+  return out;
+}
+
+// The problem form: min <P, C~> over the plans of a balanced LinearProblem (tau_a = tau_b = 1),
+// with C~ the geometry's scaled cost (read in place when the geometry stores it, else
+// materialised once: the network simplex reads arbitrary entries). The geometry's epsilon is
+// not used. row_transport_cost(CostView::unscaled) divides by the geometry's inv_scale.
+template <Geometry G>
+ExactOutput solve_exact(const LinearProblem<G>& problem, const ExactOptions& options = {}) {
+  detail::require(problem.is_balanced(), "NetworkSimplex: solves balanced problems only (tau_a = tau_b = 1), got tau_a = " +
+                                             std::to_string(problem.tau_a()) + ", tau_b = " +
+                                             std::to_string(problem.tau_b()) + "; use Sinkhorn for unbalanced problems");
+  const G& geom = problem.geometry();
+  using S = typename G::scalar_type;
+  ExactOutput out;
+  if constexpr (std::is_same_v<S, double>) {
+    if (const RowMatrix<double>* stored = geom.stored_cost()) {
+      out = solve_exact(*stored, problem.a(), problem.b(), options);
+    } else {
+      const RowMatrix<double> c = cost_matrix(geom, CostView::scaled);
+      out = solve_exact(c, problem.a(), problem.b(), options);
+    }
+  } else {
+    const RowMatrix<double> c = cost_matrix(geom, CostView::scaled).template cast<double>();
+    out = solve_exact(c, problem.a().template cast<double>(), problem.b().template cast<double>(), options);
+  }
+  out.inv_scale = static_cast<double>(geom.inv_scale());
+  return out;
+}
+
+// The network simplex as a LinearSolver (ot/solver.hpp): NetworkSimplex(options).solve(problem).
+class NetworkSimplex {
+ public:
+  using options_type = ExactOptions;
+  NetworkSimplex() = default;
+  explicit NetworkSimplex(ExactOptions options) : opt_(options) {
+    detail::require(opt_.max_iterations >= 0, "NetworkSimplex: max_iterations must be >= 0 (0 = no cap), got " +
+                                                  std::to_string(opt_.max_iterations));
+  }
+  template <Geometry G>
+  ExactOutput solve(const LinearProblem<G>& problem) const {
+    return solve_exact(problem, opt_);
+  }
+  [[nodiscard]] const ExactOptions& options() const { return opt_; }
+
+ private:
+  ExactOptions opt_;
+};
+
+static_assert(LinearSolver<NetworkSimplex>);
 
 }  // namespace otdf::ot

@@ -17,6 +17,7 @@
 //   log:    stabilised log-sum-exp on C̃ blocks (two exp per entry and iteration).
 // Column sums are accumulated per fixed row block and combined in block order, so results do
 // not depend on the thread count.
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -25,14 +26,15 @@
 #include <type_traits>
 #include <vector>
 
-#include <Eigen/Core>
-
+#include "otdf/core/eigen.hpp"
+#include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/core/memory.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/ot/detail/blocks.hpp"
 #include "otdf/ot/geometry.hpp"
 #include "otdf/ot/problem.hpp"
+#include "otdf/ot/solver.hpp"
 
 namespace otdf::ot {
 
@@ -41,20 +43,35 @@ enum class SinkhornPath { automatic, kernel, log };
 // memory and memory traffic; K then carries float rounding, ~6e-8 relative per entry).
 enum class KernelPrecision { scalar, single };
 
-inline const char* to_string(SinkhornPath p) {
-  switch (p) {
-    case SinkhornPath::kernel: return "kernel";
-    case SinkhornPath::log: return "log";
-    default: return "automatic";
-  }
-}
+}  // namespace otdf::ot
+
+template <>
+struct otdf::EnumNames<otdf::ot::SinkhornPath> {
+  using P = otdf::ot::SinkhornPath;
+  static constexpr const char* parameter = "path";
+  static constexpr std::array<EnumName<P>, 3> names{{{P::automatic, "automatic"}, {P::kernel, "kernel"}, {P::log, "log"}}};
+};
+// Named by the storage type for the double compute type (what score files record and the CLI
+// accepts); "scalar" / "single" are accepted too.
+template <>
+struct otdf::EnumNames<otdf::ot::KernelPrecision> {
+  using K = otdf::ot::KernelPrecision;
+  static constexpr const char* parameter = "kernel_precision";
+  static constexpr std::array<EnumName<K>, 4> names{
+      {{K::scalar, "double"}, {K::single, "float"}, {K::scalar, "scalar"}, {K::single, "single"}}};
+};
+
+namespace otdf::ot {
+
+using otdf::to_string;
 
 struct SinkhornOptions {
   double threshold = 1e-9;    // OTDF's value (ott's default is 1e-3)
   int max_iterations = 100;   // OTDF's value (ott's default is 2000)
   int inner_iterations = 10;  // ott's default
   SinkhornPath path = SinkhornPath::automatic;
-  int threads = 0;  // 0 = all
+  // Threads (0 = all); unset: the geometry's threads() setting.
+  std::optional<int> threads = std::nullopt;
   // The kernel path stores K = exp(−C̃/ε) (n·m scalars) when the geometry is dense and K
   // fits in this many bytes; otherwise it recomputes kernel blocks every iteration.
   std::size_t kernel_memory_budget_bytes = std::size_t(2) << 30;
@@ -100,7 +117,7 @@ struct SinkhornOutput {
   double error = std::numeric_limits<double>::infinity();  // last computed error
   std::vector<double> errors;           // every computed error, in order
   std::vector<int> error_iterations;    // the (0-based) iteration of each entry of errors
-  bool converged = false;               // last error finite and < threshold
+  double threshold = 0;                 // the solve's threshold (converged() compares with it)
   Scalar epsilon = 0;                   // ε used
   SinkhornPath path = SinkhornPath::log;  // path actually used (kernel or log)
   const G* geometry = nullptr;          // the solved geometry (must outlive this output)
@@ -108,6 +125,9 @@ struct SinkhornOutput {
   // Σ_j P_ij·C_ij (unscaled C) from inside the solve when SinkhornOptions::row_costs was set
   // and the kernel was stored; empty otherwise. row_transport_cost(unscaled) returns it.
   Vec row_costs;
+
+  // Last error finite and < threshold.
+  [[nodiscard]] bool converged() const { return std::isfinite(error) && error < threshold; }
 
   // P_ij = exp((f_i + g_j − C̃_ij)/ε), dense n×m.
   [[nodiscard]] Matrix plan() const {
@@ -520,10 +540,25 @@ bool run_sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& opt, Swee
   }
   out.iterations = it;
   out.error = out.errors.empty() ? std::numeric_limits<double>::infinity() : out.errors.back();
-  out.converged = std::isfinite(out.error) && out.error < opt.threshold;
+  out.threshold = opt.threshold;
   out.f = sw.f();
   out.g = sw.g();
   return true;
+}
+
+}  // namespace detail
+
+namespace detail {
+
+// Errors name the option ("max_iterations must be >= 1, got 0").
+inline void validate_sinkhorn_options(const SinkhornOptions& opt) {
+  detail::require(opt.max_iterations >= 1,
+                  "Sinkhorn: max_iterations must be >= 1, got " + std::to_string(opt.max_iterations));
+  detail::require(opt.inner_iterations >= 1,
+                  "Sinkhorn: inner_iterations must be >= 1, got " + std::to_string(opt.inner_iterations));
+  detail::require(!std::isnan(opt.threshold), "Sinkhorn: threshold is NaN");
+  detail::require(!opt.threads || *opt.threads >= 0,
+                  "Sinkhorn: threads must be >= 0, got " + std::to_string(opt.threads.value_or(0)));
 }
 
 }  // namespace detail
@@ -533,15 +568,10 @@ bool run_sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& opt, Swee
 template <Geometry G>
 SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& opt = {},
                            SinkhornWorkspace* workspace = nullptr) {
-  detail::require(opt.max_iterations >= 1, "sinkhorn: max_iterations must be >= 1, got " +
-                                               std::to_string(opt.max_iterations));
-  detail::require(opt.inner_iterations >= 1, "sinkhorn: inner_iterations must be >= 1, got " +
-                                                 std::to_string(opt.inner_iterations));
-  detail::require(!std::isnan(opt.threshold), "sinkhorn: threshold is NaN");
-  detail::require(opt.threads >= 0, "sinkhorn: threads must be >= 0");
+  detail::validate_sinkhorn_options(opt);
   using S = typename G::scalar_type;
   const G& geom = prob.geometry();
-  const int threads = resolve_threads(opt.threads);
+  const int threads = resolve_threads(opt.threads.value_or(geom.threads()));
   ThreadScope scope(threads);
 
   SinkhornOutput<G> out;
@@ -582,18 +612,66 @@ SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& 
   return out;
 }
 
-// ott-style solver object: Sinkhorn(options)(problem).
+// Sinkhorn as a LinearSolver (ot/solver.hpp): `Sinkhorn solver(options); solver.solve(problem)`.
+// Balanced and unbalanced problems alike: the unbalancedness is the problem's tau_a / tau_b
+// (ott-jax's convention), so there is no separate unbalanced solver type.
+//
+// The solver owns a SinkhornWorkspace: successive solves (the chunks of a score computation)
+// reuse one kernel buffer. The buffer stays allocated until release() or the solver's end; a
+// copy of a solver copies the options, not the buffer. Not thread-safe: one solver per
+// concurrent solve.
 class Sinkhorn {
  public:
-  explicit Sinkhorn(SinkhornOptions options = {}) : opt_(options) {}
-  template <Geometry G>
-  SinkhornOutput<G> operator()(const LinearProblem<G>& prob, SinkhornWorkspace* workspace = nullptr) const {
-    return sinkhorn(prob, opt_, workspace);
+  using options_type = SinkhornOptions;
+
+  // Throws InvalidArgument naming the option (max_iterations, inner_iterations, threshold, threads).
+  explicit Sinkhorn(SinkhornOptions options) : opt_(options) { detail::validate_sinkhorn_options(opt_); }
+  Sinkhorn() = default;
+  Sinkhorn(const Sinkhorn& other) : opt_(other.opt_) {}
+  Sinkhorn& operator=(const Sinkhorn& other) {
+    opt_ = other.opt_;
+    return *this;
   }
+  Sinkhorn(Sinkhorn&&) noexcept = default;
+  Sinkhorn& operator=(Sinkhorn&&) noexcept = default;
+  ~Sinkhorn() = default;
+
+  template <Geometry G>
+  SinkhornOutput<G> solve(const LinearProblem<G>& prob) {
+    return sinkhorn(prob, opt_, &workspace_);
+  }
+  // With what the caller reads afterwards: row_transport_cost is then computed inside the
+  // solve from the stored kernel (SinkhornOptions::row_costs), one read of K instead of a cost
+  // recomputation and an exp per entry.
+  template <Geometry G>
+  SinkhornOutput<G> solve(const LinearProblem<G>& prob, const OutputNeeds& needs) {
+    SinkhornOptions o = opt_;
+    o.row_costs = o.row_costs || needs.row_transport_cost;
+    return sinkhorn(prob, o, &workspace_);
+  }
+  // True when this solve is best run on an online geometry (no stored cost): the automatic
+  // path takes the kernel path there, whose stored K replaces the cost matrix. The geometry
+  // statistics decide it exactly as sinkhorn() will (kernel_is_safe in the kernel's storage
+  // type); the log path reads C̃ every iteration and wants it stored.
+  template <Geometry G>
+  [[nodiscard]] bool prefers_online(const G& online) const {
+    if (opt_.path == SinkhornPath::log) return false;
+    if (opt_.path == SinkhornPath::kernel) return true;
+    const double mx = online.max_scaled_cost(), mn = online.min_scaled_cost(), eps = online.epsilon();
+    return opt_.kernel_precision == KernelPrecision::single ? detail::kernel_is_safe<float>(mx, mn, eps)
+                                                            : detail::kernel_is_safe<double>(mx, mn, eps);
+  }
+
   [[nodiscard]] const SinkhornOptions& options() const { return opt_; }
+  [[nodiscard]] SinkhornWorkspace& workspace() { return workspace_; }
+  // Give the kernel buffer back.
+  void release() { workspace_.release(); }
 
  private:
   SinkhornOptions opt_;
+  SinkhornWorkspace workspace_;
 };
+
+static_assert(LinearSolver<Sinkhorn>);
 
 }  // namespace otdf::ot

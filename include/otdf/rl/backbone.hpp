@@ -15,7 +15,7 @@
 #include "otdf/core/random.hpp"
 #include "otdf/nn/checkpoint.hpp"
 #include "otdf/nn/parameter.hpp"
-#include "otdf/rl/replay.hpp"
+#include "otdf/rl/transition_buffer.hpp"
 
 namespace otdf::rl {
 
@@ -46,7 +46,7 @@ struct StepLosses {
 // An extra actor-loss term L(s, a) (a = the policy's action at s). Returns its value and
 // writes dL/da into d_actions (same shape as actions). active() == false skips it entirely.
 template <class X, class T>
-concept ActorLossTerm = requires(X& x, const X& cx, ConstMatrixRef<T> m, Matrix<T>& g) {
+concept ActorLossTerm = requires(X& x, const X& cx, ConstMatrixRef<T> m, RowMatrix<T>& g) {
   { cx.active() } -> std::convertible_to<bool>;
   { x(m, m, g) } -> std::convertible_to<T>;
 };
@@ -68,7 +68,7 @@ concept Backbone = requires(B b, const B cb, const MixedBatch<typename B::Scalar
   requires std::constructible_from<B, Index, Index, typename B::Scalar, const typename B::Config&, Rng&>;
   { cb.config() } -> std::convertible_to<const typename B::Config&>;
   { b.train_step(batch, rng, none) } -> std::same_as<StepLosses>;
-  { b.act(obs) } -> std::convertible_to<const Matrix<typename B::Scalar>&>;  // deterministic
+  { b.act(obs) } -> std::convertible_to<const RowMatrix<typename B::Scalar>&>;  // deterministic
   { cb.steps() } -> std::convertible_to<long long>;
   b.save(ck, prefix);
   b.load(cck, prefix);
@@ -78,9 +78,9 @@ namespace loss {
 
 // mean_i w_i (q_i - y_i)^2 and its gradient dL/dq (B x 1). Empty w: unweighted.
 template <class T>
-T weighted_mse(const Matrix<T>& q, const Vector<T>& y, const Vector<T>& w, Matrix<T>& dq) {
+T weighted_mse(const RowMatrix<T>& q, const Vector<T>& y, const Vector<T>& w, RowMatrix<T>& dq) {
   const Index B = q.rows();
-  nn::ensure_shape(dq, B, 1);
+  otdf::ensure_shape(dq, B, 1);
   const T inv_b = T(1) / static_cast<T>(B);
   T sum = 0;
   for (Index i = 0; i < B; ++i) {
@@ -93,9 +93,9 @@ T weighted_mse(const Matrix<T>& q, const Vector<T>& y, const Vector<T>& w, Matri
 
 // Expectile loss mean_i |tau - 1[u_i < 0]| u_i^2 with u = target - v; writes dL/dv.
 template <class T>
-T expectile(const Vector<T>& u, T tau, Matrix<T>& dv) {
+T expectile(const Vector<T>& u, T tau, RowMatrix<T>& dv) {
   const Index B = u.size();
-  nn::ensure_shape(dv, B, 1);
+  otdf::ensure_shape(dv, B, 1);
   const T inv_b = T(1) / static_cast<T>(B);
   T sum = 0;
   for (Index i = 0; i < B; ++i) {

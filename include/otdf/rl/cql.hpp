@@ -109,14 +109,14 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
   T actor_loss(const MixedBatch<T>& b, T alpha, Rng& rng, X& extra, T* extra_value = nullptr) {
     const Index B = b.rows();
     actor_.forward(b.states);
-    const Matrix<T>& a = actor_.sample(rng);
+    const RowMatrix<T>& a = actor_.sample(rng);
     logp_ = actor_.log_prob();
     q_.q1.set_frozen(true);
     q_.q2.set_frozen(true);
-    const Matrix<T>& q1 = q_.q1.forward(b.states, a);  // q1 and q2 have separate workspaces
-    const Matrix<T>& q2 = q_.q2.forward(b.states, a);
-    nn::ensure_shape(dq1_, B, 1);
-    nn::ensure_shape(dq2_, B, 1);
+    const RowMatrix<T>& q1 = q_.q1.forward(b.states, a);  // q1 and q2 have separate workspaces
+    const RowMatrix<T>& q2 = q_.q2.forward(b.states, a);
+    otdf::ensure_shape(dq1_, B, 1);
+    otdf::ensure_shape(dq2_, B, 1);
     T min_sum = 0;
     for (Index i = 0; i < B; ++i) {
       const bool first = q1(i, 0) <= q2(i, 0);
@@ -124,7 +124,7 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
       dq1_(i, 0) = first ? -T(1) / static_cast<T>(B) : T(0);
       dq2_(i, 0) = first ? T(0) : -T(1) / static_cast<T>(B);
     }
-    nn::ensure_shape(d_action_, B, A_);
+    otdf::ensure_shape(d_action_, B, A_);
     d_action_ = *q_.q1.backward(dq1_, true);
     d_action_ += *q_.q2.backward(dq2_, true);
     q_.q1.set_frozen(false);
@@ -137,7 +137,7 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
       if (extra_value) *extra_value = e;
     }
     actor_.add_grad_sample(d_action_);
-    nn::ensure_shape(dlogp_, B, 1);
+    otdf::ensure_shape(dlogp_, B, 1);
     dlogp_.setConstant(alpha / static_cast<T>(B));
     actor_.add_grad_log_prob(dlogp_);
     actor_.backward();
@@ -150,9 +150,9 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
     const Index B = b.rows(), N = cfg_.n_actions;
     actor_.forward(b.next_states);
     next_action_ = actor_.sample(rng);
-    nn::ensure_shape(cql_states_, 3 * N * B, S_);
-    nn::ensure_shape(cql_actions_, 3 * N * B, A_);
-    nn::ensure_shape(cql_log_density_, 3 * N * B, 1);
+    otdf::ensure_shape(cql_states_, 3 * N * B, S_);
+    otdf::ensure_shape(cql_actions_, 3 * N * B, A_);
+    otdf::ensure_shape(cql_log_density_, 3 * N * B, 1);
     // rows i * 3N + k: k < N random, N <= k < 2N from pi(s'), 2N <= k < 3N from pi(s)
     for (Index i = 0; i < B; ++i)
       for (Index k = 0; k < 3 * N; ++k) cql_states_.row(i * 3 * N + k) = b.states.row(i);
@@ -171,25 +171,25 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
   // Weighted Bellman loss + CQL penalty of both critics; accumulates their gradients.
   T critic_loss(const MixedBatch<T>& b, T* penalty_out = nullptr) {
     const Index B = b.rows(), N3 = 3 * cfg_.n_actions;
-    const Matrix<T>& t1 = q_target_.q1.forward(b.next_states, next_action_);
-    nn::ensure_shape(target_, B, 1);
+    const RowMatrix<T>& t1 = q_target_.q1.forward(b.next_states, next_action_);
+    otdf::ensure_shape(target_, B, 1);
     target_ = t1.col(0);
-    const Matrix<T>& t2 = q_target_.q2.forward(b.next_states, next_action_);
+    const RowMatrix<T>& t2 = q_target_.q2.forward(b.next_states, next_action_);
     target_ = (b.rewards.array() +
                static_cast<T>(cfg_.gamma) * b.not_done.array() * target_.array().min(t2.col(0).array()))
                   .matrix();
     const T ca = static_cast<T>(cfg_.cql_alpha), temp = static_cast<T>(cfg_.cql_temp);
     T total = 0, penalty = 0;
     for (auto* q : {&q_.q1, &q_.q2}) {
-      const Matrix<T>& qd = q->forward(b.states, b.actions);
+      const RowMatrix<T>& qd = q->forward(b.states, b.actions);
       if (q == &q_.q1) q1_mean_ = qd.mean();
       total += loss::weighted_mse(qd, target_, b.weights, grad_);
       const T q_data_mean = qd.mean();
       grad_.array() -= ca / static_cast<T>(B);
       q->backward(grad_);
       // temp * logsumexp(x / temp) over the 3N entries of each state
-      const Matrix<T>& qs = q->forward(cql_states_, cql_actions_);
-      nn::ensure_shape(cql_grad_, qs.rows(), 1);
+      const RowMatrix<T>& qs = q->forward(cql_states_, cql_actions_);
+      otdf::ensure_shape(cql_grad_, qs.rows(), 1);
       T lse_sum = 0;
       for (Index i = 0; i < B; ++i) {
         T mx = -std::numeric_limits<T>::infinity();
@@ -212,7 +212,7 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
     return total;
   }
 
-  const Matrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
+  const RowMatrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
 
   // The checkpointed state (save/load via nn::StateCheckpoint): f(key suffix, part).
   template <class F>
@@ -238,9 +238,9 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
 
  private:
   // n samples of pi(.|s_i) per state (rows i * n + k), with their log-probs.
-  void policy_samples(const Matrix<T>& states, Index n, Rng& rng) {
+  void policy_samples(const RowMatrix<T>& states, Index n, Rng& rng) {
     const Index B = states.rows();
-    nn::ensure_shape(rep_states_, B * n, S_);
+    otdf::ensure_shape(rep_states_, B * n, S_);
     for (Index i = 0; i < B; ++i)
       for (Index k = 0; k < n; ++k) rep_states_.row(i * n + k) = states.row(i);
     actor_.forward(rep_states_);
@@ -267,7 +267,7 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
   long long steps_ = 0;
   T q1_mean_ = 0;
   Vector<T> logp_, target_, cql_log_density_, sample_logp_, dlogp_;
-  Matrix<T> dq1_, dq2_, d_action_, extra_grad_, next_action_, cql_states_, cql_actions_, cql_grad_, rep_states_,
+  RowMatrix<T> dq1_, dq2_, d_action_, extra_grad_, next_action_, cql_states_, cql_actions_, cql_grad_, rep_states_,
       sample_actions_, grad_;
 };
 

@@ -16,9 +16,11 @@
 // state-independent Gaussian actor) are listed in docs/algorithms.md.
 #include <algorithm>
 #include <cmath>
+#include <array>
 #include <string>
 #include <string_view>
 
+#include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/nn/optim.hpp"
 #include "otdf/nn/policies.hpp"
@@ -29,14 +31,20 @@ namespace otdf::rl {
 // How the exp-advantage weights enter the actor's behaviour-cloning term (see the header).
 enum class ActorWeighting { batch_mean, per_sample };
 
-inline ActorWeighting parse_actor_weighting(std::string_view s) {
-  if (s == "batch_mean") return ActorWeighting::batch_mean;
-  if (s == "per_sample") return ActorWeighting::per_sample;
-  throw InvalidArgument("actor_weighting must be batch_mean or per_sample, got '" + std::string(s) + "'");
-}
-inline const char* to_string(ActorWeighting w) {
-  return w == ActorWeighting::batch_mean ? "batch_mean" : "per_sample";
-}
+}  // namespace otdf::rl
+
+template <>
+struct otdf::EnumNames<otdf::rl::ActorWeighting> {
+  static constexpr const char* parameter = "actor_weighting";
+  static constexpr std::array<EnumName<rl::ActorWeighting>, 2> names{
+      {{rl::ActorWeighting::batch_mean, "batch_mean"}, {rl::ActorWeighting::per_sample, "per_sample"}}};
+};
+
+namespace otdf::rl {
+
+using otdf::to_string;
+// "actor_weighting must be batch_mean or per_sample, got '...'" otherwise.
+inline ActorWeighting parse_actor_weighting(std::string_view s) { return parse_enum<ActorWeighting>(s); }
 
 struct IqlConfig {
   double actor_lr = 3e-4;
@@ -107,9 +115,9 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
   // ---- the three losses (each zero-free: accumulates into its network's gradients) -----
   // Expectile loss of V on the target-Q minimum; keeps the advantage u for the policy.
   T value_loss(const MixedBatch<T>& b) {
-    const Matrix<T>& tq = q_target_.min(b.states, b.actions);
-    const Matrix<T>& v = v_.forward(b.states);
-    nn::ensure_shape(advantage_, b.rows(), 1);
+    const RowMatrix<T>& tq = q_target_.min(b.states, b.actions);
+    const RowMatrix<T>& v = v_.forward(b.states);
+    otdf::ensure_shape(advantage_, b.rows(), 1);
     advantage_ = tq - v;
     const T l = loss::expectile(advantage_, static_cast<T>(cfg_.expectile), grad_);
     v_.backward(grad_);
@@ -118,12 +126,12 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
 
   // Weighted Q loss to r + gamma * not_done * V(s') (V as it is now: after its step).
   T q_loss(const MixedBatch<T>& b) {
-    const Matrix<T>& vn = v_.forward(b.next_states);
-    nn::ensure_shape(target_, b.rows(), 1);
+    const RowMatrix<T>& vn = v_.forward(b.next_states);
+    otdf::ensure_shape(target_, b.rows(), 1);
     target_ = (b.rewards.array() + static_cast<T>(cfg_.gamma) * b.not_done.array() * vn.col(0).array()).matrix();
     T l = 0;
     for (auto* q : {&q_.q1, &q_.q2}) {
-      const Matrix<T>& qv = q->forward(b.states, b.actions);
+      const RowMatrix<T>& qv = q->forward(b.states, b.actions);
       if (q == &q_.q1) q1_mean_ = qv.mean();
       l += loss::weighted_mse(qv, target_, b.weights, grad_);
       q->backward(grad_);
@@ -136,13 +144,13 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
   template <ActorLossTerm<T> X>
   T actor_loss(const MixedBatch<T>& b, const Vector<T>& adv, Rng& rng, X& extra, T* extra_value = nullptr) {
     actor_.forward(b.states);
-    nn::ensure_shape(exp_adv_, b.rows(), 1);
+    otdf::ensure_shape(exp_adv_, b.rows(), 1);
     const T temp = static_cast<T>(cfg_.temperature), cap = static_cast<T>(cfg_.exp_adv_max);
     exp_adv_ = (temp * adv.array()).exp().min(cap).matrix();
     if (cfg_.actor_weighting == ActorWeighting::batch_mean) exp_adv_.setConstant(exp_adv_.mean());
     T l = actor_.add_bc_loss(b.actions, exp_adv_);
     if (extra.active()) {
-      const Matrix<T>& a = actor_.sample(rng);
+      const RowMatrix<T>& a = actor_.sample(rng);
       const T e = extra(b.states, a, extra_grad_);
       actor_.add_grad_sample(extra_grad_);
       l += e;
@@ -153,7 +161,7 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
   }
 
   // Deterministic action max_action * tanh(mean(s)).
-  const Matrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
+  const RowMatrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
 
   // ---- state -----------------------------------------------------------------------------
   // The checkpointed state (save/load via nn::StateCheckpoint): f(key suffix, part).
@@ -193,7 +201,7 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
   long long steps_ = 0;
   T q1_mean_ = 0;
   Vector<T> advantage_, target_, exp_adv_;
-  Matrix<T> grad_, extra_grad_;
+  RowMatrix<T> grad_, extra_grad_;
 };
 
 }  // namespace otdf::rl

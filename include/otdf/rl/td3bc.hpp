@@ -84,7 +84,7 @@ class TD3BC : public nn::StateCheckpoint<TD3BC<T>> {
 
   // Clipped target-policy noise, B x A, row by row from rng.
   void draw_target_noise(Index rows, Index action_dim, Rng& rng) {
-    nn::ensure_shape(noise_, rows, action_dim);
+    otdf::ensure_shape(noise_, rows, action_dim);
     const double clip = cfg_.noise_clip * static_cast<double>(max_action_);
     for (Index i = 0; i < noise_.size(); ++i)
       noise_.data()[i] =
@@ -92,20 +92,20 @@ class TD3BC : public nn::StateCheckpoint<TD3BC<T>> {
   }
 
   // Weighted twin-critic loss with the given target-policy noise; accumulates its gradients.
-  T critic_loss(const MixedBatch<T>& b, const Matrix<T>& noise) {
-    const Matrix<T>& an = actor_target_.forward(b.next_states);
-    nn::ensure_shape(next_action_, an.rows(), an.cols());
+  T critic_loss(const MixedBatch<T>& b, const RowMatrix<T>& noise) {
+    const RowMatrix<T>& an = actor_target_.forward(b.next_states);
+    otdf::ensure_shape(next_action_, an.rows(), an.cols());
     next_action_ = (an + noise).cwiseMax(-max_action_).cwiseMin(max_action_);
-    const Matrix<T>& t1 = q1_target_.forward(b.next_states, next_action_);
-    nn::ensure_shape(target_, b.rows(), 1);
+    const RowMatrix<T>& t1 = q1_target_.forward(b.next_states, next_action_);
+    otdf::ensure_shape(target_, b.rows(), 1);
     target_ = t1.col(0);
-    const Matrix<T>& t2 = q2_target_.forward(b.next_states, next_action_);
+    const RowMatrix<T>& t2 = q2_target_.forward(b.next_states, next_action_);
     target_ = (b.rewards.array() + static_cast<T>(cfg_.gamma) * b.not_done.array() *
                                        target_.array().min(t2.col(0).array()))
                   .matrix();
     T l = 0;
     for (auto* q : {&q1_, &q2_}) {
-      const Matrix<T>& qv = q->forward(b.states, b.actions);
+      const RowMatrix<T>& qv = q->forward(b.states, b.actions);
       if (q == &q1_) q1_mean_ = qv.mean();
       l += loss::weighted_mse(qv, target_, b.weights, grad_);
       q->backward(grad_);
@@ -118,16 +118,16 @@ class TD3BC : public nn::StateCheckpoint<TD3BC<T>> {
   template <ActorLossTerm<T> X>
   T actor_loss(const MixedBatch<T>& b, X& extra, T* extra_value = nullptr, T fixed_lambda = 0) {
     const Index B = b.rows(), A = b.actions.cols();
-    const Matrix<T>& pi = actor_.forward(b.states);
+    const RowMatrix<T>& pi = actor_.forward(b.states);
     q1_.set_frozen(true);
-    const Matrix<T>& q = q1_.forward(b.states, pi);
+    const RowMatrix<T>& q = q1_.forward(b.states, pi);
     const T mean_q = q.mean();
     const T lambda = fixed_lambda > 0 ? fixed_lambda : static_cast<T>(cfg_.alpha) / q.cwiseAbs().mean();
-    nn::ensure_shape(grad_, B, 1);
+    otdf::ensure_shape(grad_, B, 1);
     grad_.setConstant(-lambda / static_cast<T>(B));
-    const Matrix<T>& dq_da = *q1_.backward(grad_, true);
+    const RowMatrix<T>& dq_da = *q1_.backward(grad_, true);
     q1_.set_frozen(false);
-    nn::ensure_shape(d_action_, B, A);
+    otdf::ensure_shape(d_action_, B, A);
     d_action_ = dq_da + (T(2) / static_cast<T>(B * A)) * (pi - b.actions);
     T l = -lambda * mean_q + (pi - b.actions).squaredNorm() / static_cast<T>(B * A);
     if (extra.active()) {
@@ -140,8 +140,8 @@ class TD3BC : public nn::StateCheckpoint<TD3BC<T>> {
     return l;
   }
 
-  const Matrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
-  [[nodiscard]] const Matrix<T>& target_noise() const { return noise_; }
+  const RowMatrix<T>& act(const ConstMatrixRef<T>& obs) { return actor_.forward(obs); }
+  [[nodiscard]] const RowMatrix<T>& target_noise() const { return noise_; }
 
   // The checkpointed state (save/load via nn::StateCheckpoint): f(key suffix, part).
   template <class F>
@@ -176,7 +176,7 @@ class TD3BC : public nn::StateCheckpoint<TD3BC<T>> {
   long long steps_ = 0;
   T q1_mean_ = 0;
   Vector<T> target_;
-  Matrix<T> noise_, next_action_, grad_, d_action_, extra_grad_;
+  RowMatrix<T> noise_, next_action_, grad_, d_action_, extra_grad_;
 };
 
 }  // namespace otdf::rl

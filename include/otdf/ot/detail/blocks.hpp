@@ -6,15 +6,13 @@
 #include <algorithm>
 #include <vector>
 
-#include <Eigen/Core>
+#include "otdf/core/eigen.hpp"
 #include <omp.h>
 
 #include "otdf/core/error.hpp"
 #include "otdf/core/parallel.hpp"
 
 namespace otdf::ot::detail {
-
-using Index = Eigen::Index;
 using otdf::detail::require;
 
 // Rows per block: small enough that a block of a 5000-column double matrix stays in cache.

@@ -17,17 +17,7 @@
 // Potentials follow LEMON's sign convention: reduced cost rc(i, j) = C_ij + pi_i - pi_{n+j},
 // zero on tree arcs, pi_root = 0. Optimality: rc >= 0 on every real arc.
 
-// GCC 12 reports false -Wmaybe-uninitialized inside its AVX-512 intrinsics (GCC PR 105593)
-// when Eigen reductions are inlined with -march=native; the report is located where Eigen
-// (and <immintrin.h>) is first included, so it is silenced exactly there.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
-#include <Eigen/Core>
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+#include "otdf/core/eigen.hpp"
 #include <algorithm>
 #include <cmath>
 #include <cstdint>

@@ -15,27 +15,27 @@
 #include "otdf/core/error.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/nn/checkpoint.hpp"
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 namespace otdf::rl {
 
 // A minibatch in the layout the SAC update consumes.
 template <class T = float>
 struct TransitionBatch {
-  nn::Matrix<T> obs, act, next_obs;
-  nn::Vector<T> reward, terminal;  // terminal: 1 = the MDP ended (timeouts bootstrap)
+  otdf::RowMatrix<T> obs, act, next_obs;
+  otdf::Vector<T> reward, terminal;  // terminal: 1 = the MDP ended (timeouts bootstrap)
 };
 
-class OnlineReplay {
+class OnlineBuffer {
  public:
   struct Dims {
     int obs = 0, act = 0, qpos = 0, qvel = 0;
     bool operator==(const Dims&) const = default;
   };
 
-  OnlineReplay() = default;
-  explicit OnlineReplay(Dims d) : dims_(d) {
-    detail::require(d.obs > 0 && d.act > 0 && d.qpos >= 0 && d.qvel >= 0, "OnlineReplay: bad dimensions");
+  OnlineBuffer() = default;
+  explicit OnlineBuffer(Dims d) : dims_(d) {
+    detail::require(d.obs > 0 && d.act > 0 && d.qpos >= 0 && d.qvel >= 0, "OnlineBuffer: bad dimensions");
   }
 
   [[nodiscard]] const Dims& dims() const { return dims_; }
@@ -55,7 +55,7 @@ class OnlineReplay {
     obs_.insert(obs_.end(), obs, obs + dims_.obs);
     act_.insert(act_.end(), act, act + dims_.act);
     next_obs_.insert(next_obs_.end(), next_obs, next_obs + dims_.obs);
-    detail::require((qpos || !dims_.qpos) && (qvel || !dims_.qvel), "OnlineReplay::add: missing qpos/qvel");
+    detail::require((qpos || !dims_.qpos) && (qvel || !dims_.qvel), "OnlineBuffer::add: missing qpos/qvel");
     if (qpos && dims_.qpos) qpos_.insert(qpos_.end(), qpos, qpos + dims_.qpos);
     if (qvel && dims_.qvel) qvel_.insert(qvel_.end(), qvel, qvel + dims_.qvel);
     reward_.push_back(reward);
@@ -67,11 +67,11 @@ class OnlineReplay {
   // Uniform minibatch with replacement; row indices drawn in order with rng.below(size).
   template <class T>
   void sample(Eigen::Index batch, Rng& rng, TransitionBatch<T>& b) const {
-    detail::require(size() > 0, "OnlineReplay::sample: the buffer is empty");
+    detail::require(size() > 0, "OnlineBuffer::sample: the buffer is empty");
     const Eigen::Index O = dims_.obs, A = dims_.act;
-    nn::ensure_shape(b.obs, batch, O);
-    nn::ensure_shape(b.next_obs, batch, O);
-    nn::ensure_shape(b.act, batch, A);
+    otdf::ensure_shape(b.obs, batch, O);
+    otdf::ensure_shape(b.next_obs, batch, O);
+    otdf::ensure_shape(b.act, batch, A);
     b.reward.resize(batch);
     b.terminal.resize(batch);
     for (Eigen::Index i = 0; i < batch; ++i) {
@@ -97,7 +97,7 @@ class OnlineReplay {
 
   // ---- persistence --------------------------------------------------------------------
   void save_segment(const std::filesystem::path& path, std::size_t begin, std::size_t end) const {
-    detail::require(begin <= end && end <= size(), "OnlineReplay::save_segment: bad row range");
+    detail::require(begin <= end && end <= size(), "OnlineBuffer::save_segment: bad row range");
     nn::Checkpoint ck;
     ck.put_scalar("begin", static_cast<std::int64_t>(begin));
     put_rows(ck, "obs", obs_, begin, end, dims_.obs);

@@ -4,6 +4,7 @@
 // whose minimum differs from D4RL's for hopper and walker2d (algorithms.md §4.1).
 #include <string>
 
+#include "otdf/core/enum_names.hpp"
 #include "otdf/env/robots.hpp"
 
 namespace otdf::env {
@@ -15,13 +16,23 @@ struct ReferenceScores {
   double max;
 };
 
-inline Domain domain_from_name(const std::string& s) {
-  if (s == "none" || s == "source" || s.empty()) return Domain::source;
-  if (s == "kinematic") return Domain::kinematic;
-  if (s == "morph") return Domain::morph;
-  if (s == "gravity") return Domain::gravity;
-  throw InvalidArgument("unknown domain '" + s + "' (expected none, kinematic, morph or gravity)");
-}
+}  // namespace otdf::env
+
+template <>
+struct otdf::EnumNames<otdf::env::Domain> {
+  using D = otdf::env::Domain;
+  static constexpr const char* parameter = "domain";
+  static constexpr std::array<EnumName<D>, 6> names{{{D::source, "none"},
+                                                     {D::kinematic, "kinematic"},
+                                                     {D::morph, "morph"},
+                                                     {D::gravity, "gravity"},
+                                                     {D::source, "source"},
+                                                     {D::source, ""}}};
+};
+
+namespace otdf::env {
+
+inline Domain domain_from_name(std::string_view s) { return parse_enum<Domain>(s); }
 
 inline ReferenceScores reference_scores(Robot r, Domain dom) {
   // rows: robot; columns: D4RL min, D4RL max, OTDF min, kinematic max, morph max, gravity max

@@ -22,37 +22,38 @@
 #include <string>
 #include <vector>
 
+#include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/core/progress.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/data/dataset.hpp"
 #include "otdf/env/env.hpp"
-#include "otdf/rl/plot.hpp"
-#include "otdf/rl/sac.hpp"
+#include "otdf/collect/sac_run.hpp"
+#include "otdf/io/svg.hpp"
 #include "otdf/version.hpp"
 
-namespace otdf::data {
+namespace otdf::collect {
+
+using data::ExtraArray;
+using data::TransitionDataset;
 
 enum class Recipe { random, medium, medium_replay, expert, medium_expert };
 
-inline Recipe recipe_from_name(const std::string& s) {
-  if (s == "random") return Recipe::random;
-  if (s == "medium") return Recipe::medium;
-  if (s == "medium-replay") return Recipe::medium_replay;
-  if (s == "expert") return Recipe::expert;
-  if (s == "medium-expert") return Recipe::medium_expert;
-  throw InvalidArgument("unknown recipe '" + s + "' (expected random, medium, medium-replay, expert or medium-expert)");
-}
-inline const char* recipe_name(Recipe r) {
-  switch (r) {
-    case Recipe::random: return "random";
-    case Recipe::medium: return "medium";
-    case Recipe::medium_replay: return "medium-replay";
-    case Recipe::expert: return "expert";
-    case Recipe::medium_expert: return "medium-expert";
-  }
-  return "?";
-}
+}  // namespace otdf::collect
+
+template <>
+struct otdf::EnumNames<otdf::collect::Recipe> {
+  using R = otdf::collect::Recipe;
+  static constexpr const char* parameter = "recipe";
+  static constexpr std::array<EnumName<R>, 5> names{{{R::random, "random"},
+                                                     {R::medium, "medium"},
+                                                     {R::medium_replay, "medium-replay"},
+                                                     {R::expert, "expert"},
+                                                     {R::medium_expert, "medium-expert"}}};
+};
+
+namespace otdf::collect {
+
 
 // D4RL's medium level (normalized score, percent) per robot: the mean normalized return of
 // the D4RL medium-v2 datasets (halfcheetah 4770, hopper 1422, walker2d 2852, ant 3051 raw;
@@ -83,10 +84,10 @@ struct CollectConfig {
 // The SAC schedule of a run with `steps` environment steps: 5000 uniform-random steps
 // (fewer for tiny test runs), updates from step 1000, evaluation + checkpoint every 5000 steps
 // (at least 60 points along short runs, at least every 1000 steps), 5 deterministic episodes.
-inline rl::SacRunConfig sac_schedule(long long steps, int hidden) {
+inline SacRunConfig sac_schedule(long long steps, int hidden) {
   detail::require(steps > 0, "--sac-steps must be positive");
   detail::require(hidden > 0, "--sac-hidden must be positive");
-  rl::SacRunConfig c;
+  SacRunConfig c;
   c.sac.hidden = {hidden, 2};
   c.total_steps = steps;
   c.random_steps = std::min<long long>(5000, steps / 2);
@@ -106,8 +107,8 @@ inline std::string run_name(const CollectConfig& c) {
 inline env::Domain domain_of(const std::string& shift) { return env::domain_from_name(shift); }
 
 // Trains (or resumes, or just reloads) the SAC run of cfg's env/shift/seed/budget.
-inline rl::SacRunConfig sac_run_config(const CollectConfig& cfg) {
-  rl::SacRunConfig rc = sac_schedule(cfg.sac_steps, cfg.hidden);
+inline SacRunConfig sac_run_config(const CollectConfig& cfg) {
+  SacRunConfig rc = sac_schedule(cfg.sac_steps, cfg.hidden);
   rc.seed = cfg.seed;
   rc.threads = cfg.threads;
   rc.progress = cfg.progress;
@@ -138,9 +139,9 @@ class DatasetBuilder {
     logp_.push_back(logp);
   }
   // Rows [begin, end) of a SAC replay buffer.
-  void add_replay(const rl::OnlineReplay& r, std::size_t begin, std::size_t end) {
+  void add_replay(const rl::OnlineBuffer& r, std::size_t begin, std::size_t end) {
     const auto& d = r.dims();
-    detail::require(rl::OnlineReplay::Dims{d.obs, d.act, d.qpos, d.qvel} == rl::OnlineReplay::Dims{int(od_), int(ad_), int(nq_), int(nv_)}, "add_replay: dimensions differ");
+    detail::require(rl::OnlineBuffer::Dims{d.obs, d.act, d.qpos, d.qvel} == rl::OnlineBuffer::Dims{int(od_), int(ad_), int(nq_), int(nv_)}, "add_replay: dimensions differ");
     for (std::size_t i = begin; i < end; ++i)
       add(&r.observations()[i * od_], &r.actions()[i * ad_], r.rewards()[i], &r.next_observations()[i * od_],
           r.terminals()[i] != 0, r.timeouts()[i] != 0, r.log_probs()[i], &r.qpos()[i * nq_], &r.qvel()[i * nv_]);
@@ -254,18 +255,18 @@ class StochasticPolicy {
  public:
   StochasticPolicy(const env::GymEnv& e, int hidden, const std::filesystem::path& file)
       : init_(0), pi_(e.obs_dim(), e.act_dim(), static_cast<float>(e.action_high()[0]), init_, {hidden, 2}),
-        point_(rl::load_policy(file, pi_)) {}
+        point_(load_policy(file, pi_)) {}
   Eigen::VectorXd operator()(const Eigen::VectorXd& obs, Rng& rng, float& logp) {
-    const nn::Matrix<float>& a = rl::policy_act(pi_, obs, &rng, &logp, row_);
+    const otdf::RowMatrix<float>& a = rl::policy_act(pi_, obs, &rng, &logp, row_);
     return a.row(0).transpose().cast<double>();
   }
-  [[nodiscard]] const rl::EvalPoint& point() const { return point_; }
+  [[nodiscard]] const EvalPoint& point() const { return point_; }
 
  private:
   Rng init_;
   nn::TanhGaussianPolicy<float> pi_;
-  rl::EvalPoint point_;
-  nn::Matrix<float> row_;
+  EvalPoint point_;
+  otdf::RowMatrix<float> row_;
 };
 
 // The medium policy: among the evaluation points at or after `min_step` (0 for `medium`)
@@ -274,9 +275,9 @@ class StochasticPolicy {
 // depend on how far the run went afterwards. medium-replay passes min_step = its size, so
 // the buffer up to its policy holds the requested rows even when SAC reaches the level
 // sooner than D4RL's agent did (a 10^5-row HalfCheetah medium-replay, medium at 85k steps).
-inline const rl::EvalPoint& select_medium(const std::vector<rl::EvalPoint>& evals, double level,
+inline const EvalPoint& select_medium(const std::vector<EvalPoint>& evals, double level,
                                           long long min_step = 0) {
-  const rl::EvalPoint* best = nullptr;
+  const EvalPoint* best = nullptr;
   for (const auto& e : evals) {
     if (e.step < min_step) continue;
     if (!best || std::abs(e.eval_normalized - level) < std::abs(best->eval_normalized - level)) best = &e;
@@ -295,10 +296,10 @@ inline void set_numbers(TransitionDataset& d, const std::string& k, std::vector<
 }
 
 // Evaluation return (and the medium level) against environment steps.
-inline void write_learning_curve(const std::filesystem::path& path, const std::vector<rl::EvalPoint>& evals,
+inline void write_learning_curve(const std::filesystem::path& path, const std::vector<EvalPoint>& evals,
                                  const CollectConfig& cfg) {
-  rl::PlotSeries eval{"evaluation (deterministic, 5 episodes)", {}, {}, "#1f77b4"};
-  rl::PlotSeries train{"training episodes (stochastic)", {}, {}, "#ff7f0e"};
+  io::Series eval{"evaluation (deterministic, 5 episodes)", {}, {}, {}, {}};
+  io::Series train{"training episodes (stochastic)", {}, {}, {}, {}};
   for (const auto& e : evals) {
     eval.x.push_back(static_cast<double>(e.step));
     eval.y.push_back(e.eval_return);
@@ -306,17 +307,17 @@ inline void write_learning_curve(const std::filesystem::path& path, const std::v
     train.y.push_back(e.train_return);
   }
   const auto ref = env::reference_scores(cfg.robot, domain_of(cfg.shift));
-  rl::PlotOptions o;
+  io::PlotOptions o;
   o.title = std::string("SAC ") + env::robot_name(cfg.robot) + " (shift " + cfg.shift + ", seed " +
             std::to_string(cfg.seed) + ")";
-  o.xlabel = "environment steps";
-  o.ylabel = "return";
+  o.x_label = "environment steps";
+  o.y_label = "return";
   o.hlines = {ref.min + medium_level(cfg.robot) / 100.0 * (ref.max - ref.min)};
-  rl::write_svg_plot(path, {eval, train}, o);
+  io::write_svg({eval, train}, o, path);
 }
 
 // Makes the dataset of cfg.recipe (training or resuming the SAC run when it needs one).
-inline TransitionDataset collect(const CollectConfig& cfg) {
+inline TransitionDataset collect_dataset(const CollectConfig& cfg) {
   detail::require(cfg.size > 0, "--size must be positive");
   const env::GymEnv proto = env::make_env(cfg.robot, cfg.shift);
   const env::Domain dom = domain_of(cfg.shift);
@@ -327,23 +328,23 @@ inline TransitionDataset collect(const CollectConfig& cfg) {
   std::vector<double> policy_step, policy_return;
   std::string algorithm = "SAC";
 
-  rl::SacRunConfig rc = sac_run_config(cfg);
-  std::vector<rl::EvalPoint> evals;
-  std::unique_ptr<rl::SacRun<env::GymEnv>> run;
+  SacRunConfig rc = sac_run_config(cfg);
+  std::vector<EvalPoint> evals;
+  std::unique_ptr<SacRun<env::GymEnv>> run;
   const double level = medium_level(cfg.robot);
   // medium-replay needs its policy at or after `size` steps (see select_medium).
   const long long replay_min_step = cfg.recipe == Recipe::medium_replay ? static_cast<long long>(cfg.size) : 0;
   if (cfg.recipe == Recipe::medium || cfg.recipe == Recipe::medium_replay)
-    rc.stop_when = [level, replay_min_step](const rl::EvalPoint& p) {
+    rc.stop_when = [level, replay_min_step](const EvalPoint& p) {
       return p.eval_normalized >= level && p.step >= replay_min_step;
     };
   if (cfg.recipe != Recipe::random) {
-    run = std::make_unique<rl::SacRun<env::GymEnv>>(proto, rc);
+    run = std::make_unique<SacRun<env::GymEnv>>(proto, rc);
     run->run();
     evals = run->evals();
     write_learning_curve(rc.dir / "curve.svg", evals, cfg);
   }
-  auto log_policy = [&](const rl::EvalPoint& p, std::size_t rows, Rng rng, const char* label) {
+  auto log_policy = [&](const EvalPoint& p, std::size_t rows, Rng rng, const char* label) {
     StochasticPolicy pi(proto, cfg.hidden, run->policy_path(p.step));
     log_episodes(proto, pi, rows, rng, out, label, cfg.progress);
     policy_step.push_back(static_cast<double>(p.step));
@@ -375,7 +376,7 @@ inline TransitionDataset collect(const CollectConfig& cfg) {
         throw DataError("the SAC run ended with " + std::to_string(avail) + " transitions (--sac-steps " +
                         std::to_string(cfg.sac_steps) + "); medium-replay --size " + std::to_string(cfg.size) +
                         " needs a larger --sac-steps");
-      const rl::EvalPoint& m = select_medium(evals, level, replay_min_step);
+      const EvalPoint& m = select_medium(evals, level, replay_min_step);
       out.add_replay(run->replay(), 0, cfg.size);
       out.close_last_episode();
       policy_step.push_back(static_cast<double>(m.step));
@@ -409,7 +410,7 @@ inline TransitionDataset collect(const CollectConfig& cfg) {
   }
   set_attr(d, "env", env::robot_name(cfg.robot));
   set_attr(d, "shift", cfg.shift);
-  set_attr(d, "recipe", recipe_name(cfg.recipe));
+  set_attr(d, "recipe", to_string(cfg.recipe));
   set_attr(d, "algorithm", algorithm);
   set_attr(d, "library_version", std::string("otdf ") + version_string);
   set_numbers(d, "seed", {static_cast<double>(cfg.seed)});
@@ -424,4 +425,4 @@ inline TransitionDataset collect(const CollectConfig& cfg) {
   return d;
 }
 
-}  // namespace otdf::data
+}  // namespace otdf::collect

@@ -5,7 +5,6 @@
 #include <string>
 #include <vector>
 
-#include "otdf/data/dataset.hpp"
 #include "otdf/data/features.hpp"
 #include "otdf/data/score_file.hpp"
 
@@ -13,7 +12,7 @@ namespace otdf::algo {
 
 // The score of every source transition (features [s, a, s'] under `mode`), after checking
 // that the file was computed for exactly this data. Throws DataError otherwise.
-inline std::vector<double> load_checked_scores(const std::filesystem::path& path, const data::TransitionDataset& source,
+inline std::vector<double> load_checked_scores(const std::filesystem::path& path, const data::TransitionView& source,
                                                data::NextObs mode = data::NextObs::stored) {
   const data::ScoreFile s = data::read_score_file(path);
   const auto features = data::transition_features(source, mode);

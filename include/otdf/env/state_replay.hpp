@@ -14,7 +14,7 @@
 
 #include "otdf/core/error.hpp"
 #include "otdf/core/parallel.hpp"
-#include "otdf/data/dataset.hpp"
+#include "otdf/data/transitions.hpp"
 #include "otdf/env/gym_env.hpp"
 
 namespace otdf::env {
@@ -44,7 +44,7 @@ inline double quantile(std::vector<double> v, double q) {
 }  // namespace detail
 
 // Throws DataError when the dataset's dimensions do not match the robot.
-inline void check_dims(const GymEnv& env, const data::TransitionDataset& ds, const std::string& where = "dataset") {
+inline void check_dims(const GymEnv& env, const data::TransitionView& ds, const std::string& where = "dataset") {
   ds.check_shapes(where);
   if (static_cast<int>(ds.obs_dim()) != env.obs_dim() || static_cast<int>(ds.act_dim()) != env.act_dim())
     throw DataError(where + ": observation/action dims " + std::to_string(ds.obs_dim()) + "/" +
@@ -55,7 +55,7 @@ inline void check_dims(const GymEnv& env, const data::TransitionDataset& ds, con
 // Rows are independent given the previous row's stale-xpos lag, so they are stepped in
 // parallel (one env copy per thread) and the lag enters the reward afterwards:
 // reward = reward(lag 0) - lag_prev / dt.
-inline ReplayReport replay(const GymEnv& prototype, const data::TransitionDataset& ds, int threads = 0,
+inline ReplayReport replay(const GymEnv& prototype, const data::TransitionView& ds, int threads = 0,
                            const std::string& where = "dataset") {
   check_dims(prototype, ds, where);
   const auto n = static_cast<std::ptrdiff_t>(ds.size());

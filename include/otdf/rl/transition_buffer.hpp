@@ -1,6 +1,6 @@
 #pragma once
 // Transition buffers and the weighted mixed batch every backbone trains on.
-//  * TransitionBuffer: (s, a, r, s', not_done) rows copied from a TransitionDataset, with s'
+//  * TransitionBuffer: (s, a, r, s', not_done) rows copied from a data::TransitionView (any TransitionDataset converts), with s'
 //    either the stored next_observations or the official target loader's observations[i+1];
 //    optional CORL state normalization (s - mean) / (std + 1e-3).
 //  * MixedBatch: {s, a, r, s', not_done, w}; w multiplies each sample's critic loss.
@@ -16,37 +16,32 @@
 
 #include "otdf/core/error.hpp"
 #include "otdf/core/random.hpp"
-#include "otdf/data/dataset.hpp"
+#include "otdf/data/transitions.hpp"
 #include "otdf/data/features.hpp"
-#include "otdf/nn/tensor.hpp"
+#include "otdf/core/eigen.hpp"
 
 namespace otdf::rl {
 
-using nn::ConstMatrixRef;
-using nn::Matrix;
-using nn::Vector;
-using Index = Eigen::Index;
-
 template <class T = float>
 struct MixedBatch {
-  Matrix<T> states, actions, next_states;
+  RowMatrix<T> states, actions, next_states;
   Vector<T> rewards, not_done, weights;
 
   [[nodiscard]] Index rows() const { return states.rows(); }
   void resize(Index rows, Index state_dim, Index action_dim) {
-    nn::ensure_shape(states, rows, state_dim);
-    nn::ensure_shape(actions, rows, action_dim);
-    nn::ensure_shape(next_states, rows, state_dim);
-    nn::ensure_shape(rewards, rows, 1);
-    nn::ensure_shape(not_done, rows, 1);
-    nn::ensure_shape(weights, rows, 1);
+    otdf::ensure_shape(states, rows, state_dim);
+    otdf::ensure_shape(actions, rows, action_dim);
+    otdf::ensure_shape(next_states, rows, state_dim);
+    otdf::ensure_shape(rewards, rows, 1);
+    otdf::ensure_shape(not_done, rows, 1);
+    otdf::ensure_shape(weights, rows, 1);
   }
 };
 
 // Per-dimension state statistics; std gets CORL's + 1e-3 when it is used to normalize.
 template <class T = float>
 struct StateNormalizer {
-  nn::RowVector<T> mean, std;
+  otdf::RowVector<T> mean, std;
   [[nodiscard]] bool active() const { return mean.size() > 0; }
   // In place on the rows of x.
   template <class Derived>
@@ -60,7 +55,7 @@ template <class T = float>
 class TransitionBuffer {
  public:
   TransitionBuffer() = default;
-  TransitionBuffer(const data::TransitionDataset& d, data::NextObs mode = data::NextObs::stored,
+  TransitionBuffer(const data::TransitionView& d, data::NextObs mode = data::NextObs::stored,
                    const std::string& name = "dataset") {
     d.check_shapes(name);
     const auto n = static_cast<Index>(data::feature_rows(d, mode));
@@ -76,9 +71,9 @@ class TransitionBuffer {
   [[nodiscard]] Index size() const { return states_.rows(); }
   [[nodiscard]] Index state_dim() const { return states_.cols(); }
   [[nodiscard]] Index action_dim() const { return actions_.cols(); }
-  [[nodiscard]] const Matrix<T>& states() const { return states_; }
-  [[nodiscard]] const Matrix<T>& actions() const { return actions_; }
-  [[nodiscard]] const Matrix<T>& next_states() const { return next_states_; }
+  [[nodiscard]] const RowMatrix<T>& states() const { return states_; }
+  [[nodiscard]] const RowMatrix<T>& actions() const { return actions_; }
+  [[nodiscard]] const RowMatrix<T>& next_states() const { return next_states_; }
   [[nodiscard]] const Vector<T>& rewards() const { return rewards_; }
   [[nodiscard]] const Vector<T>& not_done() const { return not_done_; }
 
@@ -103,7 +98,7 @@ class TransitionBuffer {
   }
 
  private:
-  Matrix<T> states_, actions_, next_states_;
+  RowMatrix<T> states_, actions_, next_states_;
   Vector<T> rewards_, not_done_;
 };
 
