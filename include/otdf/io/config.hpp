@@ -25,6 +25,8 @@
 #include "otdf/algo/presets.hpp"
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/core/error.hpp"
+#include "otdf/data/features.hpp"
+#include "otdf/rl/actor_weighting.hpp"
 
 namespace otdf::io {
 
@@ -311,7 +313,7 @@ inline void validate(const TrainConfig& c) {
   one_of("shift", c.shift, {"kinematic", "morph", "gravity", "none"});
   one_of("algo", c.algo, enum_choices<algo::Algo>());
   one_of("backbone", c.backbone, {"iql", "td3bc", "cql"});
-  one_of("next_obs", c.next_obs, {"stored", "shifted"});
+  one_of("next_obs", c.next_obs, enum_choices<data::NextObs>());
   need(c.batch_size >= 2 && c.batch_size <= 1000000, "batch_size", "must be in [2, 1e6], got " + std::to_string(c.batch_size));
   need(c.actor_lr > 0 && c.actor_lr < 1, "actor_lr", "must be in (0, 1)");
   need(c.critic_lr > 0 && c.critic_lr < 1, "critic_lr", "must be in (0, 1)");
@@ -322,7 +324,7 @@ inline void validate(const TrainConfig& c) {
   need(c.hidden_sizes >= 1 && c.hidden_sizes <= 65536, "hidden_sizes", "must be in [1, 65536]");
   need(c.steps >= 1 && c.steps <= 1000000000000LL, "steps", "must be in [1, 1e12] (the run's gradient steps)");
   need(c.max_step >= 1 && c.max_step <= 1000000000000LL, "max_step", "must be in [1, 1e12] (the cosine actor-LR horizon)");
-  one_of("actor_weighting", c.actor_weighting, {"batch_mean", "per_sample"});
+  one_of("actor_weighting", c.actor_weighting, enum_choices<rl::ActorWeighting>());
   need(c.eval_freq >= 1, "eval_freq", "must be >= 1");
   need(c.proportion > 0 && c.proportion <= 1, "proportion", "must be in (0, 1]");
   if (c.reg_weight) need(*c.reg_weight >= 0, "reg_weight", "must be >= 0");

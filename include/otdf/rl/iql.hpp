@@ -24,26 +24,13 @@
 #include "otdf/core/error.hpp"
 #include "otdf/nn/optim.hpp"
 #include "otdf/nn/policies.hpp"
+#include "otdf/rl/actor_weighting.hpp"
 #include "otdf/rl/backbone.hpp"
 
 namespace otdf::rl {
 
-// How the exp-advantage weights enter the actor's behaviour-cloning term (see the header).
-enum class ActorWeighting { batch_mean, per_sample };
-
-}  // namespace otdf::rl
-
-template <>
-struct otdf::EnumNames<otdf::rl::ActorWeighting> {
-  static constexpr const char* parameter = "actor_weighting";
-  static constexpr std::array<EnumName<rl::ActorWeighting>, 2> names{
-      {{rl::ActorWeighting::batch_mean, "batch_mean"}, {rl::ActorWeighting::per_sample, "per_sample"}}};
-};
-
-namespace otdf::rl {
-
 using otdf::to_string;
-// "actor_weighting must be batch_mean or per_sample, got '...'" otherwise.
+// "unknown actor_weighting 'x' (expected batch_mean or per_sample)" otherwise.
 inline ActorWeighting parse_actor_weighting(std::string_view s) { return parse_enum<ActorWeighting>(s); }
 
 struct IqlConfig {
