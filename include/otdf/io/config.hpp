@@ -25,6 +25,7 @@
 #include "otdf/algo/presets.hpp"
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/core/error.hpp"
+#include "otdf/core/parse_number.hpp"
 #include "otdf/data/features.hpp"
 #include "otdf/rl/actor_weighting.hpp"
 
@@ -89,14 +90,9 @@ inline double as_number(const YAML::Node& n, const std::string& where, const std
   if (!n.IsScalar()) bad_key(where, key, "must be a number");
   const std::string s = n.Scalar();
   // yaml-cpp refuses "1e6" as an integer and PyYAML reads it as a string; accept both as numbers.
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(s, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != s.size()) bad_key(where, key, "must be a number, got '" + s + "'");
+  const std::optional<double> parsed = parse_whole_double(s);
+  if (!parsed) bad_key(where, key, "must be a number, got '" + s + "'");
+  const double v = *parsed;
   if (!std::isfinite(v)) bad_key(where, key, "must be finite, got '" + s + "'");
   return v;
 }

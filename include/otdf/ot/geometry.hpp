@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "otdf/core/error.hpp"
+#include "otdf/core/parse_number.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/ot/costs.hpp"
 #include "otdf/ot/detail/blocks.hpp"
@@ -46,15 +47,9 @@ inline std::optional<CostScale> try_parse_scale(const std::string& s) {
   if (s == "mean") return CostScale::mean();
   if (s == "median") return CostScale::median();
   if (s == "none") return CostScale::none();
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(s, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != s.size() || !(v > 0) || !std::isfinite(v)) return std::nullopt;
-  return CostScale::constant(v);
+  const std::optional<double> v = parse_whole_double(s);
+  if (!v || !(*v > 0) || !std::isfinite(*v)) return std::nullopt;
+  return CostScale::constant(*v);
 }
 // Same; throws InvalidArgument naming the parameter `scale`.
 inline CostScale parse_scale(const std::string& s) {
