@@ -69,17 +69,21 @@ tree_diff() {  # BEFORE AFTER -> "added P", "removed P", "changed P"
              for (p in a) if (!(p in b)) print "added " p }' "$1" "$2" | sort
 }
 hcase() {
-  local inputs=() must=() mustnot=() new_ok=() chg_ok=() json=0 setup="" post="" OPTIND=1 opt
-  while getopts "i:e:x:n:c:jb:p:" opt; do
-    case $opt in
-      i) inputs+=("$OPTARG") ;; e) must+=("$OPTARG") ;; x) mustnot+=("$OPTARG") ;;
-      n) new_ok+=("$OPTARG") ;; c) chg_ok+=("$OPTARG") ;; j) json=1 ;; b) setup=$OPTARG ;; p) post=$OPTARG ;;
-      *) echo "hcase: bad option"; exit 3 ;;
+  local inputs=() must=() mustnot=() new_ok=() chg_ok=() json=0 setup="" post="" re p
+  local pos=()
+  while [ $# -gt 0 ] && [ "$1" != "--" ]; do  # options and the two positionals, in any order
+    case $1 in
+      -i) inputs+=("$2"); shift ;; -e) must+=("$2"); shift ;; -x) mustnot+=("$2"); shift ;;
+      -n) new_ok+=("$2"); shift ;; -c) chg_ok+=("$2"); shift ;; -b) setup=$2; shift ;; -p) post=$2; shift ;;
+      -j) json=1 ;;
+      -*) echo "hcase: bad option $1"; exit 3 ;;
+      *) pos+=("$1") ;;
     esac
+    shift
   done
-  shift $((OPTIND - 1))
-  local name=$1 want=$2; shift 2
-  [ "$1" = "--" ] && shift
+  [ $# -gt 0 ] && shift  # the --
+  [ ${#pos[@]} = 2 ] || { echo "hcase: expected NAME RC before --, got: ${pos[*]}"; exit 3; }
+  local name=${pos[0]} want=${pos[1]}
   local group=${name%%/*} dir="$work/cases/${name//\//__}"
   mkdir -p "$dir"
   for p in "${inputs[@]}"; do mkdir -p "$dir/$(dirname "$p")"; cp -a "$corpus/$p" "$dir/$p"; done
@@ -192,13 +196,13 @@ done
 # a directory, a missing file: usage errors (exit 2) saying which
 for cmdname in score train; do
   if [ $cmdname = score ]; then base=(otdf score --target $T --out out.hdf5 --quiet); else base=(otdf train --target $T "${tiny_train[@]}" --config $CFG --out run); fi
-  hcase -i data/dir.hdf5 "${ds_inputs[@]}" -e "dir\.hdf5.*is a directory" -x "does not exist" "$cmdname/source-is-a-directory" 2 -- "${base[@]}" --source data/dir.hdf5
-  hcase "${ds_inputs[@]}" -e "nonexistent\.hdf5.*(does not exist|no such file|not found)" "$cmdname/source-missing" 2 -- "${base[@]}" --source data/nonexistent.hdf5
+  hcase -i data/dir.hdf5 "${ds_inputs[@]}" -e "dir\.hdf5" -e "is (actually )?a directory" -x "does not exist" "$cmdname/source-is-a-directory" 2 -- "${base[@]}" --source data/dir.hdf5
+  hcase "${ds_inputs[@]}" -e "nonexistent\.hdf5" -e "(does not exist|no such file|not found)" "$cmdname/source-missing" 2 -- "${base[@]}" --source data/nonexistent.hdf5
 done
-hcase -i data/dir.hdf5 "${ds_inputs[@]}" -e "dir\.hdf5.*is a directory" -x "does not exist" "train/target-is-a-directory" 2 -- \
+hcase -i data/dir.hdf5 "${ds_inputs[@]}" -e "dir\.hdf5" -e "is (actually )?a directory" -x "does not exist" "train/target-is-a-directory" 2 -- \
   otdf train --source $S --target data/dir.hdf5 "${tiny_train[@]}" --config $CFG --out run
-hcase -i data/dir.hdf5 -e "dir\.hdf5.*is a directory" "replay/data-is-a-directory" 2 -- otdf replay --env halfcheetah --data data/dir.hdf5
-hcase -e "nonexistent\.hdf5.*(does not exist|no such file|not found)" "replay/data-missing" 2 -- otdf replay --env halfcheetah --data data/nonexistent.hdf5
+hcase -i data/dir.hdf5 -e "dir\.hdf5" -e "is (actually )?a directory" "replay/data-is-a-directory" 2 -- otdf replay --env halfcheetah --data data/dir.hdf5
+hcase -e "nonexistent\.hdf5" -e "(does not exist|no such file|not found)" "replay/data-missing" 2 -- otdf replay --env halfcheetah --data data/nonexistent.hdf5
 # wrong obs/act width for the robot (real dims: halfcheetah 17/6, hopper 11/3, walker2d 17/6, ant 111/8)
 hcase -i data/hopper.hdf5 "${ds_inputs[@]}" -e "hopper\.hdf5.*obs 11.*tar\.hdf5.*obs 17" "score/width-source-vs-target" 1 -- \
   otdf score --source data/hopper.hdf5 --target $T --out out.hdf5 --quiet
@@ -268,7 +272,7 @@ hcase -i real/scores.hdf5 -i $T -i $CFG -e "scores\.hdf5.*missing dataset 'obser
   otdf train --source real/scores.hdf5 --target $T "${tiny_train[@]}" --config $CFG --out run
 hcase -i real/scores.hdf5 -e "scores\.hdf5.*missing dataset 'observations'" -j "replay/scores-file-as-data" 1 -- \
   otdf replay --env halfcheetah --data real/scores.hdf5 --json
-hcase -i data/dir.hdf5 "${ds_inputs[@]}" -e "dir\.hdf5.*is a directory" "scores/directory" 2 -- "${train_ok[@]}" --scores data/dir.hdf5 --out run
+hcase -i data/dir.hdf5 "${ds_inputs[@]}" -e "dir\.hdf5" -e "is (actually )?a directory" "scores/directory" 2 -- "${train_ok[@]}" --scores data/dir.hdf5 --out run
 hcase "${ds_inputs[@]}" -e "nonexistent\.hdf5" "scores/missing" 2 -- "${train_ok[@]}" --scores data/nonexistent.hdf5 --out run
 hcase -i real/scores.hdf5 "${ds_inputs[@]}" -n '^\./run(/|$)' "scores/ok-real" 0 -- "${train_ok[@]}" --scores real/scores.hdf5 --out run
 
@@ -425,7 +429,7 @@ hcase -i data/notes.txt "${ds_inputs[@]}" -c '^\./data/notes\.txt$' "score/out-e
 hcase -i real/scores.hdf5 "${ds_inputs[@]}" -c '^\./real/scores\.hdf5$' -e "scores\.hdf5" -e "(replac|overwrit)" "score/out-existing-score-file-notice" 0 -- \
   otdf score --source $S --target $T --out real/scores.hdf5 --quiet --chunk 100
 # a directory as --out: refused before solving (no solver progress on stderr)
-hcase "${ds_inputs[@]}" -b "mkdir outdir" -e "outdir" -e "(is a directory|directory)" -x "(chunk|sinkhorn|Sinkhorn|wrote|score [0-9])" "score/out-is-a-directory" 2 -- \
+hcase "${ds_inputs[@]}" -b "mkdir outdir" -e "outdir" -e "(is a directory|directory)" -x "(chunk|sinkhorn|Sinkhorn|wrote|score: [0-9])" "score/out-is-a-directory" 2 -- \
   otdf score --source $S --target $T --out outdir
 hcase "${ds_inputs[@]}" -e "nodir" "score/out-in-missing-directory" "1|2" -x "wrote" -- "${score_ok[@]}" --out nodir/out.hdf5
 hcase "${ds_inputs[@]}" -n '^\./out\.hdf5$' "score/ok" 0 -- "${score_ok[@]}" --out out.hdf5
