@@ -17,6 +17,10 @@ else()
   set(_otdf_werror_default OFF)
 endif()
 option(OTDF_WERROR "Treat warnings as errors in project targets" ${_otdf_werror_default})
+# ASan + UBSan on every project target (tests, programs, benchmarks): scripts/sanitize.sh.
+option(OTDF_SANITIZE "Build project targets with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# The loader fuzz harnesses of tests/fuzz (on by default in the sanitizer build).
+option(OTDF_BUILD_FUZZ "Build the loader fuzz harnesses and their ctest runs (tests/fuzz)" ${OTDF_SANITIZE})
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -76,6 +80,13 @@ target_compile_options(otdf_build_flags INTERFACE -Wall -Wextra $<$<BOOL:${OTDF_
   $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized -Wno-uninitialized>)
 if(OTDF_NATIVE)
   target_compile_options(otdf_build_flags INTERFACE -march=native)
+endif()
+if(OTDF_SANITIZE)
+  # -O1 -g after the build type's flags: stacks stay readable, the suite stays fast enough.
+  # -fno-sanitize-recover: a UBSan finding aborts the test instead of printing and passing.
+  set(_otdf_san -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  target_compile_options(otdf_build_flags INTERFACE ${_otdf_san} -fno-omit-frame-pointer -O1 -g)
+  target_link_options(otdf_build_flags INTERFACE ${_otdf_san})
 endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
