@@ -176,7 +176,8 @@ class Checkpoint {
     std::vector<unsigned char> file((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
     const std::string at = "checkpoint '" + path.string() + "': ";
     if (file.size() < 8 || std::memcmp(file.data(), magic, 8) != 0) {
-      if (file.size() < 8 && std::memcmp(file.data(), magic, file.size()) == 0)
+      // (an empty file has no data pointer to compare: memcmp on null is undefined)
+      if (file.size() < 8 && (file.empty() || std::memcmp(file.data(), magic, file.size()) == 0))
         throw IoError(at + "truncated header (" + std::to_string(file.size()) + " bytes)");
       throw IoError(at + "bad magic (not an otdf checkpoint)");
     }
@@ -244,7 +245,7 @@ class Checkpoint {
     for (std::uint64_t i = 0; i < count; ++i) {
       need(4);
       const auto len = read<std::uint32_t>(file, pos);
-      need(len + 2);
+      need(std::size_t{len} + 2);  // in size_t: len + 2 in 32 bits wraps for len near 2^32
       std::string name(reinterpret_cast<const char*>(file.data() + pos), len);
       pos += len;
       Tensor t;
@@ -254,13 +255,21 @@ class Checkpoint {
       const auto rank = read<std::uint8_t>(file, pos);
       need(8u * rank + 8);
       std::size_t n = 1;
+      bool zero = false, wraps = false;
       for (unsigned r = 0; r < rank; ++r) {
         t.shape.push_back(read<std::int64_t>(file, pos));
         if (t.shape.back() < 0) throw IoError(at + "tensor '" + name + "': negative dimension");
-        n *= static_cast<std::size_t>(t.shape.back());
+        zero |= t.shape.back() == 0;
+        wraps |= __builtin_mul_overflow(n, static_cast<std::size_t>(t.shape.back()), &n);
       }
+      wraps |= __builtin_mul_overflow(n, dtype_size(t.dtype), &n);
+      if (zero) n = 0;
+      // A shape whose byte count wraps (or exceeds the file) would otherwise "match" a
+      // smaller data size.
+      if (!zero && (wraps || n > end))
+        throw IoError(at + "tensor '" + name + "': shape " + shape_string(t.shape) + " needs more bytes than the file holds");
       const auto nbytes = read<std::uint64_t>(file, pos);
-      if (nbytes != n * dtype_size(t.dtype))
+      if (nbytes != n)
         throw IoError(at + "tensor '" + name + "': data size does not match shape " + shape_string(t.shape));
       need(nbytes);
       t.bytes.assign(file.begin() + static_cast<std::ptrdiff_t>(pos),
