@@ -29,6 +29,7 @@ struct EvalResult {
   std::vector<double> normalized;  // per episode, percent (empty when no normalizer)
   std::vector<int> lengths;        // steps per episode
   double mean_return = 0, std_return = 0, mean_normalized = 0;
+  MujocoWarnings mujoco_warnings;  // summed over the episodes' simulations (MuJoCo environments)
 };
 
 // Runs `episodes` episodes of `prototype` copies; episode i resets with rng.fork(i).
@@ -49,7 +50,11 @@ EvalResult evaluate_episodes(const E& prototype, P&& policy, int episodes, const
   res.lengths.assign(n, 0);
   std::vector<char> active(n, 1);
   std::size_t remaining = n;
-  const int nt = resolve_threads(threads);
+  // One parallel region per environment step: a team only when each thread gets at least 4
+  // episodes' steps (a region shorter than that costs more in fork/join than it saves, and
+  // under contention every join waits for a descheduled thread). Episodes are independent,
+  // so the result does not depend on the team size or schedule.
+  const int nt = threads_for_work(threads, static_cast<double>(episodes), 4.0);
   RowMatrix<double> act;
   while (remaining > 0) {
     act = policy(obs);
@@ -57,7 +62,7 @@ EvalResult evaluate_episodes(const E& prototype, P&& policy, int episodes, const
       throw InvalidArgument("evaluate: the policy returned a " + std::to_string(act.rows()) + "x" +
                             std::to_string(act.cols()) + " batch, expected " + std::to_string(obs.rows()) + "x" +
                             std::to_string(prototype.act_dim()));
-#pragma omp parallel for num_threads(nt) schedule(static)
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 1) if (nt > 1)
     for (int i = 0; i < episodes; ++i) {
       const auto k = static_cast<std::size_t>(i);
       if (!active[k]) continue;
@@ -71,6 +76,8 @@ EvalResult evaluate_episodes(const E& prototype, P&& policy, int episodes, const
     remaining = 0;
     for (char a : active) remaining += a ? 1 : 0;
   }
+  if constexpr (requires(const E& e) { res.mujoco_warnings += e.mujoco_warnings(); })
+    for (const auto& e : envs) res.mujoco_warnings += e.mujoco_warnings();
   double s = 0, s2 = 0;
   for (double r : res.returns) s += r;
   res.mean_return = s / static_cast<double>(n);

@@ -14,6 +14,7 @@
 #include <omp.h>
 
 #include "otdf/core/eigen.hpp"
+#include "otdf/core/parallel.hpp"
 
 namespace otdf::nn {
 
@@ -111,10 +112,19 @@ void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eig
 // Threads a product may use: all OpenMP threads outside a parallel region, one inside.
 inline int gemm_threads() { return omp_in_parallel() ? 1 : std::max(1, omp_get_max_threads()); }
 
+// Multiply-adds (m·n·k) each thread of a split product must get: 3.2e7 is ≈ 0.5 ms of one
+// core at the kernel's single-thread rate, against 5-50 µs for a fork/join with passive
+// waiting. Below it the product runs on one thread: every product of a 256-batch SAC or
+// 230-row IQL update with 256-wide layers (≤ 256³ ≈ 1.7e7) is sequential, the CVAE's
+// 230 x 750 x 750 encoder products (1.3e8) use up to 4 threads.
+inline constexpr double kGemmMinWorkPerThread = 3.2e7;
+
 // C = A B (accumulate = false) or C += A B, C row-major with C's shape = (A.rows, B.cols).
+// Threads used: threads_for_work(threads, m·n·k, min_work_per_thread) — a function of the
+// shapes and the requested count only, so results depend only on these.
 template <class T, class DC>
 void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b, DC& c, bool accumulate,
-          int threads = gemm_threads()) {
+          int threads = gemm_threads(), double min_work_per_thread = kGemmMinWorkPerThread) {
   static_assert(DC::IsRowMajor, "gemm: C must be row-major");
   eigen_assert(a.cols == b.rows && c.rows() == a.rows && c.cols() == b.cols);
   if (!accumulate) c.setZero();
@@ -123,7 +133,7 @@ void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b,
   const Eigen::Index ldc = c.outerStride();
   // Small products are not worth a parallel region (its fork/join costs more than they do).
   const double work = static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k);
-  const int nt = (threads > 1 && work >= 1.0e6 * threads) ? threads : 1;
+  const int nt = threads_for_work(threads, work, min_work_per_thread);
   ctx.reserve_threads(nt);
   if (nt == 1) {
     gemm_impl::gemm_sequential(a, b, cdata, ldc, T(1), ctx.thread(0));

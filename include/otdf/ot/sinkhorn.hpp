@@ -80,6 +80,10 @@ struct SinkhornOptions {
   // stored kernel is still at hand: P = u K v and C̃ = −ε log K, one read of K instead of a
   // cost recomputation plus an exp per entry afterwards.
   bool row_costs = false;
+  // Threads of the sweeps: no more than leave each this many kernel entries per pass (a
+  // small problem's pass is shorter than a fork/join; 0: always `threads`). Results do not
+  // depend on it (nor on the thread count).
+  std::size_t min_entries_per_thread = std::size_t(1) << 20;
 };
 
 // Caller-owned buffers for the stored kernel, reused across solves (e.g. the chunks of
@@ -572,7 +576,12 @@ SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& 
   using S = typename G::scalar_type;
   const G& geom = prob.geometry();
   const int threads = resolve_threads(opt.threads.value_or(geom.threads()));
-  ThreadScope scope(threads);
+  // The sweeps' team (SinkhornOptions::min_entries_per_thread). Sinkhorn's results do not
+  // depend on the thread count (fixed blocks, combined in block order); out.threads records
+  // the request.
+  const int team = threads_for_work(threads, static_cast<double>(geom.n()) * static_cast<double>(geom.m()),
+                                    static_cast<double>(opt.min_entries_per_thread));
+  ThreadScope scope(team);
 
   SinkhornOutput<G> out;
   out.geometry = &geom;
@@ -592,11 +601,11 @@ SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& 
       return done;
     };
     if (opt.kernel_precision == KernelPrecision::single && !std::is_same_v<S, float>) {
-      detail::KernelSweep<G, float> sw(prob, threads, opt.kernel_memory_budget_bytes,
+      detail::KernelSweep<G, float> sw(prob, team, opt.kernel_memory_budget_bytes,
                                        workspace ? &workspace->kernel<float>() : nullptr);
       ok = solve(sw);
     } else {
-      detail::KernelSweep<G, S> sw(prob, threads, opt.kernel_memory_budget_bytes,
+      detail::KernelSweep<G, S> sw(prob, team, opt.kernel_memory_budget_bytes,
                                    workspace ? &workspace->kernel<S>() : nullptr);
       ok = solve(sw);
     }
@@ -606,7 +615,7 @@ SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& 
     out.threads = threads;
     out.epsilon = geom.epsilon();
   }
-  detail::LogSweep<G> sw(prob, threads);
+  detail::LogSweep<G> sw(prob, team);
   out.path = SinkhornPath::log;
   detail::run_sinkhorn(prob, opt, sw, out, false);
   return out;

@@ -20,12 +20,19 @@ inline constexpr Index kBlockRows = 64;
 
 inline Index block_count(Index n, Index block = kBlockRows) { return (n + block - 1) / block; }
 
-// fn(block_index, first_row, row_count) for every block, in parallel over blocks.
+// fn(block_index, first_row, row_count) for every block, in parallel over blocks. Blocks are
+// handed out dynamically: when a core is shared with another process, the thread that runs
+// takes the blocks of the one that waits for its core (a static split would make every pass
+// as slow as its most descheduled thread). Block results do not depend on which thread
+// computes them.
 template <class F>
 void for_each_block(Index n, int threads, F&& fn, Index block = kBlockRows) {
   const Index nb = block_count(n, block);
   const int t = static_cast<int>(std::min<Index>(resolve_threads(threads), std::max<Index>(nb, 1)));
-#pragma omp parallel for num_threads(t) schedule(static)
+  // One thread: Eigen products inside fn stay sequential too (Eigen would otherwise start its
+  // own team of omp_get_max_threads() on them).
+  const ThreadScope nested(t == 1 ? 1 : omp_get_max_threads());
+#pragma omp parallel for num_threads(t) schedule(dynamic, 1) if (t > 1)
   for (Index b = 0; b < nb; ++b) {
     const Index r0 = b * block;
     fn(b, r0, std::min(block, n - r0));
@@ -50,7 +57,8 @@ template <class F>
 void for_each_column_chunk(Index m, int threads, F&& fn, Index chunk = 512) {
   const Index nc = block_count(m, chunk);
   const int t = static_cast<int>(std::min<Index>(resolve_threads(threads), std::max<Index>(nc, 1)));
-#pragma omp parallel for num_threads(t) schedule(static)
+  const ThreadScope nested(t == 1 ? 1 : omp_get_max_threads());
+#pragma omp parallel for num_threads(t) schedule(dynamic, 1) if (t > 1)
   for (Index c = 0; c < nc; ++c) {
     const Index c0 = c * chunk;
     fn(c0, std::min(chunk, m - c0));
