@@ -64,7 +64,7 @@ run_cmd() {
 }
 no_tmp() { [ -z "$(find "$1" -name '*.tmp*' 2> /dev/null)" ]; }
 same_file() { cmp -s "$1" "$2" || { echo "#    $2 differs from the saved copy $1"; lost=$((lost + 1)); return 1; }; }
-score_readable() { $py -c "import h5py, numpy as np, sys; c = h5py.File(sys.argv[1], 'r')['cost'][()]; assert np.isfinite(c).all()" "$1"; }
+score_readable() { $py -c "import h5py, numpy as np, sys; c = h5py.File(sys.argv[1], 'r')['cost'][()]; assert np.isfinite(c).all()" "$1" 2> "$work/py_err.txt" || { echo "#    $(tail -n 1 "$work/py_err.txt")"; return 1; }; }
 h5_equal() {  # datasets and attributes equal
   $py - "$1" "$2" <<'PY'
 import sys, h5py, numpy as np
@@ -98,14 +98,16 @@ t_train=$(( SECONDS - t0 ))
 strip() { cut -d, -f1-17 "$1"; }  # progress.csv without the timing columns
 same_run() {  # RUN: final checkpoint, progress.csv (timings aside) and summary scores == the reference
   local r=$1 ok=0
-  cmp -s "$work/ref_run/checkpoints/step-000000001500.ckpt" "$r/checkpoints/step-000000001500.ckpt" || { echo "#    final checkpoint differs"; ok=1; }
-  cmp -s <(strip "$work/ref_run/progress.csv") <(strip "$r/progress.csv") || { echo "#    progress.csv differs:"; diff <(strip "$work/ref_run/progress.csv") <(strip "$r/progress.csv") | head -5; ok=1; }
-  $py - "$work/ref_run/summary.json" "$r/summary.json" <<'PY' || ok=1
+  [ -d "$r" ] || { echo "#    no run directory $r"; return 1; }
+  cmp -s "$work/ref_run/checkpoints/step-000000001500.ckpt" "$r/checkpoints/step-000000001500.ckpt" || { echo "#    final checkpoint differs or is missing"; ok=1; }
+  cmp -s <(strip "$work/ref_run/progress.csv") <(strip "$r/progress.csv" 2> /dev/null) || { echo "#    progress.csv differs from the reference (first differences):"; diff <(strip "$work/ref_run/progress.csv") <(strip "$r/progress.csv" 2> /dev/null) | head -3 | cut -c1-160; ok=1; }
+  $py - "$work/ref_run/summary.json" "$r/summary.json" 2> "$work/py_err.txt" <<'PY' || ok=1
 import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:])
 for k in ["final_target_score", "best_target_score", "best_step", "final_source_score", "steps", "finished"]:
     assert a[k] == b[k], (k, a[k], b[k])
 PY
+  [ $ok = 0 ] || echo "#    (summary.json: $(tail -n 1 "$work/py_err.txt" 2> /dev/null))"
   return $ok
 }
 progress_prefix() {  # RUN: progress.csv has whole rows, each equal to the reference's row (timings aside)

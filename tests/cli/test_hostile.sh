@@ -55,16 +55,12 @@ collect_small=(--sac-steps 400 --sac-hidden 16 --threads 1 --quiet --seed 3)
 # CMD runs in the case directory; "otdf" as its first word is the program under test.
 declare -A n_cases n_ok
 total=0; passed=0; crashes=0; hangs=0; lost=0; stray=0; failed_names=()
-snap() {  # sorted "type path hash/target" lines of a tree
-  (cd "$1" && {
-    find . -mindepth 1 -type d -printf 'd %p -\n'
-    find . -mindepth 1 -type l -printf 'l %p %l\n'
-    find . -mindepth 1 -type f -print0 | xargs -0 -r sha256sum | awk '{print "f " $2 " " $1}'
-    find . -mindepth 1 ! -type d ! -type l ! -type f -printf '? %p -\n'
-  } | sort -k2)
+snap() {  # sorted "type path hash-or-link-target" lines of a tree: one find, one sha256sum
+  (cd "$1" && find . -mindepth 1 \( -type f -exec sha256sum {} + \) -o -printf '%y %p %l\n' \
+    | awk 'length($1) == 64 && $2 ~ /^\.\// { print "f " $2 " " $1; next } { print }' | sort -k2)
 }
-tree_diff() {  # BEFORE AFTER -> "added P", "removed P", "changed P"
-  awk 'NR==FNR { b[$2] = $0; next } { a[$2] = $0 }
+tree_diff() {  # BEFORE AFTER -> "added P", "removed P", "changed P" (either list may be empty)
+  awk 'FILENAME == ARGV[1] { b[$2] = $0; next } { a[$2] = $0 }
        END { for (p in b) if (!(p in a)) print "removed " p; else if (a[p] != b[p]) print "changed " p
              for (p in a) if (!(p in b)) print "added " p }' "$1" "$2" | sort
 }
