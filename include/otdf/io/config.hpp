@@ -126,8 +126,37 @@ inline bool as_bool(const YAML::Node& n, const std::string& where, const std::st
   bad_key(where, key, "must be true or false, got '" + n.Scalar() + "'");
 }
 
+// Well-formed UTF-8 (no overlong forms, surrogates or code points past U+10FFFF).
+inline bool is_utf8(const std::string& s) {
+  std::size_t i = 0;
+  const std::size_t n = s.size();
+  while (i < n) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    std::size_t len = 0;
+    std::uint32_t cp = 0;
+    if (c < 0x80) len = 1, cp = c;
+    else if ((c & 0xE0) == 0xC0) len = 2, cp = c & 0x1Fu;
+    else if ((c & 0xF0) == 0xE0) len = 3, cp = c & 0x0Fu;
+    else if ((c & 0xF8) == 0xF0) len = 4, cp = c & 0x07u;
+    else return false;
+    if (i + len > n) return false;
+    for (std::size_t k = 1; k < len; ++k) {
+      const auto d = static_cast<unsigned char>(s[i + k]);
+      if ((d & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (d & 0x3Fu);
+    }
+    static constexpr std::uint32_t min_cp[5] = {0, 0, 0x80, 0x800, 0x10000};
+    if (cp < min_cp[len] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += len;
+  }
+  return true;
+}
+
 inline std::string as_string(const YAML::Node& n, const std::string& where, const std::string& key) {
   if (!n.IsScalar()) bad_key(where, key, "must be a string");
+  // The YAML writer replaces invalid UTF-8 by U+FFFD, so such a value (a path in another
+  // encoding) would not survive config.yaml and a resumed run would use another path.
+  if (!is_utf8(n.Scalar())) bad_key(where, key, "must be valid UTF-8 text");
   return n.Scalar();
 }
 
@@ -233,7 +262,10 @@ inline void apply_yaml(TrainConfig& cfg, const YAML::Node& root, const std::stri
   if (!root.IsMap()) throw InvalidArgument(where + ": a config must be a YAML mapping of key: value");
   const auto& unused = official_unused_keys();
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
+    // A complex key ("? [a, b]: 1") is not a string: as<std::string>() would throw yaml-cpp's
+    // own exception type instead of an error naming the file.
+    if (!kv.first.IsScalar()) throw InvalidArgument(where + ": every key must be a plain string (found a sequence or mapping as a key)");
+    const std::string key = kv.first.Scalar();
     bool done = false;
     for (const auto& s : detail::key_specs())
       if (key == s.name) {
