@@ -66,7 +66,7 @@ no_tmp() { [ -z "$(find "$1" -name '*.tmp*' 2> /dev/null)" ]; }
 same_file() { cmp -s "$1" "$2" || { echo "#    $2 differs from the saved copy $1"; lost=$((lost + 1)); return 1; }; }
 score_readable() { $py -c "import h5py, numpy as np, sys; c = h5py.File(sys.argv[1], 'r')['cost'][()]; assert np.isfinite(c).all()" "$1" 2> "$work/py_err.txt" || { echo "#    $(tail -n 1 "$work/py_err.txt")"; return 1; }; }
 h5_equal() {  # datasets and attributes equal
-  $py - "$1" "$2" <<'PY'
+  $py - "$1" "$2" 2> "$work/py_err.txt" <<'PY'
 import sys, h5py, numpy as np
 a, b = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
 ka, kb = [], []
@@ -79,6 +79,7 @@ assert sorted(a.attrs) == sorted(b.attrs), (sorted(a.attrs), sorted(b.attrs))
 for k in a.attrs:
     assert np.array_equal(a.attrs[k], b.attrs[k]), k
 PY
+  local r=$?; [ $r = 0 ] || echo "#    h5 content differs: $(tail -n 1 "$work/py_err.txt")"; return $r
 }
 
 # ---- inputs and reference outputs (outside the tmpfs) ----------------------------------
@@ -188,9 +189,11 @@ for rep in 1 2 3; do
   for _ in $(seq 1 1200); do
     [ -f "$mnt/run/checkpoints/step-$(printf %012d $at).ckpt" ] && break
     kill -0 $bgpid 2> /dev/null || break
-    sleep 0.05
+    sleep 0.02
   done
+  kill -STOP $bgpid 2> /dev/null  # paused while the disk fills: the run cannot end first
   fill_to 0
+  kill -CONT $bgpid 2> /dev/null
   wait $bgpid; rc=$?; bgpid=
   echo "#    disk filled after step $at: exit $rc; stderr: $(head -c 300 "$work/err.txt" | tr '\n' '|')"
   [ $rc -ge 124 ] && crashes=$((crashes + 1))
@@ -245,10 +248,15 @@ for rep in 1 2 3 4; do
   bgpid=$!
   sleep "$(printf '0.%03d' $delay_ms)"; [ $delay_ms -ge 1000 ] && sleep $((delay_ms / 1000))
   kill -9 $bgpid 2> /dev/null; wait $bgpid 2> /dev/null; bgpid=
-  fcheck "kill -9 score after ${delay_ms} ms: --out is the previous file or the complete new one" \
-    bash -c "cmp -s '$work/ref_small.hdf5' '$work/k/scores.hdf5' || cmp -s '$work/ref_big.hdf5' '$work/k/scores.hdf5' || { echo '#    neither old nor new'; exit 1; }"
+  # HDF5 stores object times: a new file equals the reference in content, not in bytes
+  if cmp -s "$work/ref_small.hdf5" "$work/k/scores.hdf5"; then
+    fcheck "kill -9 score after ${delay_ms} ms: --out is the previous file" true
+  else
+    fcheck "kill -9 score after ${delay_ms} ms: a replaced --out is the complete new file" h5_equal "$work/ref_big.hdf5" "$work/k/scores.hdf5"
+  fi
   run_cmd "score after the kill" "$bin" score --source "$work/big.hdf5" "${sc[@]}" --out "$work/k/scores.hdf5"
-  fcheck "kill -9 score (rep $rep): the next run succeeds with the reference result" bash -c "test $rc = 0 && cmp -s '$work/ref_big.hdf5' '$work/k/scores.hdf5'"
+  fcheck "kill -9 score (rep $rep): the next run exits 0" test $rc = 0
+  fcheck "kill -9 score (rep $rep): ... with the reference result" h5_equal "$work/ref_big.hdf5" "$work/k/scores.hdf5"
   fcheck "kill -9 score (rep $rep): stale tmp files of the killed process removed" no_tmp "$work/k"
 done
 # 5b. collect (SAC): kill -9 at random points; the previous output intact; the resumed
@@ -292,9 +300,11 @@ done
 rm -rf "$work/k/run"
 "$bin" train "${tr_common[@]}" "${long[@]}" --out "$work/k/run" > /dev/null 2>&1 &
 bgpid=$!; holder=$bgpid
-for _ in $(seq 1 600); do [ -f "$work/k/run/checkpoints/step-000000000100.ckpt" ] && break; sleep 0.05; done
+for _ in $(seq 1 600); do [ -f "$work/k/run/checkpoints/step-000000000100.ckpt" ] && break; sleep 0.02; done
+kill -STOP $holder  # paused (its lock held) so it cannot finish before the second one starts
+fcheck "concurrent --resume: the first run is still running" kill -0 $holder
 run_cmd "second train --resume of a running run" "$bin" train "${tr_common[@]}" "${long[@]}" --out "$work/k/run" --resume
-fcheck "concurrent --resume: the first run was still running" kill -0 $holder
+kill -CONT $holder
 fcheck "concurrent --resume: the second process exits 1" test $rc = 1
 fcheck "concurrent --resume: ... naming the holder PID $holder" grep -q "$holder" "$work/err.txt"
 wait $bgpid; rc1=$?; bgpid=
