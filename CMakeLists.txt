@@ -11,6 +11,13 @@ option(OTDF_BUILD_TESTS      "Build the doctest suite"                  ${OTDF_I
 option(OTDF_BUILD_EXAMPLES   "Build the otdf program and examples"      ${OTDF_IS_TOP_LEVEL})
 option(OTDF_BUILD_BENCHMARKS "Build build/bin/otdf_bench"               ${OTDF_IS_TOP_LEVEL})
 option(OTDF_NATIVE  "Compile programs and benchmarks with -march=native" ON)
+# Portable arithmetic: results that do not depend on the host's vector width or cache sizes
+# (docs/architecture.md, "Reproducibility"). Forces OTDF_NATIVE off.
+option(OTDF_PORTABLE "Host-independent arithmetic: fixed baseline ISA, no SIMD reordering, fixed GEMM blocking" OFF)
+if(OTDF_PORTABLE AND OTDF_NATIVE)
+  message(STATUS "otdf: OTDF_PORTABLE=ON forces OTDF_NATIVE=OFF")
+  set(OTDF_NATIVE OFF CACHE BOOL "Compile programs and benchmarks with -march=native" FORCE)
+endif()
 if(DEFINED ENV{CI})
   set(_otdf_werror_default ON)
 else()
@@ -80,6 +87,20 @@ target_compile_options(otdf_build_flags INTERFACE -Wall -Wextra $<$<BOOL:${OTDF_
   $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized -Wno-uninitialized>)
 if(OTDF_NATIVE)
   target_compile_options(otdf_build_flags INTERFACE -march=native)
+endif()
+if(OTDF_PORTABLE)
+  # -ffp-contract=off: no a*b+c fused by the compiler (FMA exists only on some hosts).
+  # EIGEN_DONT_VECTORIZE: Eigen's reductions and kernels otherwise sum in packet-width order.
+  # Fixed blocking: Eigen otherwise sizes GEMM panels from the CPU's queried cache sizes.
+  # OTDF_PORTABLE_ARCH: the baseline target (override it; tests/portable/run.sh adds -march).
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+    set(_otdf_portable_arch -march=x86-64)
+  endif()
+  set(OTDF_PORTABLE_ARCH "${_otdf_portable_arch}" CACHE STRING "Target flags of the OTDF_PORTABLE build")
+  target_compile_options(otdf_build_flags INTERFACE ${OTDF_PORTABLE_ARCH} -ffp-contract=off)
+  target_compile_definitions(otdf_build_flags INTERFACE OTDF_PORTABLE=1 EIGEN_DONT_VECTORIZE=1
+    EIGEN_TEST_SPECIFIC_BLOCKING_SIZES=1 EIGEN_TEST_SPECIFIC_BLOCKING_SIZE_K=256
+    EIGEN_TEST_SPECIFIC_BLOCKING_SIZE_M=512 EIGEN_TEST_SPECIFIC_BLOCKING_SIZE_N=2048)
 endif()
 if(OTDF_SANITIZE)
   # -O1 -g after the build type's flags: stacks stay readable, the suite stays fast enough.

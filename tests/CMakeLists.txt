@@ -59,6 +59,12 @@ set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
 
 # ---- LEMON (test-only): independent network simplex for the exact-OT cross-check ---------
 # Only ot_test_exact_lemon links it; without LEMON the test compiles and skips itself.
+# Portable mode (OTDF_PORTABLE): a probe built for SSE2 and for this host's widest ISA gives
+# the same hash; without portable mode the hashes differ (the control). Four small builds.
+add_test(NAME portable_isa_independent
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/portable/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/portable-test)
+set_tests_properties(portable_isa_independent PROPERTIES TIMEOUT 900)
+
 find_package(lemon QUIET CONFIG)
 if(TARGET ot_test_exact_lemon AND lemon_FOUND)
   target_include_directories(ot_test_exact_lemon SYSTEM PRIVATE ${LEMON_INCLUDE_DIRS})

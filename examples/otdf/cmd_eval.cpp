@@ -57,6 +57,11 @@ int run_eval(const EvalArgs& a) {
       j["source_return_std"] = e.source.std_return;
       j["source_score"] = e.source.score;
       std::printf("%s\n", j.dump(2).c_str());
+      env::MujocoWarnings all = e.target.mujoco_warnings;
+      all += e.source.mujoco_warnings;
+      j["mujoco_warnings"] = io::json::parse(all.json());
+      j["mujoco_warnings"]["target"] = e.target.mujoco_warnings.total();
+      j["mujoco_warnings"]["source"] = e.source.mujoco_warnings.total();
     } else {
       std::printf("run %s (%s, seed %llu, step %lld, %lld episodes)\n", run.c_str(), c.algo.c_str(),
                   static_cast<unsigned long long>(c.seed), step, episodes);
@@ -66,6 +71,10 @@ int run_eval(const EvalArgs& a) {
                   e.source.mean_return, e.source.std_return);
     }
     return 0;
+    for (const auto* d : {&e.target, &e.source})
+      if (d->mujoco_warnings.total() > 0)
+        std::fprintf(stderr, "otdf eval: %s domain: %s\n", d == &e.target ? "target" : "source",
+                     d->mujoco_warnings.summary().c_str());
   });
 }
 

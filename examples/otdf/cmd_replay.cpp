@@ -34,10 +34,10 @@ int run_replay(const ReplayArgs& a) {
         "{\"env\": \"%s\", \"shift\": \"%s\", \"inertia\": \"%s\", \"rows\": %zu, \"used\": %zu, \"skipped\": %zu, "
         "\"reward_rows\": %zu, \"reward_skipped\": %zu, \"state_err_median\": %.9g, \"state_err_p90\": %.9g, "
         "\"state_err_max\": %.9g, \"reward_err_median\": %.9g, \"reward_err_p90\": %.9g, \"reward_err_max\": %.9g, "
-        "\"contact_dims_max\": %.9g, \"terminal_mismatches\": %zu}\n",
+        "\"contact_dims_max\": %.9g, \"terminal_mismatches\": %zu, \"mujoco_warnings\": %s}\n",
         robot_name(robot), a.shift.c_str(), a.inertia.c_str(), r.rows, r.used, r.skipped, r.reward_rows,
         r.reward_skipped, r.state_err_median, r.state_err_p90, r.state_err_max, r.reward_err_median,
-        r.reward_err_p90, r.reward_err_max, r.contact_dims_max, r.terminal_mismatches);
+        r.reward_err_p90, r.reward_err_max, r.contact_dims_max, r.terminal_mismatches, r.mujoco_warnings.json().c_str());
   } else {
     std::printf("replay of %s in %s (shift %s, %s inertia)\n", a.data.c_str(), robot_name(robot), a.shift.c_str(),
                 a.inertia.c_str());
@@ -49,6 +49,8 @@ int run_replay(const ReplayArgs& a) {
     std::printf("  terminal mismatches %zu\n", r.terminal_mismatches);
   }
   return 0;
+  // The individual warnings went to stderr as MuJoCo raised them (first of each kind per env copy).
+  if (r.mujoco_warnings.total() > 0) std::fprintf(stderr, "otdf replay: %s\n", r.mujoco_warnings.summary().c_str());
 }
 
 }  // namespace

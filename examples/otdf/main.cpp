@@ -8,11 +8,17 @@
 #include "otdf/core/error.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/version.hpp"
+#ifdef OTDF_HAVE_MUJOCO
+#include "otdf/env/mujoco_messages.hpp"
+#endif
 
 int main(int argc, char** argv) {
   // Idle OpenMP threads sleep instead of spinning (re-executes once with OMP_WAIT_POLICY=PASSIVE
   // unless OMP_WAIT_POLICY or GOMP_SPINCOUNT is set; see otdf/core/parallel.hpp, issue 13).
   otdf::prefer_passive_omp_wait(argv);
+#ifdef OTDF_HAVE_MUJOCO
+  otdf::env::route_mujoco_messages_to_stderr();  // MuJoCo warnings to stderr, errors exit 1 (env/mujoco_messages.hpp)
+#endif
   CLI::App app{"otdf " + std::string(otdf::version_string) +
                ": cross-domain offline RL with optimal-transport data filtering (OTDF)"};
   app.set_version_flag("--version", std::string(otdf::version_string));

@@ -132,7 +132,7 @@ inline Evaluation evaluate_policy(const EvalPolicy& policy, const io::TrainConfi
                                                        static_cast<int>(c.eval_horizon)});
     const auto r = env::evaluate(prototype, policy, domain, static_cast<int>(episodes), eval_rng,
                                  static_cast<int>(c.threads));
-    return DomainEval{r.mean_return, r.std_return, r.mean_normalized};
+    return DomainEval{r.mean_return, r.std_return, r.mean_normalized, r.mujoco_warnings};
   };
   Evaluation e;
   e.target = run(c.shift, env::domain_from_name(c.shift));
@@ -195,6 +195,7 @@ inline void check_env_dims(const data::TransitionDataset& d, const std::string& 
 // Loads the datasets a config names (the target only for algo iql) and checks them against
 // the robot. Their feature hashes go into summary.json.
 inline RunData load_run_data(const io::TrainConfig& c) {
+  env::MujocoWarnings mujoco_warnings;
   RunData d;
   const auto mode = data::parse_next_obs(c.next_obs);
   d.target = data::load_d4rl(c.target);

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "otdf/core/build_info.hpp"
 #include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/core/progress.hpp"
@@ -413,6 +414,7 @@ inline TransitionDataset collect_dataset(const CollectConfig& cfg) {
   set_attr(d, "recipe", to_string(cfg.recipe));
   set_attr(d, "algorithm", algorithm);
   set_attr(d, "library_version", std::string("otdf ") + version_string);
+  for (const auto& [key, value] : build_info_fields()) set_attr(d, key, value);  // ISA, arithmetic, CPU
   set_numbers(d, "seed", {static_cast<double>(cfg.seed)});
   set_numbers(d, "sac_steps", {cfg.recipe == Recipe::random ? 0.0 : static_cast<double>(cfg.sac_steps)});
   set_numbers(d, "medium_level", {level});

@@ -7,6 +7,13 @@
 // (_mm512_undefined_*, GCC PR 105593) whenever Eigen's kernels are inlined with
 // -march=native. The warning is location-based, so silencing it where Eigen (and with it
 // <immintrin.h>) is first included removes exactly those reports and nothing else.
+// Portable mode (CMake OTDF_PORTABLE, docs/architecture.md "Reproducibility") needs Eigen's
+// scalar paths and fixed GEMM blocking in every translation unit, so the macros come from the
+// build, not from here; a TU that defines OTDF_PORTABLE without them is refused.
+#if defined(OTDF_PORTABLE) && OTDF_PORTABLE && \
+    (!defined(EIGEN_DONT_VECTORIZE) || !defined(EIGEN_TEST_SPECIFIC_BLOCKING_SIZES))
+#error "OTDF_PORTABLE needs -DEIGEN_DONT_VECTORIZE and -DEIGEN_TEST_SPECIFIC_BLOCKING_SIZES=1 (see CMakeLists.txt)"
+#endif
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"

@@ -9,7 +9,7 @@
 //   /chunks/converged      (K,) int64     0/1
 //   /chunks/epsilon        (K,) float64   epsilon used
 //   attributes on "/": settings (strings / numbers), source_rows, source_hash, target_rows,
-//   target_hash, otdf_version.
+//   target_hash, otdf_version, build_info (the writer's ISA / arithmetic / CPU, core/build_info.hpp).
 #include "otdf/core/eigen.hpp"
 #include <filesystem>
 #include <map>
@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "otdf/core/atomic_file.hpp"
+#include "otdf/core/build_info.hpp"
 #include "otdf/data/h5file.hpp"
 #include "otdf/ot/chunk_report.hpp"
 #include "otdf/version.hpp"
@@ -66,6 +67,7 @@ inline void write_score_file(const ScoreFile& s, const std::filesystem::path& pa
     f.set_attribute("/", "source_hash", s.source_hash);
     f.set_attribute("/", "target_hash", s.target_hash);
     f.set_attribute("/", "otdf_version", std::string(otdf::version_string));
+    f.set_attribute("/", "build_info", build_info_line());
   }
   out.commit();
 }

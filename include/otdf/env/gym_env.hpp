@@ -13,6 +13,7 @@
 #include "otdf/core/random.hpp"
 #include "otdf/env/environment.hpp"
 #include "otdf/env/model.hpp"
+#include "otdf/env/mujoco_messages.hpp"
 #include "otdf/env/robots.hpp"
 #include "otdf/env/shifts.hpp"
 
@@ -45,7 +46,9 @@ class GymEnv {
 
   GymEnv(const GymEnv& o)
       : spec_(o.spec_), model_(o.model_), data_(mj_copyData(nullptr, o.model_.get(), o.data_.get())),
-        max_steps_(o.max_steps_), torso_(o.torso_), steps_(o.steps_), last_x_(o.last_x_), obs_(o.obs_) {}
+        max_steps_(o.max_steps_), torso_(o.torso_), steps_(o.steps_), last_x_(o.last_x_), obs_(o.obs_) {
+    warnings_.restart_from(data_.get());  // a copy counts only its own warnings
+  }
   GymEnv& operator=(const GymEnv& o) {
     if (this != &o) {
       GymEnv tmp(o);
@@ -65,6 +68,7 @@ class GymEnv {
     std::swap(steps_, o.steps_);
     std::swap(last_x_, o.last_x_);
     obs_.swap(o.obs_);
+    std::swap(warnings_, o.warnings_);
   }
 
   [[nodiscard]] int obs_dim() const { return spec_->obs_dim; }
@@ -79,6 +83,9 @@ class GymEnv {
   [[nodiscard]] mjData* data() { return data_.get(); }
   [[nodiscard]] const mjData* data() const { return data_.get(); }
   [[nodiscard]] int elapsed_steps() const { return steps_; }
+  // MuJoCo warnings of this environment's simulation since it was made (or copied), over
+  // every reset (mjData's counters restart at each reset; env/mujoco_messages.hpp).
+  [[nodiscard]] const MujocoWarnings& mujoco_warnings() const { return warnings_.counts(); }
   [[nodiscard]] Eigen::Map<const Eigen::VectorXd> observation() const { return {obs_.data(), obs_.size()}; }
 
   // Gym reset: qpos0 + noise, qvel noise, then forward (normalises the Ant's quaternion).
@@ -142,6 +149,7 @@ class GymEnv {
     }
     const double x_before = last_x_;
     for (int k = 0; k < spec_->frame_skip; ++k) mj_step(m, d);
+    warnings_.update(d);
     last_x_ = progress_x();
     const double contact_sq = observe();
     const double reward = (last_x_ - x_before) / dt() + spec_->healthy_reward - spec_->ctrl_cost * ctrl_sq -
@@ -179,6 +187,7 @@ class GymEnv {
 
   Eigen::Map<const Eigen::VectorXd> settle() {
     mj_forward(model_.get(), data_.get());
+    warnings_.update(data_.get());
     steps_ = 0;
     last_x_ = progress_x();
     observe();
@@ -221,6 +230,7 @@ class GymEnv {
   int steps_ = 0;
   double last_x_ = 0;
   Eigen::VectorXd obs_;
+  WarningTally warnings_;
 };
 
 static_assert(RestorableEnvironment<GymEnv>);

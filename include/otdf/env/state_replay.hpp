@@ -29,6 +29,7 @@ struct ReplayReport {
   double reward_err_median = 0, reward_err_p90 = 0, reward_err_max = 0;
   double contact_dims_max = 0;     // largest |value| the model predicts in the Ant's contact-force dims
   std::size_t terminal_mismatches = 0;
+  MujocoWarnings mujoco_warnings;  // over every row (env/mujoco_messages.hpp)
 };
 
 namespace detail {
@@ -72,6 +73,7 @@ inline ReplayReport replay(const GymEnv& prototype, const data::TransitionView& 
   std::vector<char> pred_terminal(static_cast<std::size_t>(n));
 
   const int nt = resolve_threads(threads);
+  MujocoWarnings warnings;
 #pragma omp parallel num_threads(nt)
   {
     GymEnv env(prototype);
@@ -92,9 +94,12 @@ inline ReplayReport replay(const GymEnv& prototype, const data::TransitionView& 
       lag[k] = env.progress_lag();
       pred_terminal[k] = r.terminal ? 1 : 0;
     }
+#pragma omp critical(otdf_replay_warnings)
+    warnings += env.mujoco_warnings();
   }
 
   ReplayReport rep;
+  rep.mujoco_warnings = warnings;
   rep.rows = static_cast<std::size_t>(n);
   std::vector<double> serr, rerr;
   const double dt = prototype.dt();

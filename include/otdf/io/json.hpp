@@ -13,6 +13,7 @@
 #include <string>
 
 #include "otdf/core/atomic_file.hpp"
+#include "otdf/core/build_info.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/version.hpp"
 
@@ -40,6 +41,9 @@ struct RunSummary {
   double wall_time_s = nan;       // whole run, summed over resumed segments
   std::string source_file, target_file, scores_file;
   std::string source_hash, target_hash;  // feature hashes ([s, a, s'], see data/features.hpp)
+  // The arithmetic of the writing binary and its host (core/build_info.hpp): a run reproduces
+  // bit for bit only with the same build_isa / build_arithmetic (docs/architecture.md).
+  BuildFields build = build_info_fields();
 };
 
 namespace detail {
@@ -79,6 +83,9 @@ inline json to_json(const RunSummary& s) {
   j["scores_file"] = s.scores_file;
   j["source_hash"] = s.source_hash;
   j["target_hash"] = s.target_hash;
+  json build = json::object();
+  for (const auto& [k, v] : s.build) build[k] = v;
+  j["build"] = std::move(build);
   return j;
 }
 
@@ -113,6 +120,9 @@ inline RunSummary summary_from_json(const json& j, const std::string& where = "s
     s.scores_file = str("scores_file");
     s.source_hash = str("source_hash");
     s.target_hash = str("target_hash");
+    s.build.clear();  // a summary without "build" (older runs) records none
+    if (j.contains("build"))
+      for (const auto& [k, v] : j.at("build").items()) s.build.emplace_back(k, v.get<std::string>());
   } catch (const json::exception& e) {
     throw DataError(where + ": malformed summary: " + e.what());
   }

@@ -58,6 +58,11 @@ class PackingBuffers : public Eigen::internal::level3_blocking<T, T> {
     this->m_blockB = b_.data();
   }
   [[nodiscard]] const void* storage() const { return a_.data(); }
+  // Portable mode: room for B packed row-major (k x n).
+  T* packed_b(Eigen::Index n) {
+    grow(b_, n);
+    return b_.data();
+  }
 
  private:
   static void grow(Vector<T>& v, Eigen::Index n) {
@@ -95,16 +100,70 @@ void gemm_kernel(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen::
                                                          ldc, alpha, buf, nullptr);
 }
 
+// Portable mode (OTDF_PORTABLE, docs/architecture.md "Reproducibility"): every C(i, j) is
+// C(i, j) + A(i,0) B(0,j) + A(i,1) B(1,j) + ... in this order, whatever the vector width, the
+// cache sizes or the thread split. Tiles of 4 rows x W columns stay in registers over the whole
+// inner dimension; the compiler vectorises only across columns (independent sums), so SSE2,
+// AVX2 and AVX-512 give the same bits. B is packed row-major first when it is column-major.
+template <class T>
+void gemm_portable(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen::Index ldc, T alpha,
+                   PackingBuffers<T>& buf) {
+  using Eigen::Index;
+  const Index m = a.rows, n = b.cols, k = a.cols;
+  const T* bp = b.data;
+  Index ldb = b.stride;
+  if (!b.row_major) {
+    T* packed = buf.packed_b(k * n);
+    for (Index q = 0; q < k; ++q)
+      for (Index j = 0; j < n; ++j) packed[q * n + j] = b.data[q + j * b.stride];
+    bp = packed;
+    ldb = n;
+  }
+  const auto a_at = [&](Index i, Index q) { return alpha * (a.row_major ? a.data[i * a.stride + q] : a.data[i + q * a.stride]); };
+  constexpr Index R = 4, W = 16;
+  for (Index i0 = 0; i0 < m; i0 += R) {
+    const Index rows = std::min(R, m - i0);
+    Index j0 = 0;
+    if (rows == R) {
+      for (; j0 + W <= n; j0 += W) {
+        T acc[R][W];
+        for (Index r = 0; r < R; ++r)
+          for (Index l = 0; l < W; ++l) acc[r][l] = c[(i0 + r) * ldc + j0 + l];
+        for (Index q = 0; q < k; ++q) {
+          const T* bq = bp + q * ldb + j0;
+          for (Index r = 0; r < R; ++r) {
+            const T ar = a_at(i0 + r, q);
+            for (Index l = 0; l < W; ++l) acc[r][l] += ar * bq[l];
+          }
+        }
+        for (Index r = 0; r < R; ++r)
+          for (Index l = 0; l < W; ++l) c[(i0 + r) * ldc + j0 + l] = acc[r][l];
+      }
+    }
+    // Edge rows / columns: the same order, element by element.
+    for (Index r = 0; r < rows; ++r)
+      for (Index j = (rows == R ? j0 : 0); j < n; ++j) {
+        T sum = c[(i0 + r) * ldc + j];
+        for (Index q = 0; q < k; ++q) sum += a_at(i0 + r, q) * bp[q * ldb + j];
+        c[(i0 + r) * ldc + j] = sum;
+      }
+  }
+}
+
 // C (m x n, row-major, leading dimension ldc) += alpha * A B, one thread.
 template <class T>
 void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen::Index ldc, T alpha,
                      PackingBuffers<T>& buf) {
   if (a.rows == 0 || b.cols == 0 || a.cols == 0) return;
+#if defined(OTDF_PORTABLE) && OTDF_PORTABLE
+  gemm_portable(a, b, c, ldc, alpha, buf);
+#else
   constexpr int R = Eigen::RowMajor, C = Eigen::ColMajor;
   if (a.row_major && b.row_major) gemm_kernel<T, R, R>(a, b, c, ldc, alpha, buf);
   else if (a.row_major) gemm_kernel<T, R, C>(a, b, c, ldc, alpha, buf);
   else if (b.row_major) gemm_kernel<T, C, R>(a, b, c, ldc, alpha, buf);
   else gemm_kernel<T, C, C>(a, b, c, ldc, alpha, buf);
+#endif
 }
 
 }  // namespace gemm_impl

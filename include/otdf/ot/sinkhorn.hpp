@@ -302,6 +302,25 @@ struct SweepBase {
   Vec rowmarg, colmarg;  // marginals of the plan after the last step
 };
 
+// Portable mode (OTDF_PORTABLE): dot products with eight fixed partial sums per row instead of
+// an `omp simd` reduction, whose lane count (and so summation order) is the host's vector
+// width. The lanes are independent, so any vector width computes the same sums.
+template <int R, class KS, class S>
+void dots_fixed_lanes(const KS* const (&k)[R], const S* v, Index m, S (&out)[R]) {
+  constexpr Index L = 8;
+  S p[R][L] = {};
+  Index j = 0;
+  for (; j + L <= m; j += L)
+    for (int r = 0; r < R; ++r)
+      for (Index l = 0; l < L; ++l) p[r][l] += static_cast<S>(k[r][j + l]) * v[j + l];
+  for (int r = 0; r < R; ++r) {
+    S sum = 0;
+    for (Index l = 0; l < L; ++l) sum += p[r][l];
+    for (Index t = j; t < m; ++t) sum += static_cast<S>(k[r][t]) * v[t];
+    out[r] = sum;
+  }
+}
+
 template <class G, class KS>
 struct KernelSweep : SweepBase<G> {
   using typename SweepBase<G>::S;
@@ -347,6 +366,12 @@ struct KernelSweep : SweepBase<G> {
     const KS *k1 = k0 + m, *k2 = k1 + m, *k3 = k2 + m;
     if (update_rows) {
       const S* vp = v.data();
+#if defined(OTDF_PORTABLE) && OTDF_PORTABLE
+      const KS* const rows[4] = {k0, k1, k2, k3};
+      S d[4];
+      dots_fixed_lanes<4>(rows, vp, m, d);
+      s[i0] = d[0], s[i0 + 1] = d[1], s[i0 + 2] = d[2], s[i0 + 3] = d[3];
+#else
       S s0 = 0, s1 = 0, s2 = 0, s3 = 0;
 #pragma omp simd reduction(+ : s0, s1, s2, s3)
       for (Index j = 0; j < m; ++j) {
@@ -357,6 +382,7 @@ struct KernelSweep : SweepBase<G> {
         s3 += static_cast<S>(k3[j]) * vj;
       }
       s[i0] = s0, s[i0 + 1] = s1, s[i0 + 2] = s2, s[i0 + 3] = s3;
+#endif
       for (Index q = 0; q < 4; ++q) u[i0 + q] = scaling(i0 + q, s[i0 + q]);
     }
     const S u0 = u[i0], u1 = u[i0 + 1], u2 = u[i0 + 2], u3 = u[i0 + 3];
@@ -368,9 +394,16 @@ struct KernelSweep : SweepBase<G> {
   void row1(const KS* k, Index i, S* acc, bool update_rows) {
     if (update_rows) {
       const S* vp = v.data();
+#if defined(OTDF_PORTABLE) && OTDF_PORTABLE
+      const KS* const rows[1] = {k};
+      S d[1];
+      dots_fixed_lanes<1>(rows, vp, m, d);
+      const S si = d[0];
+#else
       S si = 0;
 #pragma omp simd reduction(+ : si)
       for (Index j = 0; j < m; ++j) si += static_cast<S>(k[j]) * vp[j];
+#endif
       s[i] = si;
       u[i] = scaling(i, si);
     }
