@@ -39,6 +39,12 @@ if(TARGET otdf_mujoco AND TARGET otdf_hdf5)
   otdf_add_test_dir(env otdf_mujoco otdf_hdf5)
 endif()
 
+# Loader fuzz harnesses (OTDF_BUILD_FUZZ, on in the sanitizer build): a bounded, seeded
+# mutation run per loader (ctest label "fuzz") and the replay of every kept regression input.
+if(OTDF_BUILD_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # The run-configuration / log / summary readers and writers (include/otdf/io): otdf::io.
 if(TARGET algo_test_config)
   target_link_libraries(algo_test_config PRIVATE otdf_io)

@@ -124,7 +124,7 @@ class File {
     Handle ds = open_dataset(name);
     Handle ftype(H5Dget_type(ds.get()), H5Tclose);
     Handle space(H5Dget_space(ds.get()), H5Sclose);
-    const auto count = static_cast<std::size_t>(H5Sget_simple_extent_npoints(space.get()));
+    const auto count = checked_count(ds.get(), ftype.get(), space.get(), name);
     std::vector<T> out(count);
     const H5T_class_t cls = H5Tget_class(ftype.get());
     if (cls == H5T_ENUM) {
@@ -313,10 +313,40 @@ class File {
     return t;
   }
 
+  // The number of elements of a dataset, refused when its declared size is far beyond what
+  // the file stores (a dataset declared with 2^40 rows but never written takes a few bytes
+  // of file; reading it would allocate the declared size). Deflate expands at most ~1032x,
+  // so real data never exceeds 1100 x its stored bytes; up to 1 MiB of fill value is fine.
+  [[nodiscard]] std::size_t checked_count(hid_t ds, hid_t ftype, hid_t space, const std::string& name) const {
+    const hssize_t points = H5Sget_simple_extent_npoints(space);
+    if (points < 0) throw DataError("'" + path_ + "': cannot read the extent of dataset '" + name + "'");
+    const auto count = static_cast<std::size_t>(points);
+    const std::size_t width = std::max<std::size_t>(H5Tget_size(ftype), 1);
+    const double declared = static_cast<double>(count) * static_cast<double>(width);
+    const double stored = static_cast<double>(H5Dget_storage_size(ds));
+    if (declared > 1100.0 * stored + double(1 << 20))
+      throw DataError("'" + path_ + "': dataset '" + name + "' declares " + std::to_string(count) + " elements (" +
+                      std::to_string(static_cast<long long>(declared)) + " bytes) but the file stores only " +
+                      std::to_string(static_cast<long long>(stored)) + " bytes of it");
+    return count;
+  }
+
   std::string read_string_object(hid_t obj, hid_t ftype, bool is_attr, const std::string& name) const {
     if (H5Tget_class(ftype) != H5T_STRING) throw DataError("'" + path_ + "': '" + name + "' is not a string");
+    // One string only: HDF5 writes every element into the buffer, which holds one.
+    {
+      Handle space(is_attr ? H5Aget_space(obj) : H5Dget_space(obj), H5Sclose);
+      const hssize_t points = H5Sget_simple_extent_npoints(space.get());
+      if (points != 1)
+        throw DataError("'" + path_ + "': '" + name + "' holds " + std::to_string(points) +
+                        " strings; only a single string is supported");
+    }
+    // The memory type takes the file's character set: HDF5 does not convert ASCII <-> UTF-8,
+    // so a fixed cset failed to read every string of the other one ("cannot read").
+    const H5T_cset_t cset = H5Tget_cset(ftype);
     if (H5Tis_variable_str(ftype) > 0) {
       Handle mtype(string_type(), H5Tclose);
+      if (cset >= 0) H5Tset_cset(mtype.get(), cset);
       char* p = nullptr;
       const herr_t rc = is_attr ? H5Aread(obj, mtype.get(), &p) : H5Dread(obj, mtype.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &p);
       check(rc, "read", name);
@@ -328,6 +358,7 @@ class File {
     std::string s(size, '\0');
     Handle mtype(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mtype.get(), size);
+    if (cset >= 0) H5Tset_cset(mtype.get(), cset);
     const herr_t rc = is_attr ? H5Aread(obj, mtype.get(), s.data())
                               : H5Dread(obj, mtype.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, s.data());
     check(rc, "read", name);

@@ -3,7 +3,9 @@
 // raw files) and atomic save. Component: otdf::hdf5.
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <set>
 #include <string>
 #include <vector>
@@ -20,6 +22,12 @@ struct LoadOptions {
   std::size_t max_episode_steps = 1000;
   // Reject NaN/Inf values (the error names the key and the first bad row).
   bool require_finite = true;
+  // Finite values of observations, actions, rewards or next_observations beyond this
+  // magnitude are suspicious (the 36 D4RL-style target datasets stay far below it): a warning
+  // names the file, the key, the count and the first such row; the load goes on. 0 = off.
+  double warn_magnitude = 1e6;
+  // Where such warnings go; empty = stderr ("otdf: warning: ...").
+  std::function<void(const std::string&)> warn;
 };
 
 namespace detail {
@@ -58,6 +66,25 @@ void require_finite(const Array& a, std::size_t row_width, const std::string& fi
     if (!std::isfinite(p[k]))
       throw DataError("'" + file + "': dataset '" + key + "' has a non-finite value (" + std::to_string(p[k]) +
                       ") in row " + std::to_string(k / row_width));
+}
+
+template <class Array>
+void warn_magnitude(const Array& a, std::size_t row_width, const std::string& file, const std::string& key,
+                    const LoadOptions& options) {
+  if (!(options.warn_magnitude > 0)) return;
+  const float* p = a.data();
+  std::size_t count = 0, first = 0;
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (std::isfinite(p[k]) && std::fabs(static_cast<double>(p[k])) > options.warn_magnitude && count++ == 0) first = k;
+  if (count == 0) return;
+  char bound[32], value[32];
+  std::snprintf(bound, sizeof bound, "%g", options.warn_magnitude);
+  std::snprintf(value, sizeof value, "%g", static_cast<double>(p[first]));
+  const std::string m = "'" + file + "': dataset '" + key + "' has " + std::to_string(count) +
+                        " value(s) of magnitude beyond " + bound + ", the first in row " +
+                        std::to_string(first / std::max<std::size_t>(row_width, 1)) + " (" + value + ")";
+  if (options.warn) options.warn(m);
+  else std::fprintf(stderr, "otdf: warning: %s\n", m.c_str());
 }
 
 inline void require_flags(const xt::xtensor<float, 1>& a, const std::string& file, const std::string& key) {
@@ -172,6 +199,10 @@ inline TransitionDataset load_d4rl(const std::filesystem::path& path, const Load
     detail::require_finite(d.rewards, 1, file, "rewards");
     if (has_next) detail::require_finite(d.next_observations, d.obs_dim(), file, "next_observations");
   }
+  detail::warn_magnitude(d.observations, d.obs_dim(), file, "observations", options);
+  detail::warn_magnitude(d.actions, d.act_dim(), file, "actions", options);
+  detail::warn_magnitude(d.rewards, 1, file, "rewards", options);
+  if (has_next) detail::warn_magnitude(d.next_observations, d.obs_dim(), file, "next_observations", options);
   detail::require_flags(d.terminals, file, "terminals");
   if (d.timeouts) detail::require_flags(*d.timeouts, file, "timeouts");
 

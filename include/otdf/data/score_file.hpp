@@ -95,6 +95,14 @@ inline ScoreFile read_score_file(const std::filesystem::path& path) {
     const auto begin = f.read<std::int64_t>("chunks/begin"), rows = f.read<std::int64_t>("chunks/rows");
     const auto iters = f.read<std::int64_t>("chunks/iterations"), conv = f.read<std::int64_t>("chunks/converged");
     const auto err = f.read<double>("chunks/error"), eps = f.read<double>("chunks/epsilon");
+    // Every chunks/* array has one entry per solve: a shorter one was read out of bounds.
+    const std::pair<const char*, std::size_t> lengths[] = {{"begin", begin.size()}, {"iterations", iters.size()},
+                                                           {"converged", conv.size()}, {"error", err.size()},
+                                                           {"epsilon", eps.size()}};
+    for (const auto& [key, len] : lengths)
+      if (len != rows.size())
+        throw DataError("'" + path.string() + "': 'chunks/" + key + "' has " + std::to_string(len) +
+                        " entries but 'chunks/rows' has " + std::to_string(rows.size()));
     for (std::size_t i = 0; i < rows.size(); ++i)
       s.chunks.push_back({begin[i], rows[i], iters[i], err[i], conv[i] != 0, eps[i]});
   }

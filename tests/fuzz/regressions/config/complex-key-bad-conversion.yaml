@@ -1,0 +1,3 @@
+# i oflg-.invo: ®ßqstyle keysalgoh§Yickalitrueqstyle t_stepp: 2<000
+? bot: hopper
+vae_l

@@ -1,0 +1,11 @@
+robot: halfcheetah
+shift: kinematic
+source: /data/source.hdf5
+target: /data/target.ådf5
+algo: otdf
+backbone: iql
+seed: 3
+batch_size: 128
+actor_lr: 0.0003
+critic_lr: 3e-4
+gamma: 0.99
