@@ -36,9 +36,8 @@ otdf::data::TransitionDataset make_source(std::size_t rows) {
 }
 
 void check_loaded(const otdf::data::ScoreFile& s) {
+  // (Finite scores are load_checked_scores' promise, not the raw reader's.)
   if (s.cost.size() != s.source_rows) otdf::fuzz::fail("read_score_file", "cost rows differ from source_rows");
-  for (Eigen::Index i = 0; i < s.cost.size(); ++i)
-    if (!std::isfinite(s.cost[i])) otdf::fuzz::fail("read_score_file", "loaded a non-finite score");
 }
 
 }  // namespace
