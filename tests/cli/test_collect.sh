@@ -43,6 +43,7 @@ for name, env, n in [(f"hopper-{r}", "hopper", 1500) for r in
     at = f.attrs
     assert at["env"] == env and at["shift"] == "none" and at["recipe"] == recipe, (name, dict(at))
     assert at["library_version"].startswith("otdf ") and "seed" in at
+    assert all(k in at for k in ["build_isa", "build_eigen_simd", "build_arithmetic", "build_compiler", "host_cpu", "host_cpu_features"]), (name, dict(at))
     for k in ["policy_return", "policy_return_normalized", "policy_step", "data_return", "data_return_normalized"]:
         assert k in at, (name, k)
     t, to = f["terminals"][()], f["timeouts"][()]

@@ -22,8 +22,9 @@ assert f.attrs["source_rows"] == 2300 and f.attrs["target_rows"] == 400
 assert list(f["chunks/rows"][()]) == [1000, 1000, 300]
 assert list(f["chunks/iterations"][()]) == [100, 100, 100]
 for key in ["cost_fn", "solver", "scale", "epsilon", "max_iterations", "threshold", "tau_a", "tau_b", "chunk",
-            "next_obs", "source_hash", "target_hash", "otdf_version"]:
+            "next_obs", "source_hash", "target_hash", "otdf_version", "build_info"]:
     assert key in f.attrs, key
+assert "build_isa=" in f.attrs["build_info"] and "host_cpu=" in f.attrs["build_info"], f.attrs["build_info"]
 PY
 
 # 2. every solver and cost runs; exact and unbalanced produce finite scores

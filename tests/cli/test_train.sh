@@ -47,6 +47,7 @@ assert s["finished"] and s["steps"] == 60 and s["seed"] == 3 and s["algo"] == "o
 assert s["final_target_score"] == float(rows[-1]["target_score"])
 assert s["best_target_score"] == max(float(r["target_score"]) for r in rows)
 assert len(s["source_hash"]) == 16 and len(s["target_hash"]) == 16 and s["steps_per_second"] > 0
+assert s["build"]["build_isa"].startswith("x86-64") and s["build"]["host_cpu"] and "build_arithmetic" in s["build"], s["build"]
 PY
 check "config.yaml is resolved (reg_weight 0.1 for HalfCheetah kinematic, absolute paths)" \
   grep -q "^reg_weight: 0.1$" "$work/a/config.yaml"

@@ -44,4 +44,16 @@ TEST_CASE("MuJoCo warnings are counted per environment and summed over evaluatio
   CHECK(copy.mujoco_warnings().total() == 0);
   e.reset(r);  // MuJoCo zeroes its counters; the env keeps its total
   CHECK(e.mujoco_warnings().number[mjWARN_BADCTRL] == 2 * e.spec().frame_skip);
+
+  // A huge qpos makes mj_step warn, reset the data and set the counter back to 1: three such
+  // rows replayed on one env are three warnings, not one.
+  GymEnv h = proto;
+  Eigen::VectorXd obs = Eigen::VectorXd::Zero(h.obs_dim());
+  obs[0] = 1e11;
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(3);
+  for (int row = 0; row < 3; ++row) {
+    h.restore(obs);
+    h.step(zero);
+  }
+  CHECK(h.mujoco_warnings().number[mjWARN_BADQPOS] == 3);
 }

@@ -27,14 +27,18 @@ build() {
     cmake -S "$src/tests/portable" -B "$dir" -DOTDF_SOURCE="$src" "${launcher[@]}" -DCMAKE_BUILD_TYPE=Release \
       -DOTDF_PORTABLE=OFF -DOTDF_NATIVE=OFF "-DCMAKE_CXX_FLAGS=$3" -DOTDF_WERROR=ON > "$dir.configure.log"
   fi
-  cmake --build "$dir" -j1 > "$dir.build.log" 2>&1 || { cat "$dir.build.log"; exit 1; }
+  cmake --build "$dir" -j1 > "$dir.build.log" 2>&1 || { cat "$dir.build.log"; return 1; }
   "$dir/portable_probe" > "$dir.out"
-  echo "== $1 (portable $2, $3)"; cat "$dir.out"
 }
-build portable_sse2 ON "-march=x86-64"
-build portable_wide ON "$wide"
-build native_sse2 OFF "-march=x86-64"
-build native_wide OFF "$wide"
+# Two builds at a time (one translation unit each): about 1 minute per build on a quiet core,
+# seconds with a warm ccache.
+build portable_sse2 ON "-march=x86-64" & p1=$!
+build native_sse2 OFF "-march=x86-64" & p2=$!
+wait $p1 && wait $p2
+build portable_wide ON "$wide" & p1=$!
+build native_wide OFF "$wide" & p2=$!
+wait $p1 && wait $p2
+for b in portable_sse2 portable_wide native_sse2 native_wide; do echo "== $b"; cat "$work/$b.out"; done
 
 hash() { awk '/^hash /{print $2}' "$work/$1.out"; }
 fail=0
