@@ -111,6 +111,7 @@ typename Agent::Config agent_config(const io::TrainConfig& t) {
 // ---- evaluation --------------------------------------------------------------------------
 struct DomainEval {
   double mean_return = 0, std_return = 0, score = 0;
+  env::MujocoWarnings mujoco_warnings;
 };
 struct Evaluation {
   DomainEval target, source;
@@ -195,7 +196,6 @@ inline void check_env_dims(const data::TransitionDataset& d, const std::string& 
 // Loads the datasets a config names (the target only for algo iql) and checks them against
 // the robot. Their feature hashes go into summary.json.
 inline RunData load_run_data(const io::TrainConfig& c) {
-  env::MujocoWarnings mujoco_warnings;
   RunData d;
   const auto mode = data::parse_next_obs(c.next_obs);
   d.target = data::load_d4rl(c.target);
