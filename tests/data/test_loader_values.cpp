@@ -159,7 +159,8 @@ void replace_with_unwritten(const fs::path& p, const std::string& name, std::vec
   H5Ldelete(f, name.c_str(), H5P_DEFAULT);
   hid_t s = H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
   hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
-  std::vector<hsize_t> chunk(dims.size(), 16);
+  std::vector<hsize_t> chunk = dims;
+  chunk[0] = 16;  // a chunk may not exceed a fixed dimension
   H5Pset_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data());
   hid_t ds = H5Dcreate2(f, name.c_str(), H5T_IEEE_F32LE, s, H5P_DEFAULT, dcpl, H5P_DEFAULT);
   H5Dclose(ds);
@@ -173,7 +174,7 @@ void replace_with_unwritten(const fs::path& p, const std::string& name, std::vec
 TEST_CASE("an array of strings as an extra dataset or root attribute is refused, not read into one string") {
   const fs::path p = scratch("string_array.hdf5");
   otdf::data::save_d4rl(small_dataset(), p);
-  add_string_array(p, "metadata/names", 40);
+  add_string_array(p, "names", 40);  // a root-level dataset and a root attribute
   const std::string e = error_of(p);
   CHECK(e.find(p.string()) != std::string::npos);
   CHECK(e.find("40 strings") != std::string::npos);
