@@ -246,7 +246,7 @@ for rep in 1 2 3 4; do
   delay_ms=$(( RANDOM % (t_score_ms + 50) ))
   "$bin" score --source "$work/big.hdf5" "${sc[@]}" --out "$work/k/scores.hdf5" 2> /dev/null &
   bgpid=$!
-  sleep "$(printf '0.%03d' $delay_ms)"; [ $delay_ms -ge 1000 ] && sleep $((delay_ms / 1000))
+  sleep "$(printf '%d.%03d' $((delay_ms / 1000)) $((delay_ms % 1000)))"
   kill -9 $bgpid 2> /dev/null; wait $bgpid 2> /dev/null; bgpid=
   # HDF5 stores object times: a new file equals the reference in content, not in bytes
   if cmp -s "$work/ref_small.hdf5" "$work/k/scores.hdf5"; then
@@ -254,10 +254,14 @@ for rep in 1 2 3 4; do
   else
     fcheck "kill -9 score after ${delay_ms} ms: a replaced --out is the complete new file" h5_equal "$work/ref_big.hdf5" "$work/k/scores.hdf5"
   fi
+  # the kill rarely lands inside the short write: a stale temp file of a dead PID (above
+  # pid_max) stands for the one a kill during the write leaves
+  : > "$work/k/scores.hdf5.tmp.4194999"
   run_cmd "score after the kill" "$bin" score --source "$work/big.hdf5" "${sc[@]}" --out "$work/k/scores.hdf5"
   fcheck "kill -9 score (rep $rep): the next run exits 0" test $rc = 0
   fcheck "kill -9 score (rep $rep): ... with the reference result" h5_equal "$work/ref_big.hdf5" "$work/k/scores.hdf5"
-  fcheck "kill -9 score (rep $rep): stale tmp files of the killed process removed" no_tmp "$work/k"
+  fcheck "kill -9 score (rep $rep): stale tmp files of dead processes removed" no_tmp "$work/k"
+  rm -f "$work"/k/*.tmp.*
 done
 # 5b. collect (SAC): kill -9 at random points; the previous output intact; the resumed
 # collect (same --work) gives the uninterrupted run's dataset.
