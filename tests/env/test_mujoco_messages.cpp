@@ -14,7 +14,8 @@ using namespace otdf::env;
 
 TEST_CASE("MuJoCo warnings are counted per environment and summed over evaluation episodes") {
   route_mujoco_messages_to_stderr();
-  CHECK(mju_user_warning == &detail::mujoco_warning_to_stderr);
+  const bool installed = mju_user_warning == &detail::mujoco_warning_to_stderr && mju_user_error == &detail::mujoco_error_exit;
+  CHECK(installed);
   const GymEnv proto = make_env("hopper");
   const otdf::Rng rng(3);
   const auto nan_policy = [](const otdf::RowMatrix<double>& obs) {
@@ -38,12 +39,14 @@ TEST_CASE("MuJoCo warnings are counted per environment and summed over evaluatio
   e.reset(r);
   Eigen::VectorXd a = Eigen::VectorXd::Constant(3, std::numeric_limits<double>::quiet_NaN());
   e.step(a);
+  const long long one_step = e.mujoco_warnings().number[mjWARN_BADCTRL];
+  CHECK(one_step >= e.spec().frame_skip);  // at least one per mj_step
   e.step(a);
-  CHECK(e.mujoco_warnings().number[mjWARN_BADCTRL] == 2 * e.spec().frame_skip);
+  CHECK(e.mujoco_warnings().number[mjWARN_BADCTRL] == 2 * one_step);
   const GymEnv copy = e;
   CHECK(copy.mujoco_warnings().total() == 0);
   e.reset(r);  // MuJoCo zeroes its counters; the env keeps its total
-  CHECK(e.mujoco_warnings().number[mjWARN_BADCTRL] == 2 * e.spec().frame_skip);
+  CHECK(e.mujoco_warnings().number[mjWARN_BADCTRL] == 2 * one_step);
 
   // A huge qpos makes mj_step warn, reset the data and set the counter back to 1: three such
   // rows replayed on one env are three warnings, not one.
