@@ -59,18 +59,18 @@ foreach(script IN LISTS _cli)
     "OMP_WAIT_POLICY=PASSIVE;OTDF_BIN=${CMAKE_BINARY_DIR}/bin;OTDF_SOURCE_DIR=${OTDF_SOURCE_DIR};OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};OTDF_BINARY_DIR=${CMAKE_BINARY_DIR}")
 endforeach()
 
-add_test(NAME consumer_find_package
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/consumer-test)
-set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
-
-# ---- LEMON (test-only): independent network simplex for the exact-OT cross-check ---------
-# Only ot_test_exact_lemon links it; without LEMON the test compiles and skips itself.
 # Portable mode (OTDF_PORTABLE): a probe built for SSE2 and for this host's widest ISA gives
 # the same hash; without portable mode the hashes differ (the control). Four small builds.
 add_test(NAME portable_isa_independent
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/portable/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/portable-test)
 set_tests_properties(portable_isa_independent PROPERTIES TIMEOUT 900)
 
+add_test(NAME consumer_find_package
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/consumer-test)
+set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
+
+# ---- LEMON (test-only): independent network simplex for the exact-OT cross-check ---------
+# Only ot_test_exact_lemon links it; without LEMON the test compiles and skips itself.
 find_package(lemon QUIET CONFIG)
 if(TARGET ot_test_exact_lemon AND lemon_FOUND)
   target_include_directories(ot_test_exact_lemon SYSTEM PRIVATE ${LEMON_INCLUDE_DIRS})

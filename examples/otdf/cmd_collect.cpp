@@ -8,6 +8,7 @@
 #include <string>
 #include <unistd.h>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/collect/d4rl_recipes.hpp"
 #include "otdf/data/hdf5.hpp"
@@ -20,7 +21,7 @@ struct CollectArgs {
   long long size = 0, sac_steps = 300000;
   unsigned long long seed = 0;
   int threads = 0, hidden = 256;
-  bool quiet = false;
+  bool quiet = false, force = false;
 };
 
 // Removes a temporary work directory on exit.
@@ -31,6 +32,15 @@ struct TempDir {
     if (!path.empty()) std::filesystem::remove_all(path, ec);
   }
 };
+
+// An HDF5 file with D4RL's observations array (what --out may replace without --force).
+bool is_d4rl_file(const std::filesystem::path& p) {
+  try {
+    return h5::File(p, h5::File::Mode::read).has("observations");
+  } catch (const Error&) {
+    return false;
+  }
+}
 
 std::string json_array(const data::ExtraArray& a) {
   std::string s = "[";
@@ -58,9 +68,8 @@ int run_collect(const CollectArgs& a) {
   cfg.hidden = a.hidden;
   cfg.progress = !a.quiet;
   const std::filesystem::path out(a.out);
-  const auto out_dir = out.has_parent_path() ? out.parent_path() : std::filesystem::path(".");
-  if (!std::filesystem::is_directory(out_dir))
-    throw IoError("cannot write '" + a.out + "': directory '" + out_dir.string() + "' does not exist");
+  // Checked before the SAC run: writable, and never over a file that is not a dataset.
+  const bool replaces = check_output_file(a.out, {"--out", {}, is_d4rl_file, "D4RL dataset", a.force});
 
   TempDir temp;
   if (a.work.empty()) {
@@ -74,6 +83,7 @@ int run_collect(const CollectArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const data::TransitionDataset d = collect::collect_dataset(cfg);
   data::save_d4rl(d, out);
+  if (replaces) std::fprintf(stderr, "otdf collect: replaced the existing dataset %s\n", a.out.c_str());
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto& at = d.root_attributes;
   std::printf(
@@ -96,16 +106,17 @@ Command add_collect_command(CLI::App& parent) {
   app->add_option("--env", args->env, "Robot: halfcheetah, hopper, walker2d, ant")->required();
   app->add_option("--shift", args->shift, "Domain: none, kinematic, morph, gravity")->capture_default_str();
   app->add_option("--recipe", args->recipe, enum_choice_list<collect::Recipe>())->required();
-  app->add_option("--size", args->size, "Rows of the output (exactly)")->required();
+  app->add_option("--size", args->size, "Rows of the output (exactly)")->required()->check(integer_in(1LL));
   app->add_option("--out", args->out, "Output D4RL-format HDF5 file")->required();
-  app->add_option("--seed", args->seed, "Seed of the SAC run and of the logging")->capture_default_str();
-  app->add_option("--sac-steps", args->sac_steps, "SAC training budget in environment steps")->capture_default_str();
+  app->add_option("--seed", args->seed, "Seed of the SAC run and of the logging")->check(seed_value())->capture_default_str();
+  app->add_option("--sac-steps", args->sac_steps, "SAC training budget in environment steps")->check(integer_in(1LL))->capture_default_str();
   app->add_option("--work", args->work,
                   "Directory caching SAC runs and checkpoints (created if missing; shared by the recipes of one env "
                   "and shift; an interrupted run resumes from it). Default: a temporary directory")
       ->capture_default_str();
-  app->add_option("--threads", args->threads, "Threads (0 = all)")->capture_default_str();
-  app->add_option("--sac-hidden", args->hidden, "Width of SAC's two hidden layers")->capture_default_str();
+  app->add_option("--threads", args->threads, "Threads (0 = all)")->check(thread_count())->capture_default_str();
+  app->add_option("--sac-hidden", args->hidden, "Width of SAC's two hidden layers")->check(integer_in(1LL, 65536LL))->capture_default_str();
+  app->add_flag("--force", args->force, "Replace an existing --out file even if it is not a D4RL dataset");
   app->add_flag("--quiet", args->quiet, "No progress on stderr");
   return {app, [args] { return run_collect(*args); }};
 }

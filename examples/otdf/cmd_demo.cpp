@@ -32,6 +32,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "demo_report.hpp"
 #include "otdf/data/score_file.hpp"
@@ -195,15 +196,7 @@ std::string fixed(double v, int digits) {
   return b;
 }
 
-void write_text(const fs::path& path, const std::string& text) {
-  AtomicFile out(path);
-  {
-    std::ofstream f(out.temp_path(), std::ios::binary);
-    f << text;
-    if (!f) throw IoError("cannot write '" + out.temp_path().string() + "'");
-  }
-  out.commit();
-}
+void write_text(const fs::path& path, const std::string& text) { write_file_atomically(path, text); }
 
 // The train config of both runs: the user's --config with vae_hidden set to --vae-hidden
 // (flags override the config, as in `otdf train`). Rewritten only when it changes.
@@ -540,28 +533,28 @@ Command add_demo_command(CLI::App& parent) {
       "demo", "A small cross-domain experiment: how the OT filter separates source data by dynamics, then IQL* vs OTDF");
   app->add_option("--shared", a->shared, "Shared folder with data/otdf-target/ [$OTDF_SHARED, else ../shared]");
   app->add_option("--work", a->work, "Working directory; the demo writes only here")->capture_default_str();
-  app->add_option("--steps", a->steps, "Gradient steps per run")->capture_default_str()->check(CLI::PositiveNumber);
-  app->add_option("--eval-every", a->eval_every, "Evaluate every N steps")->capture_default_str()->check(CLI::PositiveNumber);
-  app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation")->capture_default_str()->check(CLI::PositiveNumber);
-  app->add_option("--vae-steps", a->vae_steps, "CVAE pre-training steps")->capture_default_str()->check(CLI::NonNegativeNumber);
-  app->add_option("--vae-hidden", a->vae_hidden, "CVAE hidden width (official 750)")->capture_default_str()->check(CLI::PositiveNumber);
-  app->add_option("--sac-steps", a->sac_steps, "SAC steps for collecting data")->capture_default_str()->check(CLI::PositiveNumber);
+  app->add_option("--steps", a->steps, "Gradient steps per run")->capture_default_str()->check(integer_in(1LL));
+  app->add_option("--eval-every", a->eval_every, "Evaluate every N steps")->capture_default_str()->check(integer_in(1LL));
+  app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation")->capture_default_str()->check(integer_in(1LL));
+  app->add_option("--vae-steps", a->vae_steps, "CVAE pre-training steps")->capture_default_str()->check(integer_in(0LL));
+  app->add_option("--vae-hidden", a->vae_hidden, "CVAE hidden width (official 750)")->capture_default_str()->check(integer_in(1LL));
+  app->add_option("--sac-steps", a->sac_steps, "SAC steps for collecting data")->capture_default_str()->check(integer_in(1LL));
   app->add_option("--sac-hidden", a->sac_hidden, "Width of SAC's two hidden layers for collecting data")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(integer_in(1LL));
   app->add_option("--source-size", a->source_size, "Rows of the demo's SAC medium set in the unshifted env (other dynamics; only without shared data)")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(integer_in(1LL));
   app->add_option("--target-size", a->target_size, "Target dataset rows when the demo collects them")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(integer_in(1LL));
   app->add_option("--matching-size", a->matching_size,
                   "Rows with the target dynamics in the mixed source (kinematic expert: the real file's first rows, or collected)")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(integer_in(1LL));
   app->add_option("--shifted-size", a->shifted_size,
                   "Rows from each of the real morph and gravity medium files as more other-dynamics rows (0 = none)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->check(integer_in(0LL));
   app->add_option("--filter-batches", a->filter_batches, "Source batches of 128 drawn to measure the kept fractions")
-      ->capture_default_str()->check(CLI::PositiveNumber);
-  app->add_option("--seed", a->seed, "Seed")->capture_default_str()->check(CLI::NonNegativeNumber);
-  app->add_option("--threads", a->threads, "Threads (0 = all)")->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->check(integer_in(1LL));
+  app->add_option("--seed", a->seed, "Seed")->capture_default_str()->check(integer_in(0LL));
+  app->add_option("--threads", a->threads, "Threads (0 = all)")->capture_default_str()->check(thread_count());
   app->add_option("--config", a->config, "Extra YAML train config (e.g. smaller networks)")->check(CLI::ExistingFile);
   return {app, [a] { return run_demo(*a); }};
 }

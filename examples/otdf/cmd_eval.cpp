@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/core/parallel.hpp"
 #include "training.hpp"
@@ -56,12 +57,12 @@ int run_eval(const EvalArgs& a) {
       j["source_return"] = e.source.mean_return;
       j["source_return_std"] = e.source.std_return;
       j["source_score"] = e.source.score;
-      std::printf("%s\n", j.dump(2).c_str());
       env::MujocoWarnings all = e.target.mujoco_warnings;
       all += e.source.mujoco_warnings;
       j["mujoco_warnings"] = io::json::parse(all.json());
       j["mujoco_warnings"]["target"] = e.target.mujoco_warnings.total();
       j["mujoco_warnings"]["source"] = e.source.mujoco_warnings.total();
+      std::printf("%s\n", j.dump(2).c_str());
     } else {
       std::printf("run %s (%s, seed %llu, step %lld, %lld episodes)\n", run.c_str(), c.algo.c_str(),
                   static_cast<unsigned long long>(c.seed), step, episodes);
@@ -70,11 +71,11 @@ int run_eval(const EvalArgs& a) {
       std::printf("source (%s):  normalized score %.2f  return %.1f +- %.1f\n", c.robot.c_str(), e.source.score,
                   e.source.mean_return, e.source.std_return);
     }
-    return 0;
     for (const auto* d : {&e.target, &e.source})
       if (d->mujoco_warnings.total() > 0)
         std::fprintf(stderr, "otdf eval: %s domain: %s\n", d == &e.target ? "target" : "source",
                      d->mujoco_warnings.summary().c_str());
+    return 0;
   });
 }
 
@@ -84,8 +85,9 @@ Command add_eval_command(CLI::App& parent) {
   auto a = std::make_shared<EvalArgs>();
   auto* app = parent.add_subcommand("eval", "Evaluate a run's final checkpoint in the target and source environments");
   app->add_option("--run", a->run, "Run directory written by `otdf train`")->required();
-  app->add_option("--episodes", a->episodes, "Episodes per domain [the run's eval_episodes]");
-  app->add_option("--threads", a->threads, "Threads (0 = all) [the run's]");
+  app->add_option("--episodes", a->episodes, "Episodes per domain [the run's eval_episodes]")
+      ->check(integer_in(1LL, 100000LL));
+  app->add_option("--threads", a->threads, "Threads (0 = all) [the run's]")->check(thread_count());
   app->add_flag("--json", a->json, "Print the result as JSON");
   app->add_flag("--quiet", a->quiet, "No progress output");
   return {app, [a] { return run_eval(*a); }};

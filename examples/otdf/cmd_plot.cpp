@@ -203,15 +203,7 @@ int run_plot(const PlotArgs& a) {
   opt.y_label = a.column == "target_score" ? "normalized target score" : a.column;
   io::write_svg(series, opt, a.out);
   const std::string table = markdown_table(groups, a.column);
-  if (!a.table.empty()) {
-    AtomicFile out(a.table);
-    {
-      std::ofstream f(out.temp_path());
-      f << table;
-      if (!f) throw IoError("cannot write '" + a.table + "'");
-    }
-    out.commit();
-  }
+  if (!a.table.empty()) write_file_atomically(a.table, table);
   std::printf("%s", table.c_str());
   std::fprintf(stderr, "otdf plot: %zu runs in %zu curves -> %s\n", runs.size(), groups.size(), a.out.c_str());
   return 0;

@@ -4,6 +4,7 @@
 #include <memory>
 #include <string>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/data/hdf5.hpp"
 #include "otdf/env/state_replay.hpp"
@@ -48,9 +49,9 @@ int run_replay(const ReplayArgs& a) {
                 r.reward_rows, r.reward_skipped, r.reward_err_median, r.reward_err_p90, r.reward_err_max);
     std::printf("  terminal mismatches %zu\n", r.terminal_mismatches);
   }
-  return 0;
   // The individual warnings went to stderr as MuJoCo raised them (first of each kind per env copy).
   if (r.mujoco_warnings.total() > 0) std::fprintf(stderr, "otdf replay: %s\n", r.mujoco_warnings.summary().c_str());
+  return 0;
 }
 
 }  // namespace
@@ -61,10 +62,10 @@ Command add_replay_command(CLI::App& parent) {
       "replay", "One-step replay of a dataset in a simulator: which dynamics did the data come from?");
   app->add_option("--env", args->env, "Robot: halfcheetah, hopper, walker2d, ant")->required();
   app->add_option("--shift", args->shift, "Target domain: none, kinematic, morph, gravity")->capture_default_str();
-  app->add_option("--data", args->data, "D4RL-format HDF5 file")->required();
+  app->add_option("--data", args->data, "D4RL-format HDF5 file")->required()->check(CLI::ExistingFile);
   app->add_option("--inertia", args->inertia, "Capsule inertia rule: legacy (pre-2.1.2, the data's) or exact")
       ->capture_default_str();
-  app->add_option("--threads", args->threads, "Threads (0 = all)")->capture_default_str();
+  app->add_option("--threads", args->threads, "Threads (0 = all)")->check(thread_count())->capture_default_str();
   app->add_flag("--json", args->json, "Print one JSON object on stdout");
   return {app, [args] { return run_replay(*args); }};
 }

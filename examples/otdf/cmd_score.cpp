@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/data/features.hpp"
 #include "otdf/data/hdf5.hpp"
@@ -26,7 +27,7 @@ struct ScoreArgs {
   double tau_a = 1.0, tau_b = 1.0;
   long long chunk = 10000;
   int threads = 0;
-  bool quiet = false;
+  bool quiet = false, force = false;
   CLI::App* app = nullptr;  // to tell flags given on the command line from defaults
   [[nodiscard]] bool given(const char* flag) const { return app->count(flag) > 0; }
 };
@@ -51,6 +52,10 @@ int run_score(const ScoreArgs& a) {
   s.kernel_precision = parse_flag<ot::KernelPrecision>("--kernel-precision", a.kernel);
   s.validate();
   const auto mode = data::parse_next_obs(a.next_obs);
+  // The output is checked before hours of solving, and never replaces an input or a file
+  // that is not a score file.
+  const bool replaces = check_output_file(
+      a.out, {"--out", {{"--source", a.source}, {"--target", a.target}}, data::is_score_file, "score file", a.force});
 
   const auto source = data::load_d4rl(a.source);
   const auto target = data::load_d4rl(a.target);
@@ -59,6 +64,7 @@ int run_score(const ScoreArgs& a) {
                     std::to_string(source.act_dim()) + ") dims but target '" + a.target + "' has (obs " +
                     std::to_string(target.obs_dim()) + ", act " + std::to_string(target.act_dim()) + ")");
   const auto result = score_and_write(s, source, target, mode, a.source, a.target, a.out, a.quiet);
+  if (replaces) std::fprintf(stderr, "otdf score: replaced the existing score file %s\n", a.out.c_str());
   std::fprintf(stderr, "otdf score: wrote %lld scores (%zu chunks) to %s\n", static_cast<long long>(result.score.size()),
                result.chunks.size(), a.out.c_str());
   return 0;
@@ -86,13 +92,16 @@ Command add_score_command(CLI::App& parent) {
                   "Entropic regularization; default: ott-jax's 0.05 x mean of the scaled cost");
   app->add_flag("--relative-epsilon", args->relative_epsilon,
                 "Interpret --epsilon relative to the mean of the scaled cost");
-  app->add_option("--max-iterations", args->max_iterations, "Sinkhorn iterations at most")->capture_default_str();
+  app->add_option("--max-iterations", args->max_iterations, "Sinkhorn iterations at most")
+      ->check(integer_in(1LL, static_cast<long long>(std::numeric_limits<int>::max())))
+      ->capture_default_str();
   app->add_option("--threshold", args->threshold, "Sinkhorn stops when the L1 marginal error is below this")
       ->capture_default_str();
   app->add_option("--tau-a", args->tau_a, "Source marginal relaxation (ott-jax tau; 1 = balanced)")->capture_default_str();
   app->add_option("--tau-b", args->tau_b, "Target marginal relaxation (ott-jax tau; 1 = balanced)")->capture_default_str();
   app->add_option("--chunk", args->chunk,
                   "Source rows per OT solve against the whole target (0 = one global solve)")
+      ->check(integer_in(0LL))
       ->capture_default_str();
   app->add_option("--next-obs", args->next_obs,
                   "s' from the file's next_observations (stored) or observations[i+1] (shifted, official target loader)")
@@ -106,7 +115,8 @@ Command add_score_command(CLI::App& parent) {
                   "Storage of the Sinkhorn kernel exp(-C/eps): double, or float (half the memory traffic)")
       ->check(CLI::IsMember(enum_choices<ot::KernelPrecision>()))
       ->capture_default_str();
-  app->add_option("--threads", args->threads, "Threads (0 = all)")->capture_default_str();
+  app->add_option("--threads", args->threads, "Threads (0 = all)")->check(thread_count())->capture_default_str();
+  app->add_flag("--force", args->force, "Replace an existing --out file even if it is not a score file");
   app->add_flag("--quiet", args->quiet, "No progress output");
   return {app, [args] { return run_score(*args); }};
 }

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/algo/checked_scores.hpp"
 #include "otdf/core/parallel.hpp"
@@ -58,8 +59,26 @@ void apply_flags(io::TrainConfig& c, const TrainArgs& a) {
 
 void require_file(const std::string& path, const std::string& key, const std::string& flag) {
   if (path.empty()) throw InvalidArgument("config key '" + key + "' (" + flag + ") is required");
-  if (!fs::is_regular_file(path))
-    throw InvalidArgument("config key '" + key + "' (" + flag + "): file '" + path + "' does not exist");
+  require_input_file(path, "config key '" + key + "' (" + flag + ")");
+}
+
+// IQL and IQL* use no scores, filter, weights or constraint: flags that set them would be
+// dropped without a word, so they are refused (the stored config says what a run used).
+void refuse_ignored_flags(const TrainArgs& a, const std::string& algo) {
+  if (algo != "iql" && algo != "iql-star" && algo != "iql_star") return;
+  std::string ignored;
+  auto add = [&](bool given, const char* flag) {
+    if (given) ignored += std::string(ignored.empty() ? "" : ", ") + flag;
+  };
+  add(a.proportion.has_value(), "--proportion");
+  add(a.no_weight, "--no-weight");
+  add(a.reg_weight.has_value(), "--reg-weight");
+  add(!a.scores.empty(), "--scores");
+  if (!ignored.empty())
+    throw InvalidArgument("--algo " + algo + " trains without scores, filter, weights or dataset constraint; " +
+                          ignored + " would be ignored (remove them, or use --algo otdf)");
+  if (algo == "iql" && !a.source.empty())
+    std::fprintf(stderr, "otdf train: warning: --algo iql trains on the target data alone; --source is not read\n");
 }
 
 // The configuration of this invocation, validated. On --resume of an existing run the stored
@@ -69,6 +88,7 @@ io::TrainConfig resolve_config(const TrainArgs& a, const fs::path& run, bool res
   io::TrainConfig base;
   if (resuming) base = io::load_run_config(run / run_files::config, nullptr);
   io::TrainConfig c = a.config.empty() ? base : io::load_config(a.config, base);
+  refuse_ignored_flags(a, a.algo.empty() ? c.algo : a.algo);
   apply_flags(c, a);
   if (c.robot.empty()) throw InvalidArgument("config key 'robot' (--env) is required");
   if (c.shift.empty()) throw InvalidArgument("config key 'shift' (--shift) is required");
@@ -92,19 +112,28 @@ io::TrainConfig resolve_config(const TrainArgs& a, const fs::path& run, bool res
   return c;
 }
 
-// Creates RUN_DIR with its config.yaml atomically: everything is written into a temp
-// directory that is renamed at the end, so a failed setup leaves no partial run directory.
-void create_run_dir(const fs::path& run, const io::TrainConfig& c) {
+// Creates RUN_DIR with its config.yaml and lock atomically: everything is written into a temp
+// directory that is renamed at the end, so a failed setup leaves no partial run directory, and
+// of two processes starting the same run only one rename succeeds. Returns the run's lock.
+std::unique_ptr<RunLock> create_run_dir(const fs::path& run, const io::TrainConfig& c) {
   if (run.has_parent_path()) fs::create_directories(run.parent_path());
-  const fs::path tmp = run.string() + ".tmp-" + std::to_string(::getpid());
+  detail::remove_stale_temps(run.parent_path(), run.filename().string());
+  const fs::path tmp = run.string() + ".tmp." + std::to_string(::getpid());
   fs::remove_all(tmp);
-  fs::create_directory(tmp);
+  std::error_code ec;
+  if (!fs::create_directory(tmp, ec)) throw IoError(system_error_message("create", tmp, ec.value()));
   try {
+    auto lock = std::make_unique<RunLock>(tmp);
     io::save_config(c, tmp / run_files::config);
     fs::create_directory(tmp / run_files::checkpoints);
-    fs::rename(tmp, run);
+    if (::rename(tmp.c_str(), run.c_str()) != 0) {
+      const int err = errno;
+      if (err == EEXIST || err == ENOTEMPTY)
+        throw Error("run directory '" + run.string() + "' was created by another process meanwhile");
+      throw IoError(system_error_message("create", run, err));
+    }
+    return lock;
   } catch (...) {
-    std::error_code ec;
     fs::remove_all(tmp, ec);
     throw;
   }
@@ -132,6 +161,33 @@ std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const
   settings.threads = static_cast<int>(c.threads);
   const auto result = score_and_write(settings, d.source, d.target, mode, c.source, c.target, file, quiet);
   return {result.score.data(), result.score.data() + result.score.size()};
+}
+
+// A run whose checkpoints are all gone (deleted, unreadable) but whose log goes past step 0
+// is not restarted from scratch over its own history: that would truncate progress.csv.
+void refuse_restart_over_progress(const fs::path& run) {
+  const fs::path log = run / run_files::progress;
+  if (fs::exists(log)) {
+    const auto table = io::read_csv(log);
+    const auto steps = table.rows.empty() ? std::vector<double>{} : table.numbers("step");
+    if (!steps.empty() && steps.back() > 0)
+      throw DataError("'" + run.string() + "' has progress up to step " + io::format_number(steps.back()) +
+                      " but no loadable checkpoint in " + run_files::checkpoints +
+                      "/; nothing was changed (start a new run with another --out)");
+  }
+  fs::create_directories(run / run_files::checkpoints);
+}
+
+// The final scores of the last logged evaluation (what summary.json said before it was lost).
+void restore_final_scores(io::RunSummary& s, const io::CsvTable& t) {
+  s.steps = static_cast<long long>(t.numbers("step").back());
+  s.final_target_score = t.numbers("target_score").back();
+  s.final_source_score = t.numbers("source_score").back();
+  s.final_target_return = t.numbers("target_return").back();
+  s.final_source_return = t.numbers("source_return").back();
+  s.wall_time_s = t.numbers("wall_s").back();
+  const double train_s = t.numbers("train_s").back();
+  s.steps_per_second = train_s > 0 ? static_cast<double>(s.steps) / train_s : io::RunSummary::nan;
 }
 
 // Running means of the step losses between two evaluations.
@@ -170,6 +226,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
       std::fprintf(stderr, "otdf train: skipping checkpoint %s (%s)\n", path.c_str(), e.what());
     }
   }
+  if (start < 0) refuse_restart_over_progress(run);
   double wall_before = 0, train_before = 0;
   io::CsvLog log(run / run_files::progress, progress_columns(), start);
   if (start >= 0) {
@@ -177,6 +234,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
     if (!table.rows.empty()) {
       wall_before = table.numbers("wall_s").back();
       train_before = table.numbers("train_s").back();
+      restore_final_scores(summary, table);  // summary.json may be gone
     }
     const auto steps = table.numbers("step"), target = table.numbers("target_score");
     for (std::size_t i = 0; i < steps.size(); ++i)  // best score so far, from the kept rows
@@ -220,7 +278,13 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
     // Log row first, checkpoint second: after a crash between the two, --resume starts from
     // the previous checkpoint, drops this row and writes it again identically.
     log.append(row);
-    agent.save(checkpoint_path(run, step));
+    nn::Checkpoint ck;
+    agent.save(ck);
+    if (const std::string bad = first_non_finite_tensor(ck); !bad.empty())
+      throw Error("training diverged by step " + std::to_string(step) + ": '" + bad +
+                  "' holds non-finite values; the last finite checkpoint is kept in " +
+                  (run / run_files::checkpoints).string());
+    ck.save(checkpoint_path(run, step));
     const auto cks = list_checkpoints(run);
     for (std::size_t i = 2; i < cks.size(); ++i) fs::remove(cks[i].second);
 
@@ -264,6 +328,10 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   auto t_interval = Clock::now();
   for (long long step = start + 1; step <= c.steps; ++step) {
     const algo::StepStats st = agent.train_step();
+    if (const auto bad = non_finite_loss(st))
+      throw Error("training diverged at step " + std::to_string(step) + ": " + bad->name + " is " +
+                  io::format_number(bad->value) + "; the last finite checkpoint is kept in " +
+                  (run / run_files::checkpoints).string() + " (check the datasets and scores for extreme values)");
     losses.add(st);
     if constexpr (traceable)
       if (trace && step <= trace->steps()) {
@@ -334,7 +402,8 @@ int run_train(const TrainArgs& a) {
   const RunData d = load_run_data(c);
   // Refuse a score file from other data before anything is created.
   if (!c.scores.empty()) (void)algo::load_checked_scores(c.scores, d.source, data::parse_next_obs(c.next_obs));
-  if (!resuming) create_run_dir(run, c);
+  // One process per run for its whole lifetime; a new run is published with its lock held.
+  const std::unique_ptr<RunLock> lock = resuming ? std::make_unique<RunLock>(run) : create_run_dir(run, c);
 
   io::RunSummary summary;
   summary.run_dir = run.string();
@@ -352,12 +421,22 @@ int run_train(const TrainArgs& a) {
   summary.source_hash = d.source_hash;
   summary.target_hash = d.target_hash;
 
-  std::vector<double> scores;
-  if (c.algo == "otdf" || c.algo == "uotdf") scores = run_scores(c, d, run, a.quiet, summary.scores_file);
-  return with_agent_type(c, [&](auto type) {
-    using Agent = typename decltype(type)::type;
-    return train_agent<Agent>(c, d, std::move(scores), run, summary, a.quiet, trace.get());
-  });
+  try {
+    std::vector<double> scores;
+    if (c.algo == "otdf" || c.algo == "uotdf") scores = run_scores(c, d, run, a.quiet, summary.scores_file);
+    return with_agent_type(c, [&](auto type) {
+      using Agent = typename decltype(type)::type;
+      return train_agent<Agent>(c, d, std::move(scores), run, summary, a.quiet, trace.get());
+    });
+  } catch (...) {
+    // A new run that failed before its first checkpoint (bad scores, disk full, zero-norm
+    // rows, ...) leaves nothing behind: the directory was made by this process alone.
+    if (!resuming && list_checkpoints(run).empty()) {
+      std::error_code ec;
+      fs::remove_all(run, ec);
+    }
+    throw;
+  }
 }
 
 }  // namespace
@@ -378,19 +457,24 @@ Command add_train_command(CLI::App& parent) {
   app->add_option("--proportion", a->proportion, "Kept fraction xi of each source batch [0.8]");
   app->add_flag("--no-weight", a->no_weight, "No exp(score) weights on the kept source samples");
   app->add_option("--reg-weight", a->reg_weight, "Dataset-constraint weight [0.1 HalfCheetah kinematic, else 0.5]");
-  app->add_option("--steps", a->steps, "Gradient steps of the run (config key steps; the LR horizon is max_step) [1e6]");
-  app->add_option("--eval-every", a->eval_every, "Evaluate and checkpoint every N steps (eval_freq) [10000]");
-  app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation and domain [10]");
-  app->add_option("--vae-steps", a->vae_steps, "Behavior-model pre-training steps (vae_steps) [10000]");
-  app->add_option("--seed", a->seed, "Seed [0]");
+  app->add_option("--steps", a->steps, "Gradient steps of the run (config key steps; the LR horizon is max_step) [1e6]")
+      ->check(integer_in(1LL));
+  app->add_option("--eval-every", a->eval_every, "Evaluate and checkpoint every N steps (eval_freq) [10000]")
+      ->check(integer_in(1LL));
+  app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation and domain [10]")
+      ->check(integer_in(1LL, 100000LL));
+  app->add_option("--vae-steps", a->vae_steps, "Behavior-model pre-training steps (vae_steps) [10000]")
+      ->check(integer_in(0LL));
+  app->add_option("--seed", a->seed, "Seed [0]")->check(seed_value());
   app->add_option("--config", a->config, "YAML config (official OTDF key names); flags override it");
   app->add_flag("--resume", a->resume, "Continue RUN_DIR from its last checkpoint (or start it)");
-  app->add_option("--threads", a->threads, "Threads (0 = all) [0]");
+  app->add_option("--threads", a->threads, "Threads (0 = all) [0]")->check(thread_count());
   app->add_flag("--quiet", a->quiet, "No progress output");
   app->add_option("--trace", a->trace,
                   "Write an HDF5 trace of the first --trace-steps steps (weights, batches, noise, losses) for "
                   "tests/reference/check_official.py");
-  app->add_option("--trace-steps", a->trace_steps, "Training (and pre-training) steps the trace records [20]");
+  app->add_option("--trace-steps", a->trace_steps, "Training (and pre-training) steps the trace records [20]")
+      ->check(integer_in(1LL));
   return {app, [a] { return run_train(*a); }};
 }
 

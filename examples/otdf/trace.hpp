@@ -152,9 +152,7 @@ class TrainTrace {
 
   // Writes the file (temp file, then rename). Call after step K.
   void write() const {
-    AtomicFile out(path_);
-    {
-      h5::File f(out.temp_path(), h5::File::Mode::create);
+    h5::write_file(path_, [&](h5::File& f) {
       for (const auto& [name, a] : arrays_) {
         std::vector<std::size_t> shape = a.shape;
         if (is_per_step(name)) shape.insert(shape.begin(), a.values.size() / product(a.shape));
@@ -169,8 +167,7 @@ class TrainTrace {
       for (const auto& [k, v] : ints_) f.set_attribute("/", k, v);
       for (const auto& [k, v] : numbers_) f.set_attribute("/", k, v);
       f.set_attribute("/", "pretrain_steps_traced", static_cast<std::int64_t>(pretrain_loss_.size()));
-    }
-    out.commit();
+    });
   }
 
  private:

@@ -10,7 +10,15 @@
 //   scores.hdf5           OT scores computed by train when --scores is not given
 //   summary.json          final/best normalized target score, speed, hashes (updated at every
 //                         evaluation; "finished": true at the end)
+//   .lock                 flock'ed by the one process working on the run (holds its PID)
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -34,6 +42,7 @@
 #include "otdf/io/config.hpp"
 #include "otdf/io/csv.hpp"
 #include "otdf/io/json.hpp"
+#include "otdf/nn/checkpoint.hpp"
 
 namespace otdf::cli {
 
@@ -45,7 +54,82 @@ inline const char* progress = "progress.csv";
 inline const char* summary = "summary.json";
 inline const char* scores = "scores.hdf5";
 inline const char* checkpoints = "checkpoints";
+inline const char* lock = ".lock";
 }  // namespace run_files
+
+// ---- one process per run -------------------------------------------------------------------
+// An exclusive flock on RUN_DIR/.lock for as long as this object lives. The kernel drops it
+// when the process ends in any way (kill -9 included), so a stale lock cannot exist. The lock
+// is on the inode: taken on a run's temp directory it survives the rename that publishes it.
+class RunLock {
+ public:
+  explicit RunLock(const fs::path& dir) {
+    const fs::path path = dir / run_files::lock;
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw IoError(system_error_message("lock", path, errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      char pid[32] = {};
+      const ssize_t n = ::pread(fd_, pid, sizeof pid - 1, 0);
+      std::string holder = n > 0 ? std::string(pid, static_cast<std::size_t>(n)) : std::string("unknown");
+      while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) holder.pop_back();
+      ::close(fd_);
+      if (err == EWOULDBLOCK)
+        throw Error("run directory '" + dir.string() + "' is in use by another otdf process (PID " + holder +
+                    "); wait for it to finish or stop it");
+      throw IoError(system_error_message("lock", path, err));
+    }
+    const std::string me = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) != static_cast<ssize_t>(me.size())) {
+      const int err = errno;
+      ::close(fd_);
+      throw IoError(system_error_message("write", path, err));
+    }
+  }
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+  ~RunLock() { ::close(fd_); }
+
+ private:
+  int fd_ = -1;
+};
+
+// ---- divergence ------------------------------------------------------------------------------
+// The first loss of a step that is not finite: the critic loss and mean Q every backbone
+// fills every step, and any other field that is +-inf (unfilled fields are NaN by design).
+struct NonFiniteLoss {
+  const char* name;
+  double value;
+};
+inline std::optional<NonFiniteLoss> non_finite_loss(const algo::StepStats& s) {
+  if (!std::isfinite(s.losses.q)) return NonFiniteLoss{"q_loss", s.losses.q};
+  if (!std::isfinite(s.losses.mean_q)) return NonFiniteLoss{"mean_q", s.losses.mean_q};
+  std::optional<NonFiniteLoss> bad;
+  s.losses.for_each([&](const char* name, double v) {
+    if (!bad && !std::isfinite(v)) bad = NonFiniteLoss{name, v};
+  });
+  if (!bad && std::isinf(s.mean_log_prob)) bad = NonFiniteLoss{"mean_log_prob", s.mean_log_prob};
+  return bad;
+}
+
+// The first floating-point tensor of a checkpoint that holds a NaN or an infinity ("" if none).
+inline std::string first_non_finite_tensor(const nn::Checkpoint& ck) {
+  for (const auto& name : ck.names()) {
+    const auto& t = ck.tensor(name);
+    auto scan = [&](auto zero) {
+      using T = decltype(zero);
+      const std::size_t n = t.bytes.size() / sizeof(T);
+      for (std::size_t i = 0; i < n; ++i) {
+        T v;
+        std::memcpy(&v, t.bytes.data() + i * sizeof(T), sizeof(T));
+        if (!std::isfinite(v)) return true;
+      }
+      return false;
+    };
+    if ((t.dtype == nn::DType::F32 && scan(0.0f)) || (t.dtype == nn::DType::F64 && scan(0.0))) return name;
+  }
+  return {};
+}
 
 // progress.csv columns. The last three are timings (they differ between runs); all others
 // are bit-identical for the same seed and thread count, resumed or not.

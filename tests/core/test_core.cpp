@@ -1,9 +1,13 @@
 #include <doctest/doctest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "otdf/core/atomic_file.hpp"
@@ -92,6 +96,67 @@ TEST_CASE("AtomicFile: nothing appears unless committed") {
   }
   CHECK(fs::exists(out));
   CHECK_THROWS_AS(otdf::AtomicFile(dir / "missing-dir" / "x"), otdf::IoError);
+  fs::remove_all(dir);
+}
+
+namespace {
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+// The PID of a process that has exited (and been reaped), so it names no running process.
+pid_t dead_pid() {
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  return child;
+}
+}  // namespace
+
+TEST_CASE("AtomicFile: write_all publishes exactly the bytes; failures keep the old file") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("otdf_test_atomic_write_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path out = dir / "out.bin";
+  const std::string bytes("a\0b\nc", 5);
+  otdf::write_file_atomically(out, bytes);
+  CHECK(slurp(out) == bytes);
+  {
+    otdf::AtomicFile f(out);  // not committed: the old content stays
+    f.write_all(std::string_view("new"));
+  }
+  CHECK(slurp(out) == bytes);
+  // A target that is a directory is refused, naming it.
+  fs::create_directories(dir / "sub");
+  try {
+    otdf::AtomicFile f(dir / "sub");
+    FAIL("a directory target must be refused");
+  } catch (const otdf::IoError& e) {
+    CHECK(std::string(e.what()).find("sub") != std::string::npos);
+    CHECK(std::string(e.what()).find("directory") != std::string::npos);
+  }
+  fs::remove_all(dir);
+}
+
+TEST_CASE("AtomicFile: temp files of dead processes are removed, live ones and other files kept") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("otdf_test_atomic_stale_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path out = dir / "scores.hdf5";
+  const fs::path stale = dir / ("scores.hdf5.tmp." + std::to_string(dead_pid()));
+  const fs::path live = dir / ("scores.hdf5.tmp." + std::to_string(::getppid()));  // the parent runs
+  const fs::path other = dir / ("other.hdf5.tmp." + std::to_string(dead_pid()));
+  const fs::path user = dir / "scores.hdf5.tmp.notes";
+  for (const auto& p : {stale, live, other, user}) std::ofstream(p) << "x";
+  otdf::write_file_atomically(out, "content");
+  CHECK_FALSE(fs::exists(stale));
+  CHECK(fs::exists(live));
+  CHECK(fs::exists(other));  // another destination's temp: not this write's business
+  CHECK(fs::exists(user));   // not a PID suffix: a user's file
+  CHECK(slurp(out) == "content");
   fs::remove_all(dir);
 }
 

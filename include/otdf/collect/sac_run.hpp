@@ -319,20 +319,14 @@ class SacRun {
   }
 
   void write_curve() const {
-    const auto path = cfg_.dir / "curve.csv";
-    AtomicFile out(path);
-    {
-      std::ofstream f(out.temp_path());
-      f << "step,eval_return,eval_normalized,train_return,wall_seconds\n";
-      char line[200];
-      for (const auto& e : evals_) {
-        std::snprintf(line, sizeof line, "%lld,%.3f,%.3f,%.3f,%.1f\n", e.step, e.eval_return, e.eval_normalized,
-                      e.train_return, e.wall_seconds);
-        f << line;
-      }
-      if (!f) throw IoError("cannot write '" + path.string() + "'");
+    std::string text = "step,eval_return,eval_normalized,train_return,wall_seconds\n";
+    char line[200];
+    for (const auto& e : evals_) {
+      std::snprintf(line, sizeof line, "%lld,%.3f,%.3f,%.3f,%.1f\n", e.step, e.eval_return, e.eval_normalized,
+                    e.train_return, e.wall_seconds);
+      text += line;
     }
-    out.commit();
+    write_file_atomically(cfg_.dir / "curve.csv", text);
   }
 
   Env env_;

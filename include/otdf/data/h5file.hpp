@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "otdf/core/atomic_file.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/data/dataset.hpp"
 
@@ -67,18 +68,38 @@ hid_t native_type() {
 
 class File {
  public:
+  // read: an existing file. create: a new file built in memory (HDF5's core driver, no
+  // disk I/O), published with write_file() below: HDF5 never writes the disk itself, so a
+  // full or read-only disk is one checked write that fails cleanly, never a half-closed file.
   enum class Mode { read, create };
 
   File(const std::filesystem::path& path, Mode mode) : path_(path.string()) {
     detail::silence_hdf5_errors();
     if (mode == Mode::read) {
+      if (std::filesystem::is_directory(path)) throw IoError("cannot open '" + path_ + "': it is a directory");
       if (!std::filesystem::exists(path)) throw IoError("cannot open '" + path_ + "': no such file");
       if (H5Fis_hdf5(path_.c_str()) <= 0) throw IoError("cannot open '" + path_ + "': not an HDF5 file");
       file_ = Handle(H5Fopen(path_.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+      if (!file_.valid()) throw IoError("cannot open '" + path_ + "' as HDF5");
     } else {
-      file_ = Handle(H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+      Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+      if (!fapl.valid() || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, /*backing_store=*/0) < 0)
+        throw IoError("'" + path_ + "': cannot set up an in-memory HDF5 file");
+      const std::string name = path_ + ".in-memory";
+      file_ = Handle(H5Fcreate(name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose);
+      if (!file_.valid()) throw IoError("'" + path_ + "': cannot create an in-memory HDF5 file");
     }
-    if (!file_.valid()) throw IoError("cannot open '" + path_ + "' as HDF5");
+  }
+
+  // The complete file as bytes (create mode).
+  [[nodiscard]] std::vector<unsigned char> image() const {
+    if (H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) < 0) throw IoError("'" + path_ + "': cannot flush the HDF5 file");
+    const ssize_t size = H5Fget_file_image(file_.get(), nullptr, 0);
+    if (size < 0) throw IoError("'" + path_ + "': cannot get the HDF5 file image");
+    std::vector<unsigned char> bytes(static_cast<std::size_t>(size));
+    if (H5Fget_file_image(file_.get(), bytes.data(), bytes.size()) != size)
+      throw IoError("'" + path_ + "': cannot get the HDF5 file image");
+    return bytes;
   }
 
   [[nodiscard]] const std::string& path() const { return path_; }
@@ -406,5 +427,21 @@ class File {
   std::string path_;
   Handle file_;
 };
+
+// Writes an HDF5 file atomically: fill(File&) builds it in memory, then the bytes go to a
+// temp file (checked write + fsync) that is renamed over `path`. Any failure leaves `path` as
+// it was and names the cause ("No space left on device", "Read-only file system", ...).
+template <class Fill>
+void write_file(const std::filesystem::path& path, Fill&& fill) {
+  AtomicFile out(path);  // checks the directory before the content is built
+  std::vector<unsigned char> bytes;
+  {
+    File f(path, File::Mode::create);
+    fill(f);
+    bytes = f.image();
+  }
+  out.write_all(bytes.data(), bytes.size());
+  out.commit();
+}
 
 }  // namespace otdf::h5

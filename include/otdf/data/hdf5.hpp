@@ -224,9 +224,7 @@ inline TransitionDataset load_d4rl(const std::filesystem::path& path, const Load
 // h5py bool enums, gzip), extras and root attributes included. Atomic: temp file + rename.
 inline void save_d4rl(const TransitionDataset& d, const std::filesystem::path& path, int gzip = 4) {
   d.check_shapes("dataset for '" + path.string() + "'");
-  AtomicFile out(path);
-  {
-    h5::File f(out.temp_path(), h5::File::Mode::create);
+  h5::write_file(path, [&](h5::File& f) {
     const std::size_t n = d.size();
     f.write("observations", d.observations.data(), {n, d.obs_dim()}, gzip);
     f.write("actions", d.actions.data(), {n, d.act_dim()}, gzip);
@@ -265,8 +263,7 @@ inline void save_d4rl(const TransitionDataset& d, const std::filesystem::path& p
       else if (e.numbers.size() == 1) f.set_attribute("/", key, e.numbers[0]);
       else f.set_attribute_array("/", key, e.numbers);
     }
-  }
-  out.commit();
+  });
 }
 
 }  // namespace otdf::data

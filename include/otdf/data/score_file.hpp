@@ -37,9 +37,7 @@ struct ScoreFile {
 };
 
 inline void write_score_file(const ScoreFile& s, const std::filesystem::path& path) {
-  AtomicFile out(path);
-  {
-    h5::File f(out.temp_path(), h5::File::Mode::create);
+  h5::write_file(path, [&](h5::File& f) {
     f.write("cost", s.cost.data(), {static_cast<std::size_t>(s.cost.size())}, 0);
     const std::size_t k = s.chunks.size();
     std::vector<std::int64_t> begin(k), rows(k), iters(k), conv(k);
@@ -68,8 +66,7 @@ inline void write_score_file(const ScoreFile& s, const std::filesystem::path& pa
     f.set_attribute("/", "target_hash", s.target_hash);
     f.set_attribute("/", "otdf_version", std::string(otdf::version_string));
     f.set_attribute("/", "build_info", build_info_line());
-  }
-  out.commit();
+  });
 }
 
 inline ScoreFile read_score_file(const std::filesystem::path& path) {
@@ -107,6 +104,16 @@ inline ScoreFile read_score_file(const std::filesystem::path& path) {
       s.chunks.push_back({begin[i], rows[i], iters[i], err[i], conv[i] != 0, eps[i]});
   }
   return s;
+}
+
+// True when `path` is a score file written by otdf score (what an output may replace).
+inline bool is_score_file(const std::filesystem::path& path) {
+  try {
+    const h5::File f(path, h5::File::Mode::read);
+    return f.has("cost") && f.has_attribute("/", "source_hash");
+  } catch (const Error&) {
+    return false;
+  }
 }
 
 // Refuses scores computed for other source data: row count and feature hash must match.

@@ -393,13 +393,7 @@ inline std::string to_yaml(const TrainConfig& c) {
 }
 
 inline void save_config(const TrainConfig& c, const std::filesystem::path& path) {
-  AtomicFile out(path);
-  {
-    std::ofstream f(out.temp_path());
-    f << to_yaml(c);
-    if (!f) throw IoError("cannot write '" + out.temp_path().string() + "'");
-  }
-  out.commit();
+  write_file_atomically(path, to_yaml(c));
 }
 
 // Names of the keys whose values differ (for --resume consistency checks).

@@ -4,6 +4,9 @@
 // rows up to its checkpoint step (a kill -9 can also leave half a line; it is dropped), so the
 // log of a resumed run is the log of an uninterrupted one. Numbers are printed in their
 // shortest round-trip form, so equal values give equal text.
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -123,41 +126,43 @@ class CsvLog {
         if (std::stoll(r.at(0)) <= keep_through_step) kept.rows.push_back(std::move(r));
     }
     rewrite(kept);
-    file_ = std::fopen(path_.c_str(), "ab");
-    if (!file_) throw IoError("cannot append to '" + path_.string() + "'");
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+    if (fd_ < 0) throw IoError(system_error_message("append to", path_, errno));
   }
   CsvLog(const CsvLog&) = delete;
   CsvLog& operator=(const CsvLog&) = delete;
   ~CsvLog() {
-    if (file_) std::fclose(file_);
+    if (fd_ >= 0) ::close(fd_);
   }
 
   void append(const std::vector<std::string>& cells) {
     if (cells.size() != header_.size())
       throw InvalidArgument("csv row has " + std::to_string(cells.size()) + " cells, the header has " +
                             std::to_string(header_.size()));
+    // A row is on disk whole or not at all: a failed (e.g. disk-full) write is cut back to
+    // the previous end, so the log never holds a partial row.
     const std::string line = join_csv_line(cells) + "\n";
-    if (std::fwrite(line.data(), 1, line.size(), file_) != line.size() || std::fflush(file_) != 0)
-      throw IoError("cannot write to '" + path_.string() + "'");
+    const off_t end = ::lseek(fd_, 0, SEEK_END);
+    int err = end < 0 ? errno : otdf::detail::write_fully(fd_, line.data(), line.size());
+    if (err == 0 && ::fsync(fd_) != 0) err = errno;
+    if (err != 0) {
+      if (end >= 0) (void)::ftruncate(fd_, end);
+      throw IoError(system_error_message("append to", path_, err));
+    }
   }
 
   [[nodiscard]] const std::filesystem::path& path() const { return path_; }
 
  private:
   void rewrite(const CsvTable& t) {
-    AtomicFile out(path_);
-    {
-      std::ofstream f(out.temp_path(), std::ios::binary);
-      f << join_csv_line(t.header) << "\n";
-      for (const auto& r : t.rows) f << join_csv_line(r) << "\n";
-      if (!f) throw IoError("cannot write '" + out.temp_path().string() + "'");
-    }
-    out.commit();
+    std::string text = join_csv_line(t.header) + "\n";
+    for (const auto& r : t.rows) text += join_csv_line(r) + "\n";
+    write_file_atomically(path_, text);
   }
 
   std::filesystem::path path_;
   std::vector<std::string> header_;
-  std::FILE* file_ = nullptr;
+  int fd_ = -1;
 };
 
 }  // namespace otdf::io

@@ -130,13 +130,7 @@ inline RunSummary summary_from_json(const json& j, const std::string& where = "s
 }
 
 inline void write_json(const json& j, const std::filesystem::path& path) {
-  AtomicFile out(path);
-  {
-    std::ofstream f(out.temp_path());
-    f << j.dump(2) << "\n";
-    if (!f) throw IoError("cannot write '" + out.temp_path().string() + "'");
-  }
-  out.commit();
+  write_file_atomically(path, j.dump(2) + "\n");
 }
 
 inline json read_json(const std::filesystem::path& path) {

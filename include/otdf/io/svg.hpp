@@ -193,20 +193,8 @@ inline std::string render_svg(const std::vector<Series>& series, const PlotOptio
   return o;
 }
 
-namespace detail {
-inline void write_text_atomic(const std::string& text, const std::filesystem::path& path) {
-  AtomicFile out(path);
-  {
-    std::ofstream f(out.temp_path(), std::ios::binary);
-    f << text;
-    if (!f) throw IoError("cannot write '" + out.temp_path().string() + "'");
-  }
-  out.commit();
-}
-}  // namespace detail
-
 inline void write_svg(const std::vector<Series>& series, const PlotOptions& opt, const std::filesystem::path& path) {
-  detail::write_text_atomic(render_svg(series, opt), path);
+  write_file_atomically(path, render_svg(series, opt));
 }
 
 // ---- histograms ------------------------------------------------------------------------
@@ -302,7 +290,7 @@ inline std::string render_histogram_svg(const std::vector<HistogramGroup>& group
 
 inline void write_histogram_svg(const std::vector<HistogramGroup>& groups, const HistogramOptions& opt,
                                 const std::filesystem::path& path) {
-  detail::write_text_atomic(render_histogram_svg(groups, opt), path);
+  write_file_atomically(path, render_histogram_svg(groups, opt));
 }
 
 }  // namespace otdf::io

@@ -160,13 +160,7 @@ class Checkpoint {
     file.insert(file.end(), body.begin(), body.end());
 
     AtomicFile out(path);
-    {
-      std::ofstream f(out.temp_path(), std::ios::binary | std::ios::trunc);
-      if (!f) throw IoError("cannot open '" + out.temp_path().string() + "' for writing");
-      f.write(reinterpret_cast<const char*>(file.data()), static_cast<std::streamsize>(file.size()));
-      f.flush();
-      if (!f) throw IoError("cannot write checkpoint '" + path.string() + "'");
-    }
+    out.write_all(file.data(), file.size());
     out.commit();
   }
 
