@@ -14,7 +14,11 @@ set -uo pipefail
 bin=${OTDF_BIN:?}/otdf
 src_dir=${OTDF_SOURCE_DIR:?}
 py=/usr/bin/python3
-if ! "$bin" train --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no train command)"; exit 0; fi
+# without MuJoCo the program has no train/replay/eval/collect (its --help lists the subcommands)
+if ! "$bin" --help 2> /dev/null | grep -Eq '^ +train +'; then
+  "$bin" --help > /dev/null 2>&1 || { echo "FAIL - '$bin --help' does not run"; exit 1; }
+  echo "SKIP: otdf built without MuJoCo (no train command)"; exit 0
+fi
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 t_begin=$SECONDS
 mnt="$work/mnt"

@@ -17,7 +17,11 @@ bin=${OTDF_BIN:?}/otdf
 src_dir=${OTDF_SOURCE_DIR:?}
 py=/usr/bin/python3
 gen="$src_dir/tests/cli/hostile/gen_corpus.py"
-if ! "$bin" train --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no train command)"; exit 0; fi
+# without MuJoCo the program has no train/replay/eval/collect (its --help lists the subcommands)
+if ! "$bin" --help 2> /dev/null | grep -Eq '^ +train +'; then
+  "$bin" --help > /dev/null 2>&1 || { echo "FAIL - '$bin --help' does not run"; exit 1; }
+  echo "SKIP: otdf built without MuJoCo (no train command)"; exit 0
+fi
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 t_begin=$SECONDS
 CASE_TIMEOUT=${HOSTILE_CASE_TIMEOUT:-30}
