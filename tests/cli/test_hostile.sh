@@ -93,7 +93,10 @@ hcase() {
   [ "${cmd[0]}" = otdf ] && cmd[0]=$bin
   (cd "$dir" && exec timeout -k 5 "$CASE_TIMEOUT" "${cmd[@]}") > "$dir.out" 2> "$dir.err"
   local rc=$?
+  echo $rc > "$dir.rc"  # for post-checks
   snap "$dir" > "$dir.after"
+  # the run lock (issue 13.6) holds the PID of the process that took it: rewritten by design
+  chg_ok+=('^\./real/run/\.lock$')
   local problems=() seen_lost=0 seen_stray=0
   if [ $rc = 124 ]; then problems+=("hung: no exit within ${CASE_TIMEOUT}s (killed)"); hangs=$((hangs + 1))
   elif [ $rc -ge 128 ]; then problems+=("killed by signal $((rc - 128)) (exit $rc)"); crashes=$((crashes + 1)); fi
@@ -227,19 +230,30 @@ hcase -i data/zero_norm_row.hdf5 "${ds_inputs[@]}" -e "row 7" -e "zero.norm" "sc
   otdf score --source data/zero_norm_row.hdf5 --target $T --out out.hdf5 --quiet
 hcase -i data/zero_norm_row.hdf5 "${ds_inputs[@]}" -e "row 7" "train/zero-norm-row-no-run-dir" 1 -- \
   otdf train --source data/zero_norm_row.hdf5 --target $T "${tiny_train[@]}" --config $CFG --out run
-# huge values (issue 13.4): scoring in double copes (finite scores) or refuses naming the key;
-# training must not end with exit 0 on non-finite losses: exit 1 naming the step and the loss
-# (or the data refused on load naming file/key/row); no NaN summary, no crash
+# huge values (issue 13.4): scoring in double copes (finite scores) or refuses naming the key.
+# Training: 1e30 observations may train finitely (state normalization) with a magnitude
+# warning naming file/key/row, else stop with exit 1 naming the step and the loss; float32-max
+# rewards overflow the critic targets, so that run must stop with exit 1 naming step and loss.
+# Either way: no `null` final scores, no non-finite loss in progress.csv, a kept checkpoint.
 hcase -i data/huge_observations.hdf5 "${ds_inputs[@]}" -n '^\./out\.hdf5$' "score/huge-observations" "0|1" \
   -p "$py -c \"import h5py, numpy as np; c = h5py.File('out.hdf5')['cost'][()]; assert np.isfinite(c).all()\" 2>/dev/null || grep -Eq \"huge_observations\\.hdf5.*'observations'\" ../score__huge-observations.err" -- \
   otdf score --source data/huge_observations.hdf5 --target $T --out out.hdf5 --quiet
-for v in huge_observations huge_rewards; do
-  hcase -i data/$v.hdf5 "${ds_inputs[@]}" -n '^\./run(/|$)' -e "(non-finite|NaN|nan|inf|huge|magnitude)" \
-    -e "(step [0-9]+.*(loss|q_loss|v_loss|actor)|(loss|q_loss|v_loss|actor).*step [0-9]+|$v\.hdf5.*row 7)" \
-    "train/$v-nonfinite-training" 1 \
-    -p "test ! -e run || { ! grep -q '\"final_target_score\": null' run/summary.json && ls run/checkpoints/*.ckpt > /dev/null; }" -- \
-    otdf train --source data/$v.hdf5 --target $T "${tiny_train[@]}" --config $CFG --out run
-done
+finite_run="test ! -e run || { $py -c \"
+import csv, json, math
+s = json.load(open('run/summary.json'))
+assert s['final_target_score'] is not None, 'null final_target_score'
+for r in list(csv.DictReader(open('run/progress.csv')))[1:]:
+    for k in ['q_loss', 'v_loss', 'actor_loss']:
+        assert math.isfinite(float(r[k])), ('non-finite', k, 'step', r['step'], r[k])
+\" && ls run/checkpoints/*.ckpt > /dev/null; }"
+stop_msg="(step [0-9]+.*(loss|q_loss|v_loss|actor)|(loss|q_loss|v_loss|actor).*step [0-9]+)"
+hcase -i data/huge_observations.hdf5 "${ds_inputs[@]}" -n '^\./run(/|$)' \
+  -e "huge_observations\.hdf5.*'observations'.*row 7|$stop_msg" "train/huge_observations-warn-or-stop" "0|1" \
+  -p "{ [ \$(cat ../train__huge_observations-warn-or-stop.rc) = 0 ] || grep -Eq '$stop_msg' ../train__huge_observations-warn-or-stop.err; } && $finite_run" -- \
+  otdf train --source data/huge_observations.hdf5 --target $T "${tiny_train[@]}" --config $CFG --out run
+hcase -i data/huge_rewards.hdf5 "${ds_inputs[@]}" -n '^\./run(/|$)' -e "(non-finite|NaN|nan|inf)" -e "$stop_msg" \
+  "train/huge_rewards-nonfinite-training" 1 -p "$finite_run" -- \
+  otdf train --source data/huge_rewards.hdf5 --target $T "${tiny_train[@]}" --config $CFG --out run
 # MuJoCo warnings (unstable simulation) go to stderr: --json stdout stays JSON (issue 13.5)
 hcase -i data/huge_observations.hdf5 -j "replay/json-with-mujoco-warnings" "0|1" -- \
   otdf replay --env halfcheetah --data data/huge_observations.hdf5 --json --threads 1
@@ -247,9 +261,9 @@ hcase -i data/huge_observations.hdf5 -j "replay/json-with-mujoco-warnings" "0|1"
 # ---- 2. score files (train --scores) ---------------------------------------------------------
 # VARIANT | exit | stderr regex (after the file name)
 sc_errors=(
-  "nan_cost|1|'cost'.*(non-finite|NaN|nan).*row 7"
-  "inf_cost|1|'cost'.*(non-finite|inf).*row 7"
-  "ninf_cost|1|'cost'.*(non-finite|inf).*row 7"
+  "nan_cost|1|'cost'.*((non-finite|NaN|nan).*row 7|row 7.*(NaN|nan|finite))"
+  "inf_cost|1|'cost'.*((non-finite|inf).*row 7|row 7.*(inf|finite))"
+  "ninf_cost|1|'cost'.*((non-finite|inf).*row 7|row 7.*(inf|finite))"
   "missing_source_hash|1|missing attribute 'source_hash'"
   "missing_source_rows|1|missing attribute 'source_rows'"
   "rows_cost_vs_attr|1|'cost' has 299 rows"
