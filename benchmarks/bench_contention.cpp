@@ -1,13 +1,14 @@
 // Steady speed on a shared machine (issue 13): for each workload, one benchmark measures, back
-// to back in one process,
-//   1. the best single-thread rate alone (best of 3 windows, `threads = 1`),
+// to back in one process, in several rounds of short windows,
+//   1. the single-thread rate alone (`threads = 1`),
 //   2. the default-settings rate alone (`threads = 0`, the library's per-phase choice),
-//   3. with one competing CPU-bound process (a forked busy loop, not pinned, started and
+//   3. with one competing CPU-bound process (a shell busy loop, not pinned, started and
 //      killed by the benchmark): the single-thread rate and the default-settings rate,
-// and reports `ratio` = (default settings, with the competitor) / (best single thread, alone),
-// the figure issue 13 asks to keep >= 0.8. `ratio_1t` and `ratio_default_alone` are the other
-// two rates over the same reference. `loadavg` is /proc/loadavg's 1-minute value at the start
-// (other jobs on the machine also compete). The label names the OpenMP wait policy the
+// and reports `ratio` = (best default-settings window with the competitor) / (best
+// single-thread window alone), the figure issue 13 asks to keep >= 0.8; `ratio_median_round`
+// is the median over rounds of the same quotient within one round. `ratio_1t` and
+// `ratio_default_alone` are the other rates over the same reference. `loadavg` is /proc/loadavg's 1-minute value at the start
+// (other jobs on the machine also compete; then every rate drops and the ratios with it). The label names the OpenMP wait policy the
 // process runs with (otdf_bench, like the otdf program, runs PASSIVE unless OMP_WAIT_POLICY or
 // GOMP_SPINCOUNT is set: see bench_main.cpp).
 //
@@ -18,7 +19,7 @@
 #include <benchmark/benchmark.h>
 
 #include <signal.h>
-#include <sys/prctl.h>
+#include <spawn.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -31,6 +32,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <xtensor/xbuilder.hpp>
 
@@ -47,17 +49,22 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// One CPU-bound process (a forked busy loop) for the lifetime of the object. It is not pinned
-// to a core; it dies with the benchmark process (PR_SET_PDEATHSIG) if that is killed.
+// One CPU-bound process for the lifetime of the object: a shell busy loop, started with
+// posix_spawn (no fork of this process: a fork would mark every page of the benchmark
+// copy-on-write, and the first write to each afterwards would fault). It is not pinned to a
+// core, runs in a session of its own (with Linux's autogroup scheduling, a job started
+// elsewhere has its own share instead of taking this process's), and ends by itself when
+// this process is gone (`kill -0 $PPID` fails).
 class Competitor {
  public:
   Competitor() {
-    pid_ = fork();
-    if (pid_ == 0) {
-      prctl(PR_SET_PDEATHSIG, SIGKILL);
-      volatile double x = 1.0;
-      for (;;) x = x * 1.0000001 + 1e-9;
-    }
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSID);
+    char sh[] = "sh", c[] = "-c", loop[] = "while kill -0 $PPID 2>/dev/null; do :; done";
+    char* argv[] = {sh, c, loop, nullptr};
+    if (posix_spawn(&pid_, "/bin/sh", nullptr, &attr, argv, environ) != 0) pid_ = -1;
+    posix_spawnattr_destroy(&attr);
     std::this_thread::sleep_for(std::chrono::milliseconds(200));  // let it reach the scheduler's steady state
   }
   ~Competitor() {
@@ -108,36 +115,47 @@ double rate(const std::function<void()>& step, double seconds, int min_steps) {
 // that thread count (1 = single thread, 0 = default settings), warmed up.
 using Maker = std::function<std::function<void()>(int threads)>;
 
-void run_contention(benchmark::State& state, const Maker& make, double seconds, int min_steps) {
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n == 0 ? 0.0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
+}
+
+// `rounds` rounds, each back to back: 1 thread alone, default alone, then with the competitor
+// running: 1 thread, default. Short alternating windows let every condition see the same
+// background (other jobs on the machine come and go); the best window of each condition is
+// the one least disturbed by them.
+void run_contention(benchmark::State& state, const Maker& make, double seconds, int min_steps, int rounds) {
   const double load = loadavg1();
-  double best1 = 0, alone_default = 0, comp1 = 0, comp_default = 0;
+  std::vector<double> alone1, alone0, comp1, comp0, per_round;
   for (auto _ : state) {
-    {
-      auto step = make(1);
-      for (int w = 0; w < 3; ++w) best1 = std::max(best1, rate(step, seconds, min_steps));
-    }
-    {
-      auto step = make(0);
-      alone_default = rate(step, seconds, min_steps);
-    }
     auto step1 = make(1);
     auto step0 = make(0);
-    const Competitor competitor;
-    if (!competitor.running()) {
-      state.SkipWithError("fork failed");
-      return;
+    for (int r = 0; r < rounds; ++r) {
+      alone1.push_back(rate(step1, seconds, min_steps));
+      alone0.push_back(rate(step0, seconds, min_steps));
+      const Competitor competitor;
+      if (!competitor.running()) {
+        state.SkipWithError("cannot start the competing process");
+        return;
+      }
+      comp1.push_back(rate(step1, seconds, min_steps));
+      comp0.push_back(rate(step0, seconds, min_steps));
+      per_round.push_back(comp0.back() / alone1.back());
     }
-    comp1 = rate(step1, seconds, min_steps);
-    comp_default = rate(step0, seconds, min_steps);
   }
+  const auto best = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
+  const double best1 = best(alone1);
   state.counters["loadavg"] = load;
   state.counters["best_1thread_alone/s"] = best1;
-  state.counters["default_alone/s"] = alone_default;
-  state.counters["1thread_competitor/s"] = comp1;
-  state.counters["default_competitor/s"] = comp_default;
-  state.counters["ratio"] = best1 > 0 ? comp_default / best1 : 0;
-  state.counters["ratio_1t"] = best1 > 0 ? comp1 / best1 : 0;
-  state.counters["ratio_default_alone"] = best1 > 0 ? alone_default / best1 : 0;
+  state.counters["default_alone/s"] = best(alone0);
+  state.counters["1thread_competitor/s"] = best(comp1);
+  state.counters["default_competitor/s"] = best(comp0);
+  state.counters["ratio"] = best(comp0) / best1;  // the issue's figure
+  state.counters["ratio_1t"] = best(comp1) / best1;
+  state.counters["ratio_default_alone"] = best(alone0) / best1;
+  state.counters["ratio_median_round"] = median(per_round);  // default+competitor / 1 thread alone, same round
+  state.counters["rounds"] = rounds;
   state.SetLabel(wait_policy_label());
 }
 
@@ -171,7 +189,7 @@ void BM_contention_sac(benchmark::State& state) {
         for (int w = 0; w < 3; ++w) step();
         return step;
       },
-      1.0, 20);
+      0.5, 20, 5);
 }
 BENCHMARK(BM_contention_sac)->Name("contention/sac_update/256")->Iterations(1)->Unit(benchmark::kSecond);
 
@@ -221,10 +239,10 @@ Maker otdf_maker(bool constrained) {
   };
 }
 
-void BM_contention_iql(benchmark::State& state) { run_contention(state, otdf_maker(false), 1.0, 20); }
+void BM_contention_iql(benchmark::State& state) { run_contention(state, otdf_maker(false), 0.5, 20, 5); }
 BENCHMARK(BM_contention_iql)->Name("contention/iql_step/halfcheetah")->Iterations(1)->Unit(benchmark::kSecond);
 
-void BM_contention_otdf(benchmark::State& state) { run_contention(state, otdf_maker(true), 1.5, 10); }
+void BM_contention_otdf(benchmark::State& state) { run_contention(state, otdf_maker(true), 1.0, 5, 5); }
 BENCHMARK(BM_contention_otdf)->Name("contention/otdf_step/halfcheetah")->Iterations(1)->Unit(benchmark::kSecond);
 
 // ---- scoring ----------------------------------------------------------------------------
@@ -254,7 +272,7 @@ void BM_contention_scoring(benchmark::State& state) {
         c->solve();  // the previous chunk (untimed): the kernel buffer is kept, as in otdf score
         return [c] { c->solve(); };
       },
-      0.0, 2);
+      0.0, 1, 3);
 }
 BENCHMARK(BM_contention_scoring)->Name("contention/scoring/10000x5000x40")->Iterations(1)->Unit(benchmark::kSecond);
 
