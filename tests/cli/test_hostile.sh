@@ -46,7 +46,7 @@ collect_small=(--sac-steps 400 --sac-hidden 16 --threads 1 --quiet --seed 3)
   "${collect_small[@]}" > /dev/null || { echo "FAIL - real collect"; exit 1; }
 
 # ---- the case runner --------------------------------------------------------------------
-# hcase [options] GROUP/NAME RC -- CMD...
+# hcase [options] GROUP/NAME RC [options] -- CMD...   (options before the --, in any order)
 #   RC        expected exit code(s): "1", "2", "0|1"
 #   -i PATH   copy corpus PATH (file or directory) into the case directory at the same path
 #   -e REGEX  stderr must match (grep -E); several -e: all must match
