@@ -16,6 +16,7 @@
 #include "otdf/core/eigen.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/core/parallel.hpp"
+#include "otdf/core/parallel.hpp"
 
 namespace otdf::nn {
 
