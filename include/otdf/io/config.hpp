@@ -261,11 +261,15 @@ inline void apply_yaml(TrainConfig& cfg, const YAML::Node& root, const std::stri
   if (root.IsNull()) return;  // empty file
   if (!root.IsMap()) throw InvalidArgument(where + ": a config must be a YAML mapping of key: value");
   const auto& unused = official_unused_keys();
+  std::vector<std::string> seen;  // yaml-cpp keeps duplicate keys; the last would silently win
   for (const auto& kv : root) {
     // A complex key ("? [a, b]: 1") is not a string: as<std::string>() would throw yaml-cpp's
     // own exception type instead of an error naming the file.
     if (!kv.first.IsScalar()) throw InvalidArgument(where + ": every key must be a plain string (found a sequence or mapping as a key)");
     const std::string key = kv.first.Scalar();
+    if (std::find(seen.begin(), seen.end(), key) != seen.end())
+      throw InvalidArgument(where + ": key '" + key + "' is given more than once");
+    seen.push_back(key);
     bool done = false;
     for (const auto& s : detail::key_specs())
       if (key == s.name) {
@@ -315,6 +319,11 @@ inline TrainConfig load_run_config(const std::filesystem::path& path, const Warn
   const std::string text = read_config_text(path);
   TrainConfig c = parse_config(text, "config '" + path.string() + "'", {}, warn);
   const YAML::Node root = YAML::Load(text);
+  // otdf train writes every key; a run config without its robot is damaged, not a default.
+  for (const char* key : {"robot", "shift", "algo"})
+    if (!root.IsMap() || !root[key])
+      throw DataError("run config '" + path.string() + "' is empty or damaged (no key '" + key +
+                      "'); it was not written by a complete otdf train start");
   if (root.IsMap() && !root["steps"]) c.steps = c.max_step;
   if (root.IsMap() && !root["actor_weighting"]) c.actor_weighting = "per_sample";
   return c;

@@ -165,6 +165,7 @@ class Checkpoint {
   }
 
   static Checkpoint load(const std::filesystem::path& path) {
+    if (std::filesystem::is_directory(path)) throw IoError("cannot open checkpoint '" + path.string() + "': it is a directory");
     std::ifstream f(path, std::ios::binary);
     if (!f) throw IoError("cannot open checkpoint '" + path.string() + "'");
     std::vector<unsigned char> file((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
