@@ -1,5 +1,6 @@
 // Training configuration (YAML), progress.csv log, summary.json and the SVG writer.
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -96,6 +97,7 @@ TEST_CASE("unknown keys, wrong types and out-of-range values name the key") {
   CHECK(error_of("hidden_sizes: [256, 256]\n").find("'hidden_sizes'") != std::string::npos);
   CHECK(error_of("- a\n- b\n").find("mapping") != std::string::npos);
   CHECK(error_of("a: [1, 2\n").find("not valid YAML") != std::string::npos);
+  CHECK(error_of("steps: 10\ngamma: 0.9\nsteps: 20\n").find("key 'steps' is given more than once") != std::string::npos);
 
   auto range_error = [](auto edit) {
     TrainConfig c = valid_config();
@@ -118,6 +120,24 @@ TEST_CASE("unknown keys, wrong types and out-of-range values name the key") {
   CHECK(range_error([](TrainConfig& c) { c.shift = "wind"; }).find("'shift'") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.algo = "bc"; }).find("'algo'") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.backbone = "awac"; }).find("'backbone'") != std::string::npos);
+}
+
+TEST_CASE("a run's config.yaml that lost its keys is damaged, not the defaults") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("otdf_test_run_config_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  for (const char* text : {"", "robot: hopper\nshift: morph\n", "- a\n"}) {
+    std::ofstream(dir / "config.yaml") << text;
+    try {
+      (void)otdf::io::load_run_config(dir / "config.yaml", nullptr);
+      FAIL("a damaged run config must be refused: '" << text << "'");
+    } catch (const otdf::Error& e) {
+      CHECK(std::string(e.what()).find((dir / "config.yaml").string()) != std::string::npos);
+    }
+  }
+  otdf::io::save_config(valid_config(), dir / "config.yaml");  // what train writes loads
+  CHECK(otdf::io::load_run_config(dir / "config.yaml", nullptr).robot == valid_config().robot);
+  fs::remove_all(dir);
 }
 
 TEST_CASE("a missing config file is an error naming it") {

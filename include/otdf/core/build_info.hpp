@@ -31,7 +31,10 @@ namespace otdf {
 // The x86 features the compiler was allowed to use (predefined macros), widest last.
 [[nodiscard]] inline std::string compiled_isa() {
   std::string s;
-  const auto add = [&](const char* f) { s += (s.empty() ? "" : " ") + std::string(f); };
+  const auto add = [&](const char* f) {  // (appends, not operator+: GCC 12 -Wrestrict false positive)
+    if (!s.empty()) s += ' ';
+    s += f;
+  };
 #if defined(__x86_64__)
   add("x86-64");
 #elif defined(__aarch64__)
@@ -141,7 +144,10 @@ struct HostCpu {
     if (b & (1u << 30)) f.emplace_back("avx512bw");
     if (b & (1u << 31)) f.emplace_back("avx512vl");
   }
-  for (const auto& s : f) h.features += (h.features.empty() ? "" : " ") + s;
+  for (const auto& s : f) {
+    if (!h.features.empty()) h.features += ' ';
+    h.features += s;
+  }
 #endif
   return h;
 }
