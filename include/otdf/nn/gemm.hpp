@@ -17,6 +17,7 @@
 #include "otdf/core/parallel.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/core/parallel.hpp"
+#include "otdf/core/parallel.hpp"
 
 namespace otdf::nn {
 
