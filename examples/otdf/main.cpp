@@ -7,24 +7,12 @@
 #include "commands.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/core/parallel.hpp"
-#include "otdf/core/parallel.hpp"
-#include "otdf/core/parallel.hpp"
-#include "otdf/core/parallel.hpp"
 #include "otdf/version.hpp"
 #ifdef OTDF_HAVE_MUJOCO
 #include "otdf/env/mujoco_messages.hpp"
 #endif
 
 int main(int argc, char** argv) {
-  // Idle OpenMP threads sleep instead of spinning (re-executes once with OMP_WAIT_POLICY=PASSIVE
-  // unless OMP_WAIT_POLICY or GOMP_SPINCOUNT is set; see otdf/core/parallel.hpp, issue 13).
-  otdf::prefer_passive_omp_wait(argv);
-  // Idle OpenMP threads sleep instead of spinning (re-executes once with OMP_WAIT_POLICY=PASSIVE
-  // unless OMP_WAIT_POLICY or GOMP_SPINCOUNT is set; see otdf/core/parallel.hpp, issue 13).
-  otdf::prefer_passive_omp_wait(argv);
-  // Idle OpenMP threads sleep instead of spinning (re-executes once with OMP_WAIT_POLICY=PASSIVE
-  // unless OMP_WAIT_POLICY or GOMP_SPINCOUNT is set; see otdf/core/parallel.hpp, issue 13).
-  otdf::prefer_passive_omp_wait(argv);
   // Idle OpenMP threads sleep instead of spinning (re-executes once with OMP_WAIT_POLICY=PASSIVE
   // unless OMP_WAIT_POLICY or GOMP_SPINCOUNT is set; see otdf/core/parallel.hpp, issue 13).
   otdf::prefer_passive_omp_wait(argv);

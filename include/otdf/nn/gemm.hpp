@@ -15,9 +15,6 @@
 
 #include "otdf/core/eigen.hpp"
 #include "otdf/core/parallel.hpp"
-#include "otdf/core/parallel.hpp"
-#include "otdf/core/parallel.hpp"
-#include "otdf/core/parallel.hpp"
 
 namespace otdf::nn {
 
