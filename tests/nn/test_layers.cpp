@@ -172,7 +172,8 @@ TEST_CASE("MLP rejects inputs of the wrong width") {
 
 TEST_CASE("gemm: every operand layout, split over threads, equals Eigen's product") {
   Rng rng(13);
-  // 200 x 100 x 150 is large enough to be split over 2 and 3 threads.
+  // 200 x 100 x 150 is below the default work per thread: min_work_per_thread = 0 forces the
+  // split over 2 and 3 threads, which is what this test is about.
   const Mat a = random_matrix(200, 100, rng), b = random_matrix(100, 150, rng);
   const Mat at = a.transpose(), bt = b.transpose();
   const Mat ref = a * b;
@@ -184,9 +185,10 @@ TEST_CASE("gemm: every operand layout, split over threads, equals Eigen's produc
       const auto A = layout & 1 ? operand<double>(at).transposed() : operand<double>(a);
       const auto B = layout & 2 ? operand<double>(bt).transposed() : operand<double>(b);
       Mat c = Mat::Constant(200, 150, 5.0);
-      gemm(ctx, A, B, c, false, threads);
+      gemm(ctx, A, B, c, false, threads, 0.0);
+      CHECK(ctx.threads() >= static_cast<std::size_t>(threads));  // the product was really split
       CHECK((c - ref).cwiseAbs().maxCoeff() < 1e-12);
-      gemm(ctx, A, B, c, true, threads);
+      gemm(ctx, A, B, c, true, threads, 0.0);
       CHECK((c - 2 * ref).cwiseAbs().maxCoeff() < 1e-12);
     }
   // Blocks of a larger matrix (outer stride != cols) as operands and destination.

@@ -280,6 +280,7 @@ TEST_CASE("sinkhorn: 1 and 2 threads give the same result (to 1e-12 relative)") 
       auto o1 = with_path(exact100, path), o2 = o1;
       o1.threads = 1;
       o2.threads = 2;
+      o2.min_entries_per_thread = 0;  // 333 x 210 is below the default; split it anyway
       const auto r1 = sinkhorn(LinearProblem(g1, a, b), o1);
       const auto r2 = sinkhorn(LinearProblem(g2, a, b), o2);
       CHECK(rel_diff(r1.f, r2.f) <= 1e-12);
