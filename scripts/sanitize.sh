@@ -5,12 +5,17 @@
 #
 #   bash scripts/sanitize.sh [BUILD_DIR]        (default: build-asan)
 #
-# Configures a separate build (OTDF_SANITIZE=ON: tests, the otdf program that
-# env_test_cli_replay runs, and the fuzz harnesses; no benchmarks), builds it with -j2 and runs
-# every tests/<layer>/test_*.cpp executable and every fuzz test with ctest. Any ASan, LSan or
-# UBSan report aborts the test that made it, so the script fails.
-# The shell-driven cli_* tests, the official-trace checker and the consumer build are left to
-# the normal build (they test the program's behaviour, not memory safety, and take long).
+# Configures a separate build (OTDF_SANITIZE=ON, Debug so assert() and Eigen's index checks
+# stay on; tests and the fuzz harnesses; no benchmarks, no programs), builds the suite's
+# targets with -j2 and runs them with ctest. Any ASan, LSan or UBSan report aborts the test that
+# made it, so the script fails.
+#
+# The suite: every tests/<layer>/test_*.cpp executable except the ones in `skipped` below
+# (each repeats code another test runs, or needs the otdf program), plus the four loader fuzz
+# harnesses. tests/sanitizers/check_coverage.py then checks, from the compiler's dependency
+# files, that the built targets compile every header under include/otdf (it fails otherwise),
+# so the subset still covers the whole library. The shell-driven cli_* tests, the official-trace
+# checker and the consumer build run in the normal build only.
 # ccache is used when installed (CCACHE_DISABLE=1 turns it off).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,13 +27,28 @@ if command -v ccache > /dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=c
 
 # Debug: keeps assert() and Eigen's index checks on; OTDF_SANITIZE adds -O1 -g and the sanitizers.
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug -DOTDF_SANITIZE=ON -DOTDF_BUILD_FUZZ=ON \
-  -DOTDF_BUILD_TESTS=ON -DOTDF_BUILD_EXAMPLES=ON -DOTDF_BUILD_BENCHMARKS=OFF "${launcher[@]}" > /dev/null
-cmake --build "$build" -j"$jobs"
+  -DOTDF_BUILD_TESTS=ON -DOTDF_BUILD_EXAMPLES=OFF -DOTDF_BUILD_BENCHMARKS=OFF "${launcher[@]}" > /dev/null
+
+# Left out, with the reason (the coverage check below proves no header is lost):
+#   env_test_replay_data_{ant,hopper,walker2d}: the same replay code as ..._halfcheetah, other data
+#   ot_test_sinkhorn_pot: the same Sinkhorn code as ot_test_sinkhorn, against a Python oracle
+#   env_test_cli_replay: runs the otdf program (the CLI is exercised by the cli_* tests)
+skipped='^(env_test_replay_data_(ant|hopper|walker2d)|ot_test_sinkhorn_pot|env_test_cli_replay)$'
+tests=()
+for src in tests/*/test_*.cpp; do
+  layer=$(basename "$(dirname "$src")"); name=$(basename "$src" .cpp)
+  t="${layer}_${name}"
+  [[ "$t" =~ $skipped ]] || tests+=("$t")
+done
+fuzz=(fuzz_checkpoint fuzz_config fuzz_d4rl fuzz_score_file)
+cmake --build "$build" -j"$jobs" --target "${tests[@]}" "${fuzz[@]}"
+python3 tests/sanitizers/check_coverage.py . "$build" "${tests[@]}" "${fuzz[@]}"
 
 supp="$PWD/tests/sanitizers"
 # halt_on_error / abort_on_error: the first report fails the test. detect_leaks: LSan at exit.
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_init_order=1:check_initialization_order=1:detect_stack_use_after_return=0:print_summary=1"
 export UBSAN_OPTIONS="halt_on_error=1:abort_on_error=1:print_stacktrace=1:report_error_type=1:suppressions=$supp/ubsan.supp"
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
-# The unit suite: one executable per tests/<layer>/test_*.cpp, plus the fuzz tests (label fuzz).
-(cd "$build" && ctest --output-on-failure -j"$jobs" -R '^(core|ot|nn|behavior|rl|data|algo|env|fuzz)_')
+regex="^($(IFS='|'; echo "${tests[*]}"))\$|^fuzz_"
+echo "sanitizer suite: ${#tests[@]} unit-test executables and ${#fuzz[@]} fuzz harnesses (bounded runs + regressions)"
+(cd "$build" && ctest --output-on-failure -j"$jobs" -R "$regex")

@@ -62,14 +62,14 @@ struct OutputCheck {
 
 // Validates an output path before the work is done. Returns true when an existing file of the
 // same kind will be replaced (the caller says so); throws InvalidArgument (exit 2) for a
-// directory, a missing directory, an input, or a file of another kind without --force, and
-// IoError (exit 1) when the directory cannot be written (read-only file system, permissions).
+// directory, an input, or a file of another kind without --force, and IoError (exit 1) for a
+// missing directory or one that cannot be written (read-only file system, permissions).
 inline bool check_output_file(const std::string& out, const OutputCheck& c) {
   const fs::path p(out);
   if (fs::is_directory(p)) throw InvalidArgument(c.flag + " '" + out + "' is a directory; give a file name");
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   if (!fs::is_directory(dir))
-    throw InvalidArgument(c.flag + " '" + out + "': directory '" + dir.string() + "' does not exist");
+    throw IoError("cannot write " + c.flag + " '" + out + "': directory '" + dir.string() + "' does not exist");
   bool replaces = false;
   if (fs::exists(p)) {
     for (const auto& [flag, in] : c.inputs) {

@@ -54,8 +54,9 @@ check "the resolved config loads back as a config" bash -c "\"$bin\" train --con
 for f in "$src_dir"/examples/configs/*.yaml; do
   name=$(basename "$f" .yaml); robot=${name%%_*}
   $py "$tiny" dataset "$work/$robot.hdf5" "$robot" 50 1 2> /dev/null
-  # --steps 0 is refused after the config is read, so this checks the file without training
-  "$bin" train --config "$f" --source "$work/$robot.hdf5" --target "$work/$robot.hdf5" --steps 0 --out "$work/c-$name" > /dev/null 2> "$work/err.txt"
-  check "shipped $name.yaml loads (only steps refused)" bash -c "grep -q \"'steps'\" '$work/err.txt' && ! grep -qi warning '$work/err.txt'"
+  # a missing --target is refused after the config is read and validated, so this checks the
+  # file without training
+  "$bin" train --config "$f" --source "$work/$robot.hdf5" --target "$work/missing.hdf5" --out "$work/c-$name" > /dev/null 2> "$work/err.txt"
+  check "shipped $name.yaml loads (only the missing target refused)" bash -c "grep -q \"config key 'target'\" '$work/err.txt' && ! grep -qi warning '$work/err.txt'"
 done
 exit $fail

@@ -128,7 +128,7 @@ TEST_CASE("otdf replay: JSON output and exit codes") {
   CHECK(dims.err.find("do not match robot 'hopper'") != std::string::npos);
 
   const Run missing = run("replay --env hopper --json --data /nonexistent/otdf.hdf5");
-  CHECK(missing.status == 1);
+  CHECK(missing.status == 2);  // a missing input is a usage error, as for every other command
   CHECK(missing.err.find("/nonexistent/otdf.hdf5") != std::string::npos);
   fs::remove(data);
 }

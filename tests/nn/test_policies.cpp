@@ -8,6 +8,9 @@
 
 #include "gradcheck.hpp"
 #include "otdf/nn/policies.hpp"
+// The umbrella headers compile on their own (and the sanitizer build covers them).
+#include "otdf/nn/nn.hpp"
+#include "otdf/otdf.hpp"
 
 using namespace otdf;
 using namespace otdf::nn;
