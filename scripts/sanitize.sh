@@ -10,7 +10,7 @@
 # targets with -j2 and runs them with ctest. Any ASan, LSan or UBSan report aborts the test that
 # made it, so the script fails.
 #
-# The suite: every tests/<layer>/test_*.cpp executable except the ones in `skipped` below
+# The suite: every tests/<layer>/test_*.cpp executable except the five listed below
 # (each repeats code another test runs, or needs the otdf program), plus the four loader fuzz
 # harnesses. tests/sanitizers/check_coverage.py then checks, from the compiler's dependency
 # files, that the built targets compile every header under include/otdf (it fails otherwise),
@@ -29,20 +29,16 @@ if command -v ccache > /dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=c
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug -DOTDF_SANITIZE=ON -DOTDF_BUILD_FUZZ=ON \
   -DOTDF_BUILD_TESTS=ON -DOTDF_BUILD_EXAMPLES=OFF -DOTDF_BUILD_BENCHMARKS=OFF "${launcher[@]}" > /dev/null
 
-# Left out, with the reason (the coverage check below proves no header is lost):
+# The suite's targets (tests/CMakeLists.txt, otdf_sanitizer_suite) are every unit test but
 #   env_test_replay_data_{ant,hopper,walker2d}: the same replay code as ..._halfcheetah, other data
 #   ot_test_sinkhorn_pot: the same Sinkhorn code as ot_test_sinkhorn, against a Python oracle
 #   env_test_cli_replay: runs the otdf program (the CLI is exercised by the cli_* tests)
-skipped='^(env_test_replay_data_(ant|hopper|walker2d)|ot_test_sinkhorn_pot|env_test_cli_replay)$'
+# plus the four fuzz harnesses; the coverage check proves no header is lost.
+cmake --build "$build" -j"$jobs" --target otdf_sanitizer_suite
+mapfile -t suite < "$build/sanitizer_suite.txt"
+python3 tests/sanitizers/check_coverage.py . "$build" "${suite[@]}"
 tests=()
-for src in tests/*/test_*.cpp; do
-  layer=$(basename "$(dirname "$src")"); name=$(basename "$src" .cpp)
-  t="${layer}_${name}"
-  [[ "$t" =~ $skipped ]] || tests+=("$t")
-done
-fuzz=(fuzz_checkpoint fuzz_config fuzz_d4rl fuzz_score_file)
-cmake --build "$build" -j"$jobs" --target "${tests[@]}" "${fuzz[@]}"
-python3 tests/sanitizers/check_coverage.py . "$build" "${tests[@]}" "${fuzz[@]}"
+for t in "${suite[@]}"; do [[ "$t" == fuzz_* ]] || tests+=("$t"); done
 
 supp="$PWD/tests/sanitizers"
 # halt_on_error / abort_on_error: the first report fails the test. detect_leaks: LSan at exit.
@@ -50,5 +46,5 @@ export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_init
 export UBSAN_OPTIONS="halt_on_error=1:abort_on_error=1:print_stacktrace=1:report_error_type=1:suppressions=$supp/ubsan.supp"
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
 regex="^($(IFS='|'; echo "${tests[*]}"))\$|^fuzz_"
-echo "sanitizer suite: ${#tests[@]} unit-test executables and ${#fuzz[@]} fuzz harnesses (bounded runs + regressions)"
+echo "sanitizer suite: ${#tests[@]} unit-test executables and $(( ${#suite[@]} - ${#tests[@]} )) fuzz harnesses (bounded runs + regressions)"
 (cd "$build" && ctest --output-on-failure -j"$jobs" -R "$regex")

@@ -20,6 +20,7 @@ function(otdf_add_test_dir dir)
       OTDF_BINARY_DIR="${CMAKE_BINARY_DIR}")
     set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
     add_test(NAME ${exe} COMMAND ${exe})
+    set_property(GLOBAL APPEND PROPERTY OTDF_UNIT_TESTS ${exe})
     # ctest -j2 runs two multi-threaded tests on 2 cores: passive OpenMP waiting keeps
     # oversubscribed threads from spinning away each other's time slices.
     set_tests_properties(${exe} PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
@@ -43,6 +44,31 @@ endif()
 # mutation run per loader (ctest label "fuzz") and the replay of every kept regression input.
 if(OTDF_BUILD_FUZZ)
   add_subdirectory(fuzz)
+endif()
+
+# The sanitizer suite (scripts/sanitize.sh, docs/reliability.md): every unit-test executable
+# but five that repeat another's code on other data or need the otdf program, plus the loader
+# fuzz harnesses. One target, so that the build runs in parallel; its members are listed in
+# BUILD/sanitizer_suite.txt for the script's coverage check and ctest selection.
+if(OTDF_SANITIZE)
+  set(_skip env_test_replay_data_ant env_test_replay_data_hopper env_test_replay_data_walker2d
+            ot_test_sinkhorn_pot env_test_cli_replay)
+  get_property(_units GLOBAL PROPERTY OTDF_UNIT_TESTS)
+  set(_suite)
+  foreach(t IN LISTS _units)
+    if(NOT t IN_LIST _skip)
+      list(APPEND _suite ${t})
+    endif()
+  endforeach()
+  foreach(h checkpoint config d4rl score_file)
+    if(TARGET fuzz_${h})
+      list(APPEND _suite fuzz_${h})
+    endif()
+  endforeach()
+  add_custom_target(otdf_sanitizer_suite)
+  add_dependencies(otdf_sanitizer_suite ${_suite})
+  string(REPLACE ";" "\n" _lines "${_suite}")
+  file(WRITE ${CMAKE_BINARY_DIR}/sanitizer_suite.txt "${_lines}\n")
 endif()
 
 # The run-configuration / log / summary readers and writers (include/otdf/io): otdf::io.
