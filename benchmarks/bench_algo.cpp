@@ -9,6 +9,7 @@
 
 #include <xtensor/xbuilder.hpp>
 
+#include "bench_data.hpp"
 #include "otdf/algo/otdf.hpp"
 #include "otdf/data/dataset.hpp"
 #include "otdf/rl/iql.hpp"
@@ -23,22 +24,7 @@ namespace {
 
 constexpr std::size_t S = 17, A = 6;
 
-otdf::data::TransitionDataset random_dataset(std::size_t n, std::uint64_t seed) {
-  otdf::Rng rng(seed);
-  otdf::data::TransitionDataset d;
-  d.observations = xt::empty<float>({n, S});
-  d.next_observations = xt::empty<float>({n, S});
-  d.actions = xt::empty<float>({n, A});
-  d.rewards = xt::empty<float>({n});
-  d.terminals = xt::zeros<float>({n});
-  for (std::size_t i = 0; i < n * S; ++i) {
-    d.observations.data()[i] = static_cast<float>(rng.normal());
-    d.next_observations.data()[i] = static_cast<float>(rng.normal());
-  }
-  for (std::size_t i = 0; i < n * A; ++i) d.actions.data()[i] = static_cast<float>(rng.uniform(-0.9, 0.9));
-  for (std::size_t i = 0; i < n; ++i) d.rewards(i) = static_cast<float>(rng.normal());
-  return d;
-}
+using otdf::bench::random_dataset;
 
 const otdf::data::TransitionDataset& source_data() {
   static const auto d = random_dataset(20000, 1);
