@@ -5,11 +5,7 @@
 // - input files that exist and are files (a directory is named as one);
 // - output files that are writable, not a directory, not one of the inputs, and not a file
 //   of another kind that the write would destroy (unless --force).
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <CLI/CLI.hpp>
-#include <cerrno>
 #include <charconv>
 #include <cstdint>
 #include <cstdio>
@@ -83,13 +79,10 @@ inline bool check_output_file(const std::string& out, const OutputCheck& c) {
                             "; refusing to overwrite it (pass --force to replace it)");
     replaces = true;
   }
-  // Prove the directory is writable now, not after hours of work: create and remove the
-  // temp file the final write will use.
-  const fs::path probe = out + ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw IoError(system_error_message("write", p, errno));
-  ::close(fd);
-  ::unlink(probe.c_str());
+  // Prove the directory is writable now, not after hours of work: write (and, uncommitted,
+  // remove) the temp file the final write will use.
+  AtomicFile probe(p);
+  probe.write_all(std::string_view{});
   return replaces;
 }
 
