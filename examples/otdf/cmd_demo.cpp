@@ -47,7 +47,8 @@ namespace {
 
 struct DemoArgs {
   std::string shared, work = "otdf-demo";
-  long long steps = 5000, eval_every = 1000, eval_episodes = 5, vae_steps = 2000, vae_hidden = 256;
+  // 4000 steps: the whole demo stays within 10 minutes on a 2-core AVX2 machine (docs/results.md).
+  long long steps = 4000, eval_every = 1000, eval_episodes = 5, vae_steps = 2000, vae_hidden = 256;
   long long sac_steps = 10000, sac_hidden = 128;
   long long source_size = 10000, target_size = 5000, matching_size = 5000, shifted_size = 5000;
   long long filter_batches = 20000;

@@ -21,7 +21,17 @@ namespace otdf::algo {
 
 enum class Algo { otdf, uotdf, iql, iql_star };
 
+// The offline RL backbone under the filter (rl/iql.hpp, rl/td3bc.hpp, rl/cql.hpp).
+enum class Backbone { iql, td3bc, cql };
+
 }  // namespace otdf::algo
+
+template <>
+struct otdf::EnumNames<otdf::algo::Backbone> {
+  static constexpr const char* parameter = "backbone";
+  static constexpr std::array<EnumName<algo::Backbone>, 3> names{
+      {{algo::Backbone::iql, "iql"}, {algo::Backbone::td3bc, "td3bc"}, {algo::Backbone::cql, "cql"}}};
+};
 
 template <>
 struct otdf::EnumNames<otdf::algo::Algo> {

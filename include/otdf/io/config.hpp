@@ -27,6 +27,8 @@
 #include "otdf/core/error.hpp"
 #include "otdf/core/parse_number.hpp"
 #include "otdf/data/features.hpp"
+#include "otdf/env/normalized_score.hpp"
+#include "otdf/env/robots.hpp"
 #include "otdf/rl/actor_weighting.hpp"
 
 namespace otdf::io {
@@ -346,10 +348,11 @@ inline void validate(const TrainConfig& c) {
     }
     need(false, key, "must be one of " + list + ", got '" + v + "'");
   };
-  one_of("robot", c.robot, {"halfcheetah", "hopper", "walker2d", "ant"});
-  one_of("shift", c.shift, {"kinematic", "morph", "gravity", "none"});
+  // Canonical spellings only: the written config names each value one way.
+  one_of("robot", c.robot, enum_choices<env::Robot>());
+  one_of("shift", c.shift, enum_choices<env::Domain>());
   one_of("algo", c.algo, enum_choices<algo::Algo>());
-  one_of("backbone", c.backbone, {"iql", "td3bc", "cql"});
+  one_of("backbone", c.backbone, enum_choices<algo::Backbone>());
   one_of("next_obs", c.next_obs, enum_choices<data::NextObs>());
   need(c.batch_size >= 2 && c.batch_size <= 1000000, "batch_size", "must be in [2, 1e6], got " + std::to_string(c.batch_size));
   need(c.actor_lr > 0 && c.actor_lr < 1, "actor_lr", "must be in (0, 1)");
