@@ -66,6 +66,19 @@ if(mujoco_FOUND)
   list(APPEND OTDF_COMPONENT_TARGETS otdf_mujoco)
 endif()
 
+# ---- component: MPI (scoring over the ranks of a communicator: otdf/mpi/) -------------
+# The C API only (MPI's C++ bindings are deprecated and not used).
+find_package(MPI COMPONENTS C QUIET)
+if(MPI_C_FOUND)
+  add_library(otdf_mpi INTERFACE)
+  add_library(otdf::mpi ALIAS otdf_mpi)
+  target_link_libraries(otdf_mpi INTERFACE otdf MPI::MPI_C)
+  # Keep mpi.h from pulling in the C++ bindings (they need libmpi_cxx).
+  target_compile_definitions(otdf_mpi INTERFACE OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
+  set_target_properties(otdf_mpi PROPERTIES EXPORT_NAME mpi)
+  list(APPEND OTDF_COMPONENT_TARGETS otdf_mpi)
+endif()
+
 # ---- component: io (the run-directory format: YAML run configs, progress.csv, summary.json)
 # io/svg.hpp needs nothing beyond the core; io/config.hpp, io/csv.hpp and io/json.hpp need
 # yaml-cpp and nlohmann-json, which this component brings.

@@ -12,6 +12,11 @@ if(TARGET otdf_hdf5)
     target_link_libraries(otdf_cli PRIVATE otdf_mujoco)
     target_compile_definitions(otdf_cli PRIVATE OTDF_HAVE_MUJOCO=1)
   endif()
+  # mpirun -np N otdf score: the chunks split over the ranks (otdf/mpi/score_chunks.hpp).
+  if(TARGET otdf_mpi)
+    target_link_libraries(otdf_cli PRIVATE otdf_mpi)
+    target_compile_definitions(otdf_cli PRIVATE OTDF_HAVE_MPI=1)
+  endif()
 endif()
 
 # Library examples (no MuJoCo, no HDF5): custom cost, swapped backbone/solver, user data,

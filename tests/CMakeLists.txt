@@ -40,6 +40,14 @@ if(TARGET otdf_mujoco AND TARGET otdf_hdf5)
   otdf_add_test_dir(env otdf_mujoco otdf_hdf5)
 endif()
 
+# Scoring over MPI (otdf::mpi): a program that tests/cli/test_mpi.sh runs under mpirun with
+# several rank counts (a unit test cannot: it needs the launcher).
+if(TARGET otdf_mpi)
+  add_executable(mpi_scores mpi/mpi_scores.cpp)
+  target_link_libraries(mpi_scores PRIVATE otdf_mpi otdf_build_flags)
+  set_target_properties(mpi_scores PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+endif()
+
 # Loader fuzz harnesses (OTDF_BUILD_FUZZ, on in the sanitizer build): a bounded, seeded
 # mutation run per loader (ctest label "fuzz") and the replay of every kept regression input.
 if(OTDF_BUILD_FUZZ)
@@ -65,6 +73,11 @@ if(OTDF_SANITIZE)
       list(APPEND _suite fuzz_${h})
     endif()
   endforeach()
+  # Built (so the coverage check sees otdf/mpi compiled), not run: it needs mpirun, and Open
+  # MPI's own allocations would make LSan fail it.
+  if(TARGET mpi_scores)
+    list(APPEND _suite mpi_scores)
+  endif()
   add_custom_target(otdf_sanitizer_suite)
   add_dependencies(otdf_sanitizer_suite ${_suite})
   string(REPLACE ";" "\n" _lines "${_suite}")

@@ -11,6 +11,9 @@
 #include "otdf/data/features.hpp"
 #include "otdf/data/hdf5.hpp"
 #include "score_dispatch.hpp"
+#ifdef OTDF_HAVE_MPI
+#include "otdf/mpi/score_chunks.hpp"
+#endif
 
 namespace otdf::cli {
 
@@ -32,11 +35,21 @@ struct ScoreArgs {
   [[nodiscard]] bool given(const char* flag) const { return app->count(flag) > 0; }
 };
 
-int run_score(const ScoreArgs& a) {
+// What the command line asks for, checked, with the input data read.
+struct ScoreJob {
+  ScoreSettings settings;
+  data::NextObs mode = data::NextObs::stored;
+  bool replaces = false;  // --out exists and is a score file
+  data::TransitionDataset source, target;
+};
+
+ScoreJob prepare_score(const ScoreArgs& a, bool writer) {
   // --rule picks the defaults (otdf: the official make_otdf_cost.py; uotdf: UOTDF's);
   // flags given explicitly override them.
   const auto rule = parse_flag<ot::ScoreRule>("--rule", a.rule);
-  ScoreSettings s = ScoreSettings::defaults(rule);
+  ScoreJob job;
+  ScoreSettings& s = job.settings;
+  s = ScoreSettings::defaults(rule);
   const bool otdf_rule = rule == ot::ScoreRule::otdf;
   if (otdf_rule || a.given("--cost")) s.cost = parse_flag<CostKind>("--cost", a.cost);
   if (otdf_rule || a.given("--solver")) s.solver = parse_flag<SolverKind>("--solver", a.solver);
@@ -51,23 +64,49 @@ int run_score(const ScoreArgs& a) {
   s.threads = a.threads;
   s.kernel_precision = parse_flag<ot::KernelPrecision>("--kernel-precision", a.kernel);
   s.validate();
-  const auto mode = data::parse_next_obs(a.next_obs);
+  job.mode = data::parse_next_obs(a.next_obs);
   // The output is checked before hours of solving, and never replaces an input or a file
-  // that is not a score file.
-  const bool replaces = check_output_file(
-      a.out, {"--out", {{"--source", a.source}, {"--target", a.target}}, data::is_score_file, "score file", a.force});
+  // that is not a score file (by the process that writes it).
+  if (writer)
+    job.replaces = check_output_file(
+        a.out, {"--out", {{"--source", a.source}, {"--target", a.target}}, data::is_score_file, "score file", a.force});
 
-  const auto source = data::load_d4rl(a.source);
-  const auto target = data::load_d4rl(a.target);
+  job.source = data::load_d4rl(a.source);
+  job.target = data::load_d4rl(a.target);
+  const auto &source = job.source, &target = job.target;
   if (source.obs_dim() != target.obs_dim() || source.act_dim() != target.act_dim())
     throw DataError("source '" + a.source + "' has (obs " + std::to_string(source.obs_dim()) + ", act " +
                     std::to_string(source.act_dim()) + ") dims but target '" + a.target + "' has (obs " +
                     std::to_string(target.obs_dim()) + ", act " + std::to_string(target.act_dim()) + ")");
-  const auto result = score_and_write(s, source, target, mode, a.source, a.target, a.out, a.quiet);
-  if (replaces) std::fprintf(stderr, "otdf score: replaced the existing score file %s\n", a.out.c_str());
+  return job;
+}
+
+// Every process of `dist` runs this with the same command line; the root reports and writes.
+template <ot::ChunkDistribution Dist>
+int score_on(const ScoreArgs& a, const Dist& dist) {
+  const ScoreJob job = ot::agreed(dist, [&] { return prepare_score(a, dist.is_root()); });
+  const auto result = score_and_write(job.settings, job.source, job.target, job.mode, a.source, a.target, a.out,
+                                      a.quiet, dist);
+  if (!dist.is_root()) return 0;
+  if (job.replaces) std::fprintf(stderr, "otdf score: replaced the existing score file %s\n", a.out.c_str());
   std::fprintf(stderr, "otdf score: wrote %lld scores (%zu chunks) to %s\n", static_cast<long long>(result.score.size()),
                result.chunks.size(), a.out.c_str());
   return 0;
+}
+
+// Under an MPI launcher (mpirun -np N otdf score ...) the chunks are split over the ranks;
+// otherwise this process scores them all.
+int run_score(const ScoreArgs& a) {
+#ifdef OTDF_HAVE_MPI
+  if (mpi::launched_by_mpi()) {
+    const mpi::Session session;
+    const mpi::ScoreChunks ranks(MPI_COMM_WORLD);
+    if (ranks.is_root() && !a.quiet)
+      std::fprintf(stderr, "otdf score: %d MPI ranks, %d thread(s) each\n", ranks.size(), resolve_threads(a.threads));
+    return score_on(a, ranks);
+  }
+#endif
+  return score_on(a, ot::SerialChunks{});
 }
 
 }  // namespace

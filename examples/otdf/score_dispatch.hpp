@@ -20,6 +20,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 #include <variant>
 
 #include "otdf/core/enum_names.hpp"
@@ -173,14 +174,17 @@ struct ScoreSettings {
   }
 };
 
-// The composition the settings name: cost object x solver object -> ot::deviation_scores.
-inline ot::ScoreResult compute_scores(const ScoreSettings& s, const RowMatrix<double>& xs, const RowMatrix<double>& xt,
-                                      const ot::ScoreProgress& progress = {}) {
+// The composition the settings name: cost object x solver object -> ot::deviation_scores,
+// its chunks solved by the processes of `dist` (serial: this one).
+template <ot::ChunkDistribution Dist = ot::SerialChunks>
+ot::ScoreResult compute_scores(const ScoreSettings& s, const RowMatrix<double>& xs, const RowMatrix<double>& xt,
+                               const ot::ScoreProgress& progress = {}, const Dist& dist = {}) {
   s.validate();
   const ot::ScoreOptions opt = s.score_options();
   auto with_cost = [&](const auto& cost) -> ot::ScoreResult {
-    if (s.solver == SolverKind::exact) return ot::deviation_scores(xs, xt, cost, ot::NetworkSimplex{}, opt, progress);
-    return ot::deviation_scores(xs, xt, cost, ot::Sinkhorn(s.sinkhorn_options()), opt, progress);
+    if (s.solver == SolverKind::exact)
+      return ot::deviation_scores(xs, xt, cost, ot::NetworkSimplex{}, opt, progress, dist);
+    return ot::deviation_scores(xs, xt, cost, ot::Sinkhorn(s.sinkhorn_options()), opt, progress, dist);
   };
   switch (s.cost) {
     case CostKind::cosine: return with_cost(ot::Cosine{});
@@ -193,31 +197,41 @@ inline ot::ScoreResult compute_scores(const ScoreSettings& s, const RowMatrix<do
 // Scores the source transitions against the target ones ([s, a, s'] features, s' per `mode`)
 // with progress on stderr unless quiet, and writes the score file `out_file` atomically. UOTDF
 // masks the Ant's features to their first 13 dims (its 111-dim observation is mostly contact
-// forces); every other robot keeps the first half of [s, a, s'].
-inline ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& source,
-                                       const data::TransitionDataset& target, data::NextObs mode,
-                                       const std::string& source_file, const std::string& target_file,
-                                       const std::string& out_file, bool quiet) {
+// forces); every other robot keeps the first half of [s, a, s']. Under a distribution, every
+// process calls this with the same data: the root shows the progress of its own chunks and
+// writes the file, and a failure of the write fails every process.
+template <ot::ChunkDistribution Dist = ot::SerialChunks>
+ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& source,
+                                const data::TransitionDataset& target, data::NextObs mode,
+                                const std::string& source_file, const std::string& target_file,
+                                const std::string& out_file, bool quiet, const Dist& dist = {}) {
   if (s.rule == ot::ScoreRule::uotdf && source.obs_dim() == 111) s.mask_dims = 13;
   s.validate();
-  const auto xs = data::transition_features(source, mode);
-  const auto xt = data::transition_features(target, mode);
-  Progress progress("score", static_cast<long long>(xs.rows()), !quiet);
-  auto result = compute_scores(s, xs, xt, [&](long long rows_done) { progress.update(rows_done); });
+  const auto features = ot::agreed(dist, [&] {  // one process out of memory fails them all
+    return std::pair{data::transition_features(source, mode), data::transition_features(target, mode)};
+  });
+  const RowMatrix<double>&xs = features.first, &xt = features.second;
+  const Index chunk = s.chunk > 0 ? static_cast<Index>(s.chunk) : xs.rows();
+  const Index local_rows = ot::rows_in(dist.local_chunks(ot::chunk_count(xs.rows(), chunk)), xs.rows(), chunk);
+  Progress progress("score", static_cast<long long>(local_rows), !quiet && dist.is_root());
+  auto result = compute_scores(s, xs, xt, [&](long long rows_done) { progress.update(rows_done); }, dist);
   progress.finish();
 
-  data::ScoreFile file;
-  file.cost = result.score;
-  file.chunks = result.chunks;
-  file.settings = s.describe();
-  file.settings["next_obs"] = std::string(data::to_string(mode));
-  file.settings["source_file"] = source_file;
-  file.settings["target_file"] = target_file;
-  file.source_rows = xs.rows();
-  file.target_rows = xt.rows();
-  file.source_hash = data::feature_hash(xs);
-  file.target_hash = data::feature_hash(xt);
-  data::write_score_file(file, out_file);
+  ot::agreed(dist, [&] {
+    if (!dist.is_root()) return;
+    data::ScoreFile file;
+    file.cost = result.score;
+    file.chunks = result.chunks;
+    file.settings = s.describe();
+    file.settings["next_obs"] = std::string(data::to_string(mode));
+    file.settings["source_file"] = source_file;
+    file.settings["target_file"] = target_file;
+    file.source_rows = xs.rows();
+    file.target_rows = xt.rows();
+    file.source_hash = data::feature_hash(xs);
+    file.target_hash = data::feature_hash(xt);
+    data::write_score_file(file, out_file);
+  });
   return result;
 }
 

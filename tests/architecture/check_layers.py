@@ -15,8 +15,8 @@ import tempfile
 
 # Lower number = lower layer. Same number, different folder: independent, may not include
 # each other.
-RANK = {"core": 0, "nn": 1, "ot": 1, "data": 2, "behavior": 3, "env": 3, "rl": 4, "algo": 5, "io": 6, "collect": 7}
-NO_XTENSOR = ("core", "nn", "ot", "io", "behavior", "env", "rl")
+RANK = {"core": 0, "nn": 1, "ot": 1, "data": 2, "mpi": 2, "behavior": 3, "env": 3, "rl": 4, "algo": 5, "io": 6, "collect": 7}
+NO_XTENSOR = ("core", "nn", "ot", "mpi", "io", "behavior", "env", "rl")
 TOP_LEVEL = ("otdf.hpp", "version.hpp")  # umbrella and version: outside the layers
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]', re.M)
 

@@ -14,6 +14,9 @@ cmake --build "$work/consumer" -j2 >> "$work/consumer.log"
 "$work/consumer/consumer" | grep -q "^otdf 0.1.0"
 "$work/consumer/consumer_hdf5" "$work/d.hdf5" | grep -q "^rows 4"
 "$work/consumer/consumer_io" "$work/summary.json" | grep -q "^steps 7"
+if [ -x "$work/consumer/consumer_mpi" ]; then  # built where MPI is found; a singleton run: one rank, every chunk
+  "$work/consumer/consumer_mpi" | grep -q "^ranks 1 chunks 0..5"
+fi
 echo "consumer project built and ran against the installed otdf"
 cmake -S "$src/tests/consumer/subdir" -B "$work/subdir" -DOTDF_SOURCE="$src" > "$work/subdir.log"
 cmake --build "$work/subdir" -j2 >> "$work/subdir.log"

@@ -1,6 +1,8 @@
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #include "otdf/core/random.hpp"
@@ -190,4 +192,66 @@ TEST_CASE("scores are identical for 1 and 2 threads") {
   opt.threads = 2;
   const auto b = deviation_scores(xs, xt, opt);
   CHECK(((a.score - b.score).cwiseAbs().array() <= 1e-12 * a.score.cwiseAbs().array()).all());
+}
+
+TEST_CASE("chunk distribution: consecutive blocks cover every chunk once; per-process parts equal the serial run") {
+  for (const Index chunks : {1, 2, 5, 6, 13})
+    for (const int size : {1, 2, 3, 7}) {
+      Index next = 0, most = 0, least = chunks;
+      for (int p = 0; p < size; ++p) {
+        const ChunkRange b = block_of(chunks, p, size);
+        CHECK(b.first == next);  // consecutive, in rank order
+        next = b.last;
+        most = std::max(most, b.last - b.first);
+        least = std::min(least, b.last - b.first);
+      }
+      CHECK(next == chunks);
+      CHECK(most - least <= 1);  // balanced
+      CHECK(block_of(chunks, 0, size).last > 0);  // rank 0 always solves (the global mode's one chunk)
+    }
+  CHECK(rows_in({1, 3}, 530, 100) == 200);
+  CHECK(rows_in({5, 6}, 530, 100) == 30);
+  CHECK(rows_in({6, 6}, 530, 100) == 0);
+
+  // One "process" of `size`, without communication: it must solve exactly its own block.
+  struct OneOf {
+    int rank, size;
+    [[nodiscard]] ChunkRange local_chunks(Index k) const { return block_of(k, rank, size); }
+    [[nodiscard]] bool is_root() const { return rank == 0; }
+    void agree(const std::exception_ptr& e) const { SerialChunks{}.agree(e); }
+    void combine(ScoreResult&, Index) const {}
+  };
+  const Mat xs = gaussian(530, 5, 11), xt = gaussian(90, 5, 12, 0.3);
+  ScoreOptions opt;
+  opt.chunk = 100;
+  const ScoreResult serial = deviation_scores(xs, xt, opt);
+  for (const int size : {2, 3, 7}) {
+    Eigen::VectorXd merged(xs.rows());
+    std::vector<ChunkReport> reports;
+    for (int p = 0; p < size; ++p) {
+      const ChunkRange b = block_of(6, p, size);
+      const ScoreResult part = deviation_scores(xs, xt, Cosine{}, Sinkhorn{}, opt, {}, OneOf{p, size});
+      REQUIRE(part.chunks.size() == static_cast<std::size_t>(b.last - b.first));
+      for (const ChunkReport& c : part.chunks) {
+        merged.segment(c.begin, c.rows) = part.score.segment(c.begin, c.rows);
+        reports.push_back(c);
+      }
+    }
+    CHECK(std::memcmp(merged.data(), serial.score.data(), sizeof(double) * 530) == 0);
+    REQUIRE(reports.size() == serial.chunks.size());
+    for (std::size_t k = 0; k < reports.size(); ++k) {
+      CHECK(reports[k].begin == serial.chunks[k].begin);
+      CHECK(reports[k].iterations == serial.chunks[k].iterations);
+      CHECK(reports[k].error == serial.chunks[k].error);
+    }
+  }
+}
+
+TEST_CASE("agreed(): the serial distribution rethrows the failure itself and passes results through") {
+  CHECK(agreed(SerialChunks{}, [] { return 7; }) == 7);
+  CHECK_THROWS_AS(agreed(SerialChunks{}, [] { throw DataError("x"); }), DataError);
+  ScoreOptions bad;
+  bad.threads = -1;
+  const Mat x = gaussian(10, 3, 1);
+  CHECK_THROWS_WITH_AS(deviation_scores(x, x, bad), doctest::Contains("threads"), InvalidArgument);
 }

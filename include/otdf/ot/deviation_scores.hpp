@@ -15,7 +15,9 @@
 //   deviation_scores(xs, xt, cost = Cosine{}, solver = Sinkhorn{}, opt = ScoreOptions{})
 // cost: any CostFunction<double> (costs.hpp), with its own settings; solver: any LinearSolver
 // (solver.hpp): Sinkhorn (balanced, or unbalanced through opt.tau_a / tau_b) or NetworkSimplex.
-// ScoreOptions holds only what is neither the cost's nor the solver's business.
+// ScoreOptions holds only what is neither the cost's nor the solver's business. The last
+// argument, a ChunkDistribution (distribution.hpp; default SerialChunks), decides which
+// process solves which chunks: every process then returns the same complete result.
 #include "otdf/core/eigen.hpp"
 #include <cmath>
 #include <functional>
@@ -28,6 +30,7 @@
 #include "otdf/core/error.hpp"
 #include "otdf/ot/chunk_report.hpp"
 #include "otdf/ot/costs.hpp"
+#include "otdf/ot/distribution.hpp"
 #include "otdf/ot/geometry.hpp"
 #include "otdf/ot/network_simplex.hpp"
 #include "otdf/ot/problem.hpp"
@@ -106,11 +109,7 @@ inline Sinkhorn uotdf_solver() {
   return Sinkhorn(o);
 }
 
-struct ScoreResult {
-  Eigen::VectorXd score;                 // one per source row
-  std::vector<ChunkReport> chunks;  // one per solve
-};
-
+// Called after each chunk with the source rows this process has scored so far.
 using ScoreProgress = std::function<void(long long rows_done)>;
 
 namespace detail {
@@ -188,18 +187,25 @@ ChunkReport score_chunk(const RowMatrix<double>& xs, Index r0, Index rows, const
   return solve_chunk(chunk_geometry(xs, r0, rows, xt, cost, opt, Storage::automatic), r0, solver, opt, score);
 }
 
-template <class Cost, class Solver>
+// The chunk loop over this process's chunks; the distribution completes the result.
+template <class Cost, class Solver, ChunkDistribution Dist>
 ScoreResult scores_with(const RowMatrix<double>& xs, const RowMatrix<double>& xt, const Cost& cost, Solver& solver,
-                        const ScoreOptions& opt, const ScoreProgress& progress) {
+                        const ScoreOptions& opt, const ScoreProgress& progress, const Dist& dist) {
   const Index n = xs.rows();
   const Index chunk = opt.chunk > 0 ? static_cast<Index>(opt.chunk) : n;
+  const ChunkRange mine = dist.local_chunks(chunk_count(n, chunk));
   ScoreResult r;
   r.score.resize(n);
-  for (Index r0 = 0; r0 < n; r0 += chunk) {  // one solver for all chunks (Sinkhorn: one kernel buffer)
-    const Index rows = std::min(chunk, n - r0);
-    r.chunks.push_back(score_chunk(xs, r0, rows, xt, cost, solver, opt, r.score));
-    if (progress) progress(static_cast<long long>(r0 + rows));
-  }
+  agreed(dist, [&] {
+    long long done = 0;
+    for (Index k = mine.first; k < mine.last; ++k) {  // one solver for all chunks (Sinkhorn: one kernel buffer)
+      const Index r0 = k * chunk, rows = std::min(chunk, n - r0);
+      r.chunks.push_back(score_chunk(xs, r0, rows, xt, cost, solver, opt, r.score));
+      done += static_cast<long long>(rows);
+      if (progress) progress(done);
+    }
+  });
+  dist.combine(r, chunk);
   return r;
 }
 
@@ -207,19 +213,22 @@ ScoreResult scores_with(const RowMatrix<double>& xs, const RowMatrix<double>& xt
 
 // Scores every source row (xs, N x d) against the target rows (xt, M x d) with a cost and a
 // solver object (copied: the solver's buffers live for this call; chunks share them).
-template <class Cost = Cosine, class Solver = Sinkhorn>
+template <class Cost = Cosine, class Solver = Sinkhorn, ChunkDistribution Dist = SerialChunks>
   requires CostFunction<Cost, double> && LinearSolver<Solver, PointCloud<Cost, double>>
 ScoreResult deviation_scores(const RowMatrix<double>& xs, const RowMatrix<double>& xt, const Cost& cost = {},
-                             Solver solver = {}, const ScoreOptions& opt = {}, const ScoreProgress& progress = {}) {
-  opt.validate();
-  otdf::detail::require<DataError>(xs.rows() > 0 && xt.rows() > 0, "deviation_scores: empty source or target");
-  otdf::detail::require<DataError>(xs.cols() == xt.cols(),
-                                   "deviation_scores: source features have " + std::to_string(xs.cols()) +
-                                       " columns, target features " + std::to_string(xt.cols()));
-  if (opt.rule == ScoreRule::otdf) return detail::scores_with(xs, xt, cost, solver, opt, progress);
+                             Solver solver = {}, const ScoreOptions& opt = {}, const ScoreProgress& progress = {},
+                             const Dist& dist = {}) {
+  agreed(dist, [&] {  // a process given other data or options fails every process, not only itself
+    opt.validate();
+    otdf::detail::require<DataError>(xs.rows() > 0 && xt.rows() > 0, "deviation_scores: empty source or target");
+    otdf::detail::require<DataError>(xs.cols() == xt.cols(),
+                                     "deviation_scores: source features have " + std::to_string(xs.cols()) +
+                                         " columns, target features " + std::to_string(xt.cols()));
+  });
+  if (opt.rule == ScoreRule::otdf) return detail::scores_with(xs, xt, cost, solver, opt, progress, dist);
   RowMatrix<double> zs, zt;
-  detail::uotdf_features(xs, xt, opt.mask_dims, zs, zt);
-  ScoreResult r = detail::scores_with(zs, zt, cost, solver, opt, progress);
+  agreed(dist, [&] { detail::uotdf_features(xs, xt, opt.mask_dims, zs, zt); });
+  ScoreResult r = detail::scores_with(zs, zt, cost, solver, opt, progress, dist);
   const double mean = r.score.mean();
   if (mean > 0) r.score /= mean;
   return r;
@@ -241,13 +250,13 @@ inline ScoreResult deviation_scores(const RowMatrix<double>& xs, const RowMatrix
 
 // The UOTDF rule with UOTDF's defaults for whatever is not given: Euclidean cost, Sinkhorn
 // with threshold 1e-5, ScoreOptions::uotdf_defaults(). opt.rule is set to uotdf.
-template <class Cost = Euclidean, class Solver = Sinkhorn>
+template <class Cost = Euclidean, class Solver = Sinkhorn, ChunkDistribution Dist = SerialChunks>
   requires CostFunction<Cost, double> && LinearSolver<Solver, PointCloud<Cost, double>>
 ScoreResult uotdf_scores(const RowMatrix<double>& xs, const RowMatrix<double>& xt, const Cost& cost = uotdf_cost(),
                          Solver solver = uotdf_solver(), ScoreOptions opt = ScoreOptions::uotdf_defaults(),
-                         const ScoreProgress& progress = {}) {
+                         const ScoreProgress& progress = {}, const Dist& dist = {}) {
   opt.rule = ScoreRule::uotdf;
-  return deviation_scores(xs, xt, cost, std::move(solver), opt, progress);
+  return deviation_scores(xs, xt, cost, std::move(solver), opt, progress, dist);
 }
 
 }  // namespace otdf::ot
