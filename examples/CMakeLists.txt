@@ -1,6 +1,9 @@
 find_package(CLI11 REQUIRED)
 if(TARGET otdf_hdf5)
   file(GLOB _otdf_cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/otdf/*.cpp)
+  if(TARGET otdf_mpi)  # compiled with MPI's flags, below
+    list(REMOVE_ITEM _otdf_cli_srcs ${CMAKE_CURRENT_SOURCE_DIR}/otdf/mpi_score.cpp)
+  endif()
   add_executable(otdf_cli ${_otdf_cli_srcs})
   set_target_properties(otdf_cli PROPERTIES OUTPUT_NAME otdf)
   if(NOT TARGET otdf_io)
@@ -13,9 +16,12 @@ if(TARGET otdf_hdf5)
     target_compile_definitions(otdf_cli PRIVATE OTDF_HAVE_MUJOCO=1)
   endif()
   # mpirun -np N otdf score: the chunks split over the ranks (otdf/mpi/score_chunks.hpp).
+  # Only mpi_score.cpp sees MPI; the other files keep their flags (and ccache entries).
   if(TARGET otdf_mpi)
-    target_link_libraries(otdf_cli PRIVATE otdf_mpi)
-    target_compile_definitions(otdf_cli PRIVATE OTDF_HAVE_MPI=1)
+    add_library(otdf_cli_mpi OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/otdf/mpi_score.cpp)
+    target_link_libraries(otdf_cli_mpi PRIVATE otdf otdf_mpi otdf_build_flags)
+    target_compile_definitions(otdf_cli_mpi PRIVATE OTDF_HAVE_MPI=1)
+    target_link_libraries(otdf_cli PRIVATE otdf_cli_mpi)
   endif()
 endif()
 

@@ -8,12 +8,11 @@
 
 #include "cli_checks.hpp"
 #include "commands.hpp"
+#include "otdf/core/parallel.hpp"
 #include "otdf/data/features.hpp"
 #include "otdf/data/hdf5.hpp"
+#include "score_distribution.hpp"
 #include "score_dispatch.hpp"
-#ifdef OTDF_HAVE_MPI
-#include "otdf/mpi/score_chunks.hpp"
-#endif
 
 namespace otdf::cli {
 
@@ -82,8 +81,7 @@ ScoreJob prepare_score(const ScoreArgs& a, bool writer) {
 }
 
 // Every process of `dist` runs this with the same command line; the root reports and writes.
-template <ot::ChunkDistribution Dist>
-int score_on(const ScoreArgs& a, const Dist& dist) {
+int score_on(const ScoreArgs& a, const Distribution& dist) {
   const ScoreJob job = ot::agreed(dist, [&] { return prepare_score(a, dist.is_root()); });
   const auto result = score_and_write(job.settings, job.source, job.target, job.mode, a.source, a.target, a.out,
                                       a.quiet, dist);
@@ -97,16 +95,13 @@ int score_on(const ScoreArgs& a, const Dist& dist) {
 // Under an MPI launcher (mpirun -np N otdf score ...) the chunks are split over the ranks;
 // otherwise this process scores them all.
 int run_score(const ScoreArgs& a) {
-#ifdef OTDF_HAVE_MPI
-  if (mpi::launched_by_mpi()) {
-    const mpi::Session session;
-    const mpi::ScoreChunks ranks(MPI_COMM_WORLD);
-    if (ranks.is_root() && !a.quiet)
-      std::fprintf(stderr, "otdf score: %d MPI ranks, %d thread(s) each\n", ranks.size(), resolve_threads(a.threads));
-    return score_on(a, ranks);
+  if (const auto ranks = mpi_distribution()) {
+    if (ranks->is_root() && !a.quiet)
+      std::fprintf(stderr, "otdf score: %d MPI ranks, %d thread(s) each\n", ranks->processes(),
+                   resolve_threads(a.threads));
+    return score_on(a, *ranks);
   }
-#endif
-  return score_on(a, ot::SerialChunks{});
+  return score_on(a, DistributionOf<ot::SerialChunks>{});
 }
 
 }  // namespace
