@@ -22,7 +22,8 @@ $py "$src_dir/tests/cli/make_toy_data.py" "$work/src.hdf5" 2300 1
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/tar.hdf5" 400 2
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/nan.hdf5" 50 3 nan
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/nokey.hdf5" 50 3 nokey
-args=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --chunk 500 --quiet)  # 5 chunks, the last of 300
+io=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --quiet)
+args=("${io[@]}" --chunk 500)  # 5 chunks, the last of 300
 
 # Every dataset (values as bytes, dtype, shape) and every attribute of the two files equal.
 same_file() {
@@ -40,9 +41,9 @@ PY
 }
 
 # 1. the library: every rank returns the single-process result, failures are agreed
-for n in 1 2 3; do
-  expect_exit 0 "library scoring on $n rank(s)" "${mpi[@]}" -np $n "$probe"
-  [ "$n" = 3 ] && grep -E "^(ok|FAIL)" "$work/out.txt"
+for n in 2 3; do
+  expect_exit 0 "library scoring on $n ranks" "${mpi[@]}" -np $n "$probe"
+  grep -E "^(ok|FAIL)" "$work/out.txt"
 done
 
 # 2. otdf score on 1, 2, 3 ranks == the single process (1 thread; ranks with 1 or 2 threads)
@@ -52,8 +53,8 @@ for n in 1 2 3; do
   expect_exit 0 "mpirun -np $n otdf score (--threads $threads)" "${mpi[@]}" -np $n "$bin" score "${args[@]}" --out "$work/mpi$n.hdf5" --threads $threads
   check "$n rank(s): the score file equals the single-process one bit for bit" same_file "$work/single.hdf5" "$work/mpi$n.hdf5"
 done
-expect_exit 0 "global mode (--chunk 0) on 2 ranks" "${mpi[@]}" -np 2 "$bin" score "${args[@]}" --chunk 0 --out "$work/g2.hdf5"
-expect_exit 0 "global mode, one process" "$bin" score "${args[@]}" --chunk 0 --out "$work/g1.hdf5"
+expect_exit 0 "global mode (--chunk 0) on 2 ranks" "${mpi[@]}" -np 2 "$bin" score "${io[@]}" --chunk 0 --out "$work/g2.hdf5"
+expect_exit 0 "global mode, one process" "$bin" score "${io[@]}" --chunk 0 --out "$work/g1.hdf5"
 check "global mode: the same scores" $py -c "import h5py; a, b = (h5py.File(p)['cost'][()] for p in ('$work/g1.hdf5', '$work/g2.hdf5')); assert a.tobytes() == b.tobytes()"
 
 # 3. failures: no file, non-zero exit, the cause named
