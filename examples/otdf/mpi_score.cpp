@@ -29,7 +29,15 @@ std::unique_ptr<Distribution> mpi_distribution() {
 }  // namespace otdf::cli
 
 #else
+#include <cstdio>
+#include <cstdlib>
 
-std::unique_ptr<otdf::cli::Distribution> otdf::cli::mpi_distribution() { return nullptr; }
+// Started by mpirun anyway: every rank would score every chunk, so say so.
+std::unique_ptr<otdf::cli::Distribution> otdf::cli::mpi_distribution() {
+  if (std::getenv("OMPI_COMM_WORLD_SIZE"))
+    std::fprintf(stderr, "otdf score: warning: started by mpirun, but this otdf was built without MPI "
+                         "(libopenmpi-dev): every rank scores every chunk\n");
+  return nullptr;
+}
 
 #endif
