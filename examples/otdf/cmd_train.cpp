@@ -1,7 +1,9 @@
 // otdf train: OT scores (unless given), behavior-model pre-training, offline training with
 // evaluation in the target and source environments, checkpoints, progress.csv, summary.json.
 // --resume continues an interrupted run (kill -9 included) from its last checkpoint and ends
-// bit-identical to an uninterrupted run with the same seed and thread count.
+// bit-identical to an uninterrupted run with the same seed and thread count. SIGTERM or SIGUSR1
+// during training (a scheduler's preemption or time limit) saves a checkpoint of the current
+// step and exits 1; --resume continues from it, still bit-identical.
 #include <unistd.h>
 
 #include <chrono>
@@ -17,6 +19,7 @@
 #include "otdf/core/parallel.hpp"
 #include "otdf/data/score_file.hpp"
 #include "score_dispatch.hpp"
+#include "stop_signal.hpp"
 #include "trace.hpp"
 #include "training.hpp"
 
@@ -205,6 +208,24 @@ struct LossMeans {
   double sum_kept = 0;
   [[nodiscard]] double mean(int k) const { return n ? sum[k] / static_cast<double>(n) : io::RunSummary::nan; }
   [[nodiscard]] double kept() const { return n ? sum_kept / static_cast<double>(n) : io::RunSummary::nan; }
+  // A checkpoint between two evaluations carries the sums, so a run stopped there logs the
+  // same next row as an uninterrupted one. Absent (evaluation checkpoints): empty.
+  void save(nn::Checkpoint& ck) const {
+    double v[10];
+    std::copy(sum, sum + 9, v);
+    v[9] = sum_kept;
+    ck.put("train.loss_sums", v, nn::Shape{10});
+    ck.put_scalar("train.loss_count", static_cast<std::int64_t>(n));
+  }
+  void load(const nn::Checkpoint& ck) {
+    *this = {};
+    if (!ck.contains("train.loss_sums")) return;
+    double v[10];
+    ck.get("train.loss_sums", v, nn::Shape{10});
+    std::copy(v, v + 9, sum);
+    sum_kept = v[9];
+    n = ck.get_scalar<std::int64_t>("train.loss_count");
+  }
 };
 
 template <class Agent>
@@ -217,9 +238,12 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
 
   // Resume from the newest checkpoint that loads.
   long long start = -1;
+  LossMeans losses;
   for (const auto& [step, path] : list_checkpoints(run)) {
     try {
-      agent.load(path);
+      const nn::Checkpoint ck = nn::Checkpoint::load(path);
+      agent.load(ck);
+      losses.load(ck);
       start = step;
       break;
     } catch (const Error& e) {
@@ -258,9 +282,20 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   }
 
   double train_s = train_before;
-  LossMeans losses;
   long long interval_steps = 0;
   double interval_s = 0;
+  auto write_checkpoint = [&](long long step, const LossMeans& interval) {
+    nn::Checkpoint ck;
+    agent.save(ck);
+    interval.save(ck);
+    if (const std::string bad = first_non_finite_tensor(ck); !bad.empty())
+      throw Error("training diverged by step " + std::to_string(step) + ": '" + bad +
+                  "' holds non-finite values; the last finite checkpoint is kept in " +
+                  (run / run_files::checkpoints).string());
+    ck.save(checkpoint_path(run, step));
+    const auto cks = list_checkpoints(run);
+    for (std::size_t i = 2; i < cks.size(); ++i) fs::remove(cks[i].second);
+  };
   auto evaluate_and_save = [&](long long step) {
     const Evaluation e = evaluate_agent(agent, c, c.eval_episodes, !quiet);
     const double wall = wall_before + since(t_start);
@@ -278,15 +313,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
     // Log row first, checkpoint second: after a crash between the two, --resume starts from
     // the previous checkpoint, drops this row and writes it again identically.
     log.append(row);
-    nn::Checkpoint ck;
-    agent.save(ck);
-    if (const std::string bad = first_non_finite_tensor(ck); !bad.empty())
-      throw Error("training diverged by step " + std::to_string(step) + ": '" + bad +
-                  "' holds non-finite values; the last finite checkpoint is kept in " +
-                  (run / run_files::checkpoints).string());
-    ck.save(checkpoint_path(run, step));
-    const auto cks = list_checkpoints(run);
-    for (std::size_t i = 2; i < cks.size(); ++i) fs::remove(cks[i].second);
+    write_checkpoint(step, LossMeans{});
 
     summary.steps = step;
     summary.final_target_score = e.target.score;
@@ -325,6 +352,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   }
 
   Progress progress("train", c.steps - start, !quiet && start < c.steps);
+  const StopSignals stop({SIGTERM, SIGUSR1});
   auto t_interval = Clock::now();
   for (long long step = start + 1; step <= c.steps; ++step) {
     const algo::StepStats st = agent.train_step();
@@ -351,6 +379,12 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
       t_interval = Clock::now();
     } else if (step % 50 == 0) {
       progress.update(step - start);
+    }
+    if (const int sig = StopSignals::received(); sig && step < c.steps) {
+      if (step % c.eval_freq != 0) write_checkpoint(step, losses);
+      throw Error("stopped by " + StopSignals::name(sig) + " at step " + std::to_string(step) + " of " +
+                  std::to_string(c.steps) + " with a checkpoint in " + (run / run_files::checkpoints).string() +
+                  "; continue with --resume");
     }
   }
   progress.finish();

@@ -1,0 +1,143 @@
+#!/usr/bin/env bash
+# `otdf sweep` without a cluster: plan errors (exit 2, naming the file and key), --local -j 2
+# on a 2 x 2 grid (cells are ordinary runs, identical to `otdf train` with the same settings),
+# skip of finished cells, a failing cell (exit 1), SIGTERM mid-run and resume bit-identical to
+# an uninterrupted run, --status / --finished / otdf plot, and the Slurm job script: its
+# #SBATCH lines, and run by hand as an array task (with a stand-in scontrol) including USR1:
+# checkpoint, requeue, resume, same result. tests/cli/test_sweep_slurm.sh submits to a real Slurm.
+set -uo pipefail
+bin=${OTDF_BIN:?}/otdf
+src_dir=${OTDF_SOURCE_DIR:?}
+py=/usr/bin/python3
+if ! "$bin" train --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no train/sweep command)"; exit 0; fi
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/sweep_lib.sh"
+
+# 1. bad plans: exit 2, the message names the plan file and the key
+plan_with() {  # plan_with FILE EXTRA-YAML...: a valid plan plus/minus lines
+  { echo "out: runs"; echo "config: tiny.yaml"; echo "seeds: [0, 1]"
+    echo "tasks:"; echo "  - {robot: halfcheetah, shift: kinematic, source: src.hdf5, target: tar.hdf5}"
+    printf '%s\n' "${@:2}"; } > "$1"
+}
+names() { grep -q "bad.yaml" "$work/err.txt" && grep -qF -- "$1" "$work/err.txt"; }
+bad_plan() {  # bad_plan NAME EXPECTED-TEXT YAML-LINES...
+  local name=$1 text=$2; shift 2
+  printf '%s\n' "$@" > "$work/bad.yaml"
+  expect_exit 2 "bad plan: $name" "$bin" sweep "$work/bad.yaml" --status
+  check "... names the file and $text" names "$text"
+}
+bad_plan "unknown top-level key" "'outdir'" "outdir: runs" "seeds: [0]" "tasks:" "$task"
+bad_plan "no out" "'out'" "seeds: [0]" "tasks:" "$task"
+bad_plan "no tasks" "'tasks'" "out: runs" "seeds: [0]"
+bad_plan "no seeds" "'seeds'" "out: runs" "tasks:" "$task"
+bad_plan "seeds not a list" "'seeds'" "out: runs" "seeds: 3" "tasks:" "$task"
+bad_plan "a seed twice" "seed 1 twice" "out: runs" "seeds: [1, 1]" "tasks:" "$task"
+bad_plan "unknown train key in a task" "tasks[0]: unknown key 'lr'" "out: runs" "seeds: [0]" "tasks:" \
+  "  - {robot: halfcheetah, shift: kinematic, target: tar.hdf5, lr: 1}"
+bad_plan "bad robot" "'robot' must be one of" "out: runs" "seeds: [0]" "tasks:" "  - {robot: cheetah, shift: kinematic, source: s, target: t}"
+bad_plan "missing target" "'target' is required" "out: runs" "seeds: [0]" "tasks:" "  - {robot: hopper, shift: morph, source: s}"
+bad_plan "bad value in methods" "methods[1]: key 'proportion' must be a number" "out: runs" "seeds: [0]" "tasks:" "$task" \
+  "methods:" "  - {algo: otdf}" "  - {name: half, proportion: half}"
+bad_plan "two methods of one name" "name 'otdf' is used by an earlier entry" "out: runs" "seeds: [0]" "tasks:" "$task" \
+  "methods:" "  - {algo: otdf}" "  - {algo: otdf, proportion: 0.5}"
+bad_plan "a path in a name" "key 'name' must be" "out: runs" "seeds: [0]" "tasks:" "  - {name: a/b, robot: hopper, shift: morph, target: t}"
+bad_plan "seed per entry" "'seed' is set by the plan's 'seeds'" "out: runs" "seeds: [0]" "tasks:" "$task" "methods:" "  - {seed: 3}"
+bad_plan "unknown slurm key" "unknown key 'queue'" "out: runs" "seeds: [0]" "tasks:" "$task" "slurm: {queue: x}"
+bad_plan "shell text in a slurm value" "'partition' must be" "out: runs" "seeds: [0]" "tasks:" "$task" 'slurm: {partition: "a$(reboot)"}'
+bad_plan "not YAML" "not valid YAML" "out: [runs"
+plan_with "$work/nodata.yaml" && sed -i 's/tar.hdf5/missing.hdf5/' "$work/nodata.yaml"
+expect_exit 2 "a missing data file is found before anything runs" "$bin" sweep "$work/nodata.yaml" --local
+check "... naming the cell and key" grep -q "cell 'halfcheetah-kinematic_otdf_s0': key 'target'" "$work/err.txt"
+check "... and nothing was started" test ! -e "$work/runs"
+expect_exit 2 "a missing plan" "$bin" sweep "$work/none.yaml"
+expect_exit 2 "--dry-run without --slurm" "$bin" sweep "$work/nodata.yaml" --dry-run
+expect_exit 2 "two modes" "$bin" sweep "$work/nodata.yaml" --status --slurm
+
+# 2. --local -j 2 on task x {otdf, iql-star} x seeds {0, 1}
+plan_with "$work/plan.yaml" "methods:" "  - {algo: otdf}" "  - {algo: iql-star}" "slurm: {partition: debug, time: \"01:00:00\", max_parallel: 2}"
+expect_exit 0 "--status before the sweep" "$bin" sweep "$work/plan.yaml" --status
+check "... every cell pending" grep -q "4 cells: 0 finished, 0 partial (running or interrupted), 4 pending" "$work/out.txt"
+# the job script of a fresh sweep, before anything ran (section 5 runs it)
+expect_exit 0 "--slurm --dry-run writes the job script" "$bin" sweep "$work/plan.yaml" --slurm --dry-run
+cp "$work/runs/.sweep/job.sh" "$work/job.sh"
+t0=$(date +%s%N)
+expect_exit 0 "sweep --local -j 2" "$bin" sweep "$work/plan.yaml" --local -j 2
+echo "     (4 cells in $(( ($(date +%s%N) - t0) / 1000000 )) ms)"
+cells="halfcheetah-kinematic_otdf_s0 halfcheetah-kinematic_otdf_s1 halfcheetah-kinematic_iql-star_s0 halfcheetah-kinematic_iql-star_s1"
+for c in $cells; do check "cell $c is a finished run" grep -q '"finished": true' "$work/runs/$c/summary.json"; done
+check "one log per cell" test "$(ls "$work/runs/.sweep/logs" | grep -c '\.log$')" = 4
+expect_exit 0 "otdf train with the same settings" "$bin" train --source "$work/src.hdf5" --target "$work/tar.hdf5" --env halfcheetah \
+  --shift kinematic --config "$work/tiny.yaml" --threads 1 --seed 1 --quiet --out "$work/direct"
+check "a cell is the run otdf train makes (config.yaml)" cmp -s "$work/direct/config.yaml" "$work/runs/halfcheetah-kinematic_otdf_s1/config.yaml"
+check "... (checkpoint and progress.csv)" same_run "$work/direct" "$work/runs/halfcheetah-kinematic_otdf_s1"
+check "seeds differ" bash -c "! cmp -s '$work/runs/halfcheetah-kinematic_otdf_s0/checkpoints/step-000000000060.ckpt' '$work/runs/halfcheetah-kinematic_otdf_s1/checkpoints/step-000000000060.ckpt'"
+check "methods differ (iql-star keeps every source sample)" grep -q "^proportion: 1$" "$work/runs/halfcheetah-kinematic_iql-star_s0/config.yaml"
+expect_exit 0 "a second sweep skips the finished cells" "$bin" sweep "$work/plan.yaml" -j 2
+check "... running none" grep -q "0 of 4 cells to run (4 finished)" "$work/out.txt"
+expect_exit 0 "--slurm of a finished sweep submits nothing" "$bin" sweep "$work/plan.yaml" --slurm
+check "... saying so" grep -q "nothing to submit" "$work/out.txt"
+
+# 3. status, finished, plot
+expect_exit 0 "--status" "$bin" sweep "$work/plan.yaml" --status
+check "... every cell finished at 60 / 60" bash -c "[ \$(grep -c 'finished *60 / 60' '$work/out.txt') = 4 ]"
+expect_exit 0 "--finished" "$bin" sweep "$work/plan.yaml" --finished
+check "... lists the 4 run directories" bash -c "[ \$(grep -c '^$work/runs/halfcheetah-kinematic_' '$work/out.txt') = 4 ]"
+mapfile -t finished < "$work/out.txt"
+expect_exit 0 "otdf plot of the finished cells" "$bin" plot "${finished[@]}" --out "$work/curves.svg" --table "$work/final.md"
+check "... one curve per method, over 2 seeds" bash -c "[ \$(grep -c '| 2 |' '$work/final.md') = 2 ]"
+
+# 4. a failing cell: exit 1, named; the other cells still run
+printf '%s\n' "out: failruns" "config: tiny.yaml" "seeds: [0]" "methods: [{algo: iql}]" "tasks:" \
+  "  - {robot: halfcheetah, shift: kinematic, target: tar.hdf5}" \
+  "  - {name: wrong-robot, robot: hopper, shift: morph, target: tar.hdf5}" > "$work/fail.yaml"
+expect_exit 1 "a sweep with a failing cell exits 1" "$bin" sweep "$work/fail.yaml" -j 2
+check "... names the cell and the reason" grep -q "wrong-robot_iql_s0: FAILED (exit 1.*robot 'hopper'" "$work/out.txt"
+check "... and the other cell finished" grep -q '"finished": true' "$work/failruns/halfcheetah-kinematic_iql_s0/summary.json"
+
+# 5. SIGTERM to a running sweep: cells checkpoint mid-interval; the next sweep resumes them bit-identically
+{ echo "out: long"; echo "config: tiny.yaml"; echo "steps: 2000"; echo "train: {eval_freq: 500}"; echo "seeds: [7]"
+  echo "tasks:"; echo "$task"; } > "$work/long.yaml"
+expect_exit 0 "uninterrupted reference run" "$bin" train --config "$work/tiny.yaml" --source "$work/src.hdf5" --target "$work/tar.hdf5" \
+  --env halfcheetah --shift kinematic --threads 1 --seed 7 --steps 2000 --eval-every 500 --quiet --out "$work/long_ref"
+"$bin" sweep "$work/long.yaml" > "$work/long1.txt" 2>&1 &
+pid=$!
+run="$work/long/halfcheetah-kinematic_otdf_s7"
+for _ in $(seq 1 600); do [ -f "$run/checkpoints/step-000000000500.ckpt" ] && break; sleep 0.05; done
+sleep 0.3
+kill -TERM $pid; wait $pid; rc=$?
+check "SIGTERM stops the sweep with exit 1" test "$rc" = 1
+check "... the cell saved a checkpoint between evaluations" bash -c "ls '$run/checkpoints' | grep -v -e 000000000500 -e 000000000000 | grep -q ckpt"
+check "... and says how to continue" grep -q "stopped by SIGTERM at step .* continue with --resume" "$run/../.sweep/logs/halfcheetah-kinematic_otdf_s7.log"
+expect_exit 0 "the next sweep resumes the cell" "$bin" sweep "$work/long.yaml"
+resumed=$(grep -o "resuming .* from step [0-9]*" "$run/../.sweep/logs/halfcheetah-kinematic_otdf_s7.log" | grep -o "[0-9]*$")
+check "... from the signal's checkpoint (step ${resumed:-?}, between evaluations)" test -n "$resumed" -a "$((${resumed:-0} % 500))" != 0
+check "... bit-identical to the uninterrupted run" same_run "$work/long_ref" "$run"
+
+# 6. the job script: #SBATCH lines, then run by hand as array task 2 (no Slurm needed), with USR1
+check "job script: array of the 4 cells, throttled" grep -q "^#SBATCH --array=0-3%2$" "$work/job.sh"
+for line in "--requeue" "--signal=B:USR1@300" "--partition=debug" "--time=01:00:00" "--cpus-per-task=1" "--open-mode=append"; do
+  check "job script: #SBATCH $line" grep -qxF -- "#SBATCH $line" "$work/job.sh"
+done
+check "job script: bash syntax" bash -n "$work/job.sh"
+check "job script: the cells in plan order" grep -qxF "cells=($cells)" "$work/job.sh"
+mkdir -p "$work/fakebin"
+printf '#!/bin/sh\necho "$@" >> "%s/scontrol.calls"\n' "$work" > "$work/fakebin/scontrol"
+chmod +x "$work/fakebin/scontrol"
+sed "s|^runs=.*|runs='$work/byhand'|; s|^sweep=.*|sweep='$work/runs/.sweep'|" "$work/job.sh" > "$work/byhand.sh"
+mkdir -p "$work/byhand"
+sed -i "s|^\"\$otdf\" train --resume --quiet --config \"\$sweep/cells/\$cell.yaml\"|& --steps 2000 --eval-every 500|" "$work/byhand.sh"
+# task 2 = halfcheetah-kinematic_iql-star_s0 with 2000 steps
+PATH="$work/fakebin:$PATH" SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_JOB_ID=99 SLURM_JOB_ID=101 bash "$work/byhand.sh" &
+pid=$!
+run="$work/byhand/halfcheetah-kinematic_iql-star_s0"
+for _ in $(seq 1 600); do [ -f "$run/checkpoints/step-000000000500.ckpt" ] && break; sleep 0.05; done
+sleep 0.3
+kill -USR1 $pid; wait $pid
+check "USR1: the task requeues itself" grep -qx "requeue 99_2" "$work/scontrol.calls"
+check "... after train saved a checkpoint" grep -q "stopped by SIGTERM" "$work/runs/.sweep/logs/halfcheetah-kinematic_iql-star_s0.log"
+PATH="$work/fakebin:$PATH" SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_JOB_ID=99 SLURM_JOB_ID=101 SLURM_RESTART_COUNT=1 bash "$work/byhand.sh"
+check "the requeued task finishes the cell" grep -q '"finished": true' "$run/summary.json"
+expect_exit 0 "uninterrupted iql-star reference" "$bin" train --config "$work/tiny.yaml" --source "$work/src.hdf5" --target "$work/tar.hdf5" \
+  --env halfcheetah --shift kinematic --threads 1 --seed 0 --algo iql-star --steps 2000 --eval-every 500 --quiet --out "$work/star_ref"
+check "... bit-identical to an uninterrupted run" same_run "$work/star_ref" "$run"
+exit $fail

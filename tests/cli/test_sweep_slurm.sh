@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# `otdf sweep --slurm` against a real Slurm: a single-node cluster on localhost started by this
+# test (tests/cli/slurm_cluster.sh: munged, slurmctld, slurmd as root, all state in $work),
+# a 3-cell plan submitted as a job array; one task is sent USR1 as Slurm's --signal would
+# before the time limit (train checkpoints, the task requeues itself and resumes). Every cell
+# must end bit-identical to `otdf sweep --local` of the same plan. The daemons are stopped on
+# exit. Skips (with the reason) without root or the slurm-wlm / munge packages, or when the
+# daemons cannot run here (the failing daemon's log lines are printed).
+set -uo pipefail
+bin=${OTDF_BIN:?}/otdf
+src_dir=${OTDF_SOURCE_DIR:?}
+py=/usr/bin/python3
+if ! "$bin" train --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no train/sweep command)"; exit 0; fi
+if [ "$(id -u)" != 0 ]; then echo "SKIP: the test cluster's daemons run as root (SlurmUser=root)"; exit 0; fi
+for tool in munged mungekey slurmctld slurmd sbatch squeue scontrol sinfo; do
+  command -v "$tool" > /dev/null || { echo "SKIP: $tool not found (Debian packages slurm-wlm, munge)"; exit 0; }
+done
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/slurm_cluster.sh"
+trap 'slurm_stop; rm -rf "$work"' EXIT
+source "$(dirname "${BASH_SOURCE[0]}")/sweep_lib.sh"
+t0=$SECONDS
+if ! slurm_start "$work/cluster"; then echo "SKIP: cannot run a Slurm cluster here: $slurm_error"; exit 0; fi
+echo "     (cluster up in $((SECONDS - t0)) s)"
+
+plan() {  # plan OUT: 3 cells; seed 1 long enough to be signalled while it runs
+  printf '%s\n' "out: $1" "config: tiny.yaml" "steps: 300" "train: {eval_freq: 100}" "seeds: [0, 1, 2]" "tasks:" "$task" > "$work/$1.yaml"
+}
+plan slurm && plan local
+expect_exit 0 "the local reference sweep" "$bin" sweep "$work/local.yaml" -j 2
+expect_exit 0 "otdf sweep --slurm submits" "$bin" sweep "$work/slurm.yaml" --slurm
+job=$(cat "$work/out.txt")
+check "... and prints the job id ($job)" grep -qE '^[0-9]+$' "$work/out.txt"
+cells=$(sed -n 's/^cells=(\(.*\))$/\1/p' "$work/slurm/.sweep/job.sh")
+
+# USR1 to the batch shell of task 1 once it has a checkpoint past step 0
+run1="$work/slurm/halfcheetah-kinematic_otdf_s1"
+for _ in $(seq 1 300); do [ -f "$run1/checkpoints/step-000000000100.ckpt" ] && break; sleep 0.1; done
+scancel --signal=USR1 --batch "${job}_1"
+# A requeued job waits for a begin time Slurm sets minutes ahead; the test moves it to now.
+for _ in $(seq 1 100); do
+  squeue -h -j "${job}_1" -o %r 2> /dev/null | grep -q BeginTime && { scontrol update JobId="${job}_1" BeginTime=now; break; }
+  squeue -h -j "${job}_1" > /dev/null 2>&1 || break
+  sleep 0.2
+done
+for _ in $(seq 1 600); do [ -z "$(squeue -h -j "$job" 2> /dev/null)" ] && break; sleep 0.2; done
+check "the job array left the queue" test -z "$(squeue -h -j "$job" 2> /dev/null)"
+check "task 1 got USR1 and requeued itself" grep -q "USR1: stopping otdf train" "$work/slurm/.sweep/logs/halfcheetah-kinematic_otdf_s1.log"
+check "... and ran again (restart 1)" grep -q "(restart 1)" "$work/slurm/.sweep/logs/halfcheetah-kinematic_otdf_s1.log"
+for c in $cells; do
+  check "cell $c finished under Slurm" grep -q '"finished": true' "$work/slurm/$c/summary.json"
+  check "... bit-identical to --local" same_run "$work/local/$c" "$work/slurm/$c"
+done
+expect_exit 0 "--status after the job" "$bin" sweep "$work/slurm.yaml" --status
+check "... 3 finished" grep -q "3 cells: 3 finished" "$work/out.txt"
+echo "     (total $((SECONDS - t0)) s)"
+exit $fail
