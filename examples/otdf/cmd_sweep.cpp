@@ -14,7 +14,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -26,9 +28,9 @@
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/io/csv.hpp"
 #include "otdf/io/json.hpp"
+#include "run_files.hpp"
 #include "stop_signal.hpp"
 #include "sweep_plan.hpp"
-#include "training.hpp"
 
 extern char** environ;
 

@@ -287,11 +287,11 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   auto write_checkpoint = [&](long long step, const LossMeans& interval) {
     nn::Checkpoint ck;
     agent.save(ck);
-    interval.save(ck);
     if (const std::string bad = first_non_finite_tensor(ck); !bad.empty())
       throw Error("training diverged by step " + std::to_string(step) + ": '" + bad +
                   "' holds non-finite values; the last finite checkpoint is kept in " +
                   (run / run_files::checkpoints).string());
+    interval.save(ck);  // after the check: losses a backbone does not have are NaN by design
     ck.save(checkpoint_path(run, step));
     const auto cks = list_checkpoints(run);
     for (std::size_t i = 2; i < cks.size(); ++i) fs::remove(cks[i].second);

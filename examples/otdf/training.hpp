@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "agents.hpp"
+#include "run_files.hpp"
 #include "otdf/algo/otdf.hpp"
 #include "otdf/algo/presets.hpp"
 #include "otdf/core/error.hpp"
@@ -47,15 +48,6 @@
 namespace otdf::cli {
 
 namespace fs = std::filesystem;
-
-namespace run_files {
-inline const char* config = "config.yaml";
-inline const char* progress = "progress.csv";
-inline const char* summary = "summary.json";
-inline const char* scores = "scores.hdf5";
-inline const char* checkpoints = "checkpoints";
-inline const char* lock = ".lock";
-}  // namespace run_files
 
 // ---- one process per run -------------------------------------------------------------------
 // An exclusive flock on RUN_DIR/.lock for as long as this object lives. The kernel drops it

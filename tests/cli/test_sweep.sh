@@ -84,7 +84,7 @@ expect_exit 0 "--finished" "$bin" sweep "$work/plan.yaml" --finished
 check "... lists the 4 run directories" bash -c "[ \$(grep -c '^$work/runs/halfcheetah-kinematic_' '$work/out.txt') = 4 ]"
 mapfile -t finished < "$work/out.txt"
 expect_exit 0 "otdf plot of the finished cells" "$bin" plot "${finished[@]}" --out "$work/curves.svg" --table "$work/final.md"
-check "... one curve per method, over 2 seeds" bash -c "[ \$(grep -c '| 2 |' '$work/final.md') = 2 ]"
+check "... one row per method, over seeds 0 and 1" bash -c "[ \$(grep -c '| 2 (0,1) |' '$work/final.md') = 2 ]"
 
 # 4. a failing cell: exit 1, named; the other cells still run
 printf '%s\n' "out: failruns" "config: tiny.yaml" "seeds: [0]" "methods: [{algo: iql}]" "tasks:" \
@@ -95,15 +95,15 @@ check "... names the cell and the reason" grep -q "wrong-robot_iql_s0: FAILED (e
 check "... and the other cell finished" grep -q '"finished": true' "$work/failruns/halfcheetah-kinematic_iql_s0/summary.json"
 
 # 5. SIGTERM to a running sweep: cells checkpoint mid-interval; the next sweep resumes them bit-identically
-{ echo "out: long"; echo "config: tiny.yaml"; echo "steps: 2000"; echo "train: {eval_freq: 500}"; echo "seeds: [7]"
+{ echo "out: long"; echo "config: tiny.yaml"; echo "steps: 3000"; echo "train: {eval_freq: 500}"; echo "seeds: [7]"
   echo "tasks:"; echo "$task"; } > "$work/long.yaml"
 expect_exit 0 "uninterrupted reference run" "$bin" train --config "$work/tiny.yaml" --source "$work/src.hdf5" --target "$work/tar.hdf5" \
-  --env halfcheetah --shift kinematic --threads 1 --seed 7 --steps 2000 --eval-every 500 --quiet --out "$work/long_ref"
+  --env halfcheetah --shift kinematic --threads 1 --seed 7 --steps 3000 --eval-every 500 --quiet --out "$work/long_ref"
 "$bin" sweep "$work/long.yaml" > "$work/long1.txt" 2>&1 &
 pid=$!
 run="$work/long/halfcheetah-kinematic_otdf_s7"
 for _ in $(seq 1 600); do [ -f "$run/checkpoints/step-000000000500.ckpt" ] && break; sleep 0.05; done
-sleep 0.3
+sleep 0.1
 kill -TERM $pid; wait $pid; rc=$?
 check "SIGTERM stops the sweep with exit 1" test "$rc" = 1
 check "... the cell saved a checkpoint between evaluations" bash -c "ls '$run/checkpoints' | grep -v -e 000000000500 -e 000000000000 | grep -q ckpt"
@@ -125,19 +125,19 @@ printf '#!/bin/sh\necho "$@" >> "%s/scontrol.calls"\n' "$work" > "$work/fakebin/
 chmod +x "$work/fakebin/scontrol"
 sed "s|^runs=.*|runs='$work/byhand'|; s|^sweep=.*|sweep='$work/runs/.sweep'|" "$work/job.sh" > "$work/byhand.sh"
 mkdir -p "$work/byhand"
-sed -i "s|^\"\$otdf\" train --resume --quiet --config \"\$sweep/cells/\$cell.yaml\"|& --steps 2000 --eval-every 500|" "$work/byhand.sh"
-# task 2 = halfcheetah-kinematic_iql-star_s0 with 2000 steps
+sed -i "s|^\"\$otdf\" train --resume --quiet --config \"\$sweep/cells/\$cell.yaml\"|& --steps 3000 --eval-every 500|" "$work/byhand.sh"
+# task 2 = halfcheetah-kinematic_iql-star_s0 with 3000 steps
 PATH="$work/fakebin:$PATH" SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_JOB_ID=99 SLURM_JOB_ID=101 bash "$work/byhand.sh" &
 pid=$!
 run="$work/byhand/halfcheetah-kinematic_iql-star_s0"
 for _ in $(seq 1 600); do [ -f "$run/checkpoints/step-000000000500.ckpt" ] && break; sleep 0.05; done
-sleep 0.3
+sleep 0.1
 kill -USR1 $pid; wait $pid
 check "USR1: the task requeues itself" grep -qx "requeue 99_2" "$work/scontrol.calls"
 check "... after train saved a checkpoint" grep -q "stopped by SIGTERM" "$work/runs/.sweep/logs/halfcheetah-kinematic_iql-star_s0.log"
 PATH="$work/fakebin:$PATH" SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_JOB_ID=99 SLURM_JOB_ID=101 SLURM_RESTART_COUNT=1 bash "$work/byhand.sh"
 check "the requeued task finishes the cell" grep -q '"finished": true' "$run/summary.json"
 expect_exit 0 "uninterrupted iql-star reference" "$bin" train --config "$work/tiny.yaml" --source "$work/src.hdf5" --target "$work/tar.hdf5" \
-  --env halfcheetah --shift kinematic --threads 1 --seed 0 --algo iql-star --steps 2000 --eval-every 500 --quiet --out "$work/star_ref"
+  --env halfcheetah --shift kinematic --threads 1 --seed 0 --algo iql-star --steps 3000 --eval-every 500 --quiet --out "$work/star_ref"
 check "... bit-identical to an uninterrupted run" same_run "$work/star_ref" "$run"
 exit $fail
