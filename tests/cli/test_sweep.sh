@@ -94,23 +94,26 @@ expect_exit 1 "a sweep with a failing cell exits 1" "$bin" sweep "$work/fail.yam
 check "... names the cell and the reason" grep -q "wrong-robot_iql_s0: FAILED (exit 1.*robot 'hopper'" "$work/out.txt"
 check "... and the other cell finished" grep -q '"finished": true' "$work/failruns/halfcheetah-kinematic_iql_s0/summary.json"
 
+# The training loop has begun (its stop-signal handler is set) once the step-0 summary exists.
+wait_training() { for _ in $(seq 1 600); do [ -f "$1/summary.json" ] && break; sleep 0.05; done; sleep 0.05; }
+mid_checkpoint() { ls "$1/checkpoints" | tr -cd '0-9\n' | awk '$1 % 2000 { f = 1 } END { exit !f }'; }  # one not at an evaluation
+
 # 5. SIGTERM to a running sweep: cells checkpoint mid-interval; the next sweep resumes them bit-identically
-{ echo "out: long"; echo "config: tiny.yaml"; echo "steps: 3000"; echo "train: {eval_freq: 500}"; echo "seeds: [7]"
+{ echo "out: long"; echo "config: tiny.yaml"; echo "steps: 4000"; echo "train: {eval_freq: 2000}"; echo "seeds: [7]"
   echo "tasks:"; echo "$task"; } > "$work/long.yaml"
 expect_exit 0 "uninterrupted reference run" "$bin" train --config "$work/tiny.yaml" --source "$work/src.hdf5" --target "$work/tar.hdf5" \
-  --env halfcheetah --shift kinematic --threads 1 --seed 7 --steps 3000 --eval-every 500 --quiet --out "$work/long_ref"
+  --env halfcheetah --shift kinematic --threads 1 --seed 7 --steps 4000 --eval-every 2000 --quiet --out "$work/long_ref"
 "$bin" sweep "$work/long.yaml" > "$work/long1.txt" 2>&1 &
 pid=$!
 run="$work/long/halfcheetah-kinematic_otdf_s7"
-for _ in $(seq 1 600); do [ -f "$run/checkpoints/step-000000000500.ckpt" ] && break; sleep 0.05; done
-sleep 0.1
+wait_training "$run"
 kill -TERM $pid; wait $pid; rc=$?
 check "SIGTERM stops the sweep with exit 1" test "$rc" = 1
-check "... the cell saved a checkpoint between evaluations" bash -c "ls '$run/checkpoints' | grep -v -e 000000000500 -e 000000000000 | grep -q ckpt"
+check "... the cell saved a checkpoint between evaluations" mid_checkpoint "$run"
 check "... and says how to continue" grep -q "stopped by SIGTERM at step .* continue with --resume" "$run/../.sweep/logs/halfcheetah-kinematic_otdf_s7.log"
 expect_exit 0 "the next sweep resumes the cell" "$bin" sweep "$work/long.yaml"
 resumed=$(grep -o "resuming .* from step [0-9]*" "$run/../.sweep/logs/halfcheetah-kinematic_otdf_s7.log" | grep -o "[0-9]*$")
-check "... from the signal's checkpoint (step ${resumed:-?}, between evaluations)" test -n "$resumed" -a "$((${resumed:-0} % 500))" != 0
+check "... from the signal's checkpoint (step ${resumed:-?}, between evaluations)" test "$((${resumed:-0} % 2000))" != 0
 check "... bit-identical to the uninterrupted run" same_run "$work/long_ref" "$run"
 
 # 6. the job script: #SBATCH lines, then run by hand as array task 2 (no Slurm needed), with USR1
@@ -125,19 +128,18 @@ printf '#!/bin/sh\necho "$@" >> "%s/scontrol.calls"\n' "$work" > "$work/fakebin/
 chmod +x "$work/fakebin/scontrol"
 sed "s|^runs=.*|runs='$work/byhand'|; s|^sweep=.*|sweep='$work/runs/.sweep'|" "$work/job.sh" > "$work/byhand.sh"
 mkdir -p "$work/byhand"
-sed -i "s|^\"\$otdf\" train --resume --quiet --config \"\$sweep/cells/\$cell.yaml\"|& --steps 3000 --eval-every 500|" "$work/byhand.sh"
-# task 2 = halfcheetah-kinematic_iql-star_s0 with 3000 steps
+sed -i "s|^\"\$otdf\" train --resume --quiet --config \"\$sweep/cells/\$cell.yaml\"|& --steps 4000 --eval-every 2000|" "$work/byhand.sh"
+# task 2 = halfcheetah-kinematic_iql-star_s0 with 4000 steps
 PATH="$work/fakebin:$PATH" SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_JOB_ID=99 SLURM_JOB_ID=101 bash "$work/byhand.sh" &
 pid=$!
 run="$work/byhand/halfcheetah-kinematic_iql-star_s0"
-for _ in $(seq 1 600); do [ -f "$run/checkpoints/step-000000000500.ckpt" ] && break; sleep 0.05; done
-sleep 0.1
+wait_training "$run"
 kill -USR1 $pid; wait $pid
 check "USR1: the task requeues itself" grep -qx "requeue 99_2" "$work/scontrol.calls"
 check "... after train saved a checkpoint" grep -q "stopped by SIGTERM" "$work/runs/.sweep/logs/halfcheetah-kinematic_iql-star_s0.log"
 PATH="$work/fakebin:$PATH" SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_JOB_ID=99 SLURM_JOB_ID=101 SLURM_RESTART_COUNT=1 bash "$work/byhand.sh"
 check "the requeued task finishes the cell" grep -q '"finished": true' "$run/summary.json"
 expect_exit 0 "uninterrupted iql-star reference" "$bin" train --config "$work/tiny.yaml" --source "$work/src.hdf5" --target "$work/tar.hdf5" \
-  --env halfcheetah --shift kinematic --threads 1 --seed 0 --algo iql-star --steps 3000 --eval-every 500 --quiet --out "$work/star_ref"
+  --env halfcheetah --shift kinematic --threads 1 --seed 0 --algo iql-star --steps 4000 --eval-every 2000 --quiet --out "$work/star_ref"
 check "... bit-identical to an uninterrupted run" same_run "$work/star_ref" "$run"
 exit $fail

@@ -24,7 +24,7 @@ if ! slurm_start "$work/cluster"; then echo "SKIP: cannot run a Slurm cluster he
 echo "     (cluster up in $((SECONDS - t0)) s)"
 
 plan() {  # plan OUT: 3 cells; seed 1 long enough to be signalled while it runs
-  printf '%s\n' "out: $1" "config: tiny.yaml" "steps: 300" "train: {eval_freq: 100}" "seeds: [0, 1, 2]" "tasks:" "$task" > "$work/$1.yaml"
+  printf '%s\n' "out: $1" "config: tiny.yaml" "steps: 6000" "train: {eval_freq: 3000}" "seeds: [0, 1, 2]" "tasks:" "$task" > "$work/$1.yaml"
 }
 plan slurm && plan local
 expect_exit 0 "the local reference sweep" "$bin" sweep "$work/local.yaml" -j 2
@@ -33,19 +33,20 @@ job=$(cat "$work/out.txt")
 check "... and prints the job id ($job)" grep -qE '^[0-9]+$' "$work/out.txt"
 cells=$(sed -n 's/^cells=(\(.*\))$/\1/p' "$work/slurm/.sweep/job.sh")
 
-# USR1 to the batch shell of task 1 once it has a checkpoint past step 0
+# USR1 to the batch shell of task 1 once its training loop runs (the step-0 summary exists)
 run1="$work/slurm/halfcheetah-kinematic_otdf_s1"
-for _ in $(seq 1 300); do [ -f "$run1/checkpoints/step-000000000100.ckpt" ] && break; sleep 0.1; done
+for _ in $(seq 1 300); do [ -f "$run1/summary.json" ] && break; sleep 0.1; done
 scancel --signal=USR1 --batch "${job}_1"
 # A requeued job waits for a begin time Slurm sets minutes ahead; the test moves it to now.
 for _ in $(seq 1 100); do
-  squeue -h -j "${job}_1" -o %r 2> /dev/null | grep -q BeginTime && { scontrol update JobId="${job}_1" BeginTime=now; break; }
+  squeue -h -j "${job}_1" -o %r 2> /dev/null | grep -q BeginTime && { scontrol update JobId="${job}_1" StartTime=now; break; }
   squeue -h -j "${job}_1" > /dev/null 2>&1 || break
   sleep 0.2
 done
 for _ in $(seq 1 600); do [ -z "$(squeue -h -j "$job" 2> /dev/null)" ] && break; sleep 0.2; done
 check "the job array left the queue" test -z "$(squeue -h -j "$job" 2> /dev/null)"
 check "task 1 got USR1 and requeued itself" grep -q "USR1: stopping otdf train" "$work/slurm/.sweep/logs/halfcheetah-kinematic_otdf_s1.log"
+check "... after train checkpointed between evaluations" grep -q "stopped by SIGTERM at step" "$work/slurm/.sweep/logs/halfcheetah-kinematic_otdf_s1.log"
 check "... and ran again (restart 1)" grep -q "(restart 1)" "$work/slurm/.sweep/logs/halfcheetah-kinematic_otdf_s1.log"
 for c in $cells; do
   check "cell $c finished under Slurm" grep -q '"finished": true' "$work/slurm/$c/summary.json"
