@@ -124,23 +124,70 @@ std::vector<std::string> train_argv(const std::string& exe, const SweepPlan& pla
           run_dir(plan, cell).string()};
 }
 
-// ---- --local --------------------------------------------------------------------------------
-// posix_spawn of `argv` with stdin from /dev/null and stdout + stderr appended to `log`.
+std::vector<std::size_t> unfinished_cells(const SweepPlan& plan) {
+  std::vector<std::size_t> todo;
+  for (std::size_t i = 0; i < plan.cells.size(); ++i)
+    if (read_progress(run_dir(plan, plan.cells[i]), plan.cells[i].config).state != CellState::finished)
+      todo.push_back(i);
+  return todo;
+}
+
+// ---- child processes -----------------------------------------------------------------------
+// posix_spawn (posix_spawnp: found in PATH) of argv with the file actions `fa` (destroyed).
+pid_t spawn(const std::vector<std::string>& argv, posix_spawn_file_actions_t& fa, bool search_path,
+            const std::string& hint = "") {
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const int err = search_path ? ::posix_spawnp(&pid, args[0], &fa, nullptr, args.data(), environ)
+                              : ::posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (err != 0) throw IoError(system_error_message("run", argv[0], err) + hint);
+  return pid;
+}
+
+// argv with stdin from /dev/null and stdout + stderr appended to `log`.
 pid_t spawn_logged(const std::vector<std::string>& argv, const fs::path& log) {
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
   posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  std::vector<char*> args;
-  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  pid_t pid = 0;
-  const int err = ::posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (err != 0) throw IoError(system_error_message("start", argv[0], err));
-  return pid;
+  return spawn(argv, fa, false);
 }
+
+// Runs argv (found in PATH) and returns its exit status; its stdout goes to `out`.
+int run_capture(const std::vector<std::string>& argv, std::string& out, const std::string& hint) {
+  int fds[2];
+  if (::pipe(fds) != 0) throw IoError(system_error_message("create a pipe for", argv[0], errno));
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
+  posix_spawn_file_actions_addclose(&fa, fds[0]);
+  pid_t pid = 0;
+  try {
+    pid = spawn(argv, fa, true, hint);
+  } catch (...) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw;
+  }
+  ::close(fds[1]);
+  char buf[4096];
+  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) != 0;) {
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) break;
+    out.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// ---- --local --------------------------------------------------------------------------------
 
 std::string last_line(const fs::path& file) {
   const std::string text = io::read_config_text(file);
@@ -160,10 +207,7 @@ std::string exit_text(int status) {
 // passed on as SIGTERM to the running cells (which checkpoint and exit).
 int run_local(const SweepPlan& plan, long long jobs) {
   const std::string exe = self_exe();
-  std::vector<std::size_t> todo;
-  for (std::size_t i = 0; i < plan.cells.size(); ++i)
-    if (read_progress(run_dir(plan, plan.cells[i]), plan.cells[i].config).state != CellState::finished)
-      todo.push_back(i);
+  const std::vector<std::size_t> todo = unfinished_cells(plan);
   std::printf("otdf sweep: %zu of %zu cells to run (%zu finished), %lld at a time; logs in %s\n", todo.size(),
               plan.cells.size(), plan.cells.size() - todo.size(), jobs, (sweep_dir(plan) / "logs").c_str());
   std::fflush(stdout);
@@ -299,45 +343,10 @@ std::string slurm_script(const SweepPlan& plan, const std::vector<std::size_t>& 
   return t;
 }
 
-// Runs argv (found in PATH) and returns its exit status; its stdout goes to `out`.
-int run_capture(const std::vector<std::string>& argv, std::string& out) {
-  int fds[2];
-  if (::pipe(fds) != 0) throw IoError(system_error_message("create a pipe for", argv[0], errno));
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
-  posix_spawn_file_actions_addclose(&fa, fds[0]);
-  std::vector<char*> args;
-  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  pid_t pid = 0;
-  const int err = ::posix_spawnp(&pid, args[0], &fa, nullptr, args.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  ::close(fds[1]);
-  if (err != 0) {
-    ::close(fds[0]);
-    throw IoError(system_error_message("run", argv[0], err) + " (is Slurm installed and in PATH?)");
-  }
-  char buf[4096];
-  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) != 0;) {
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) break;
-    out.append(buf, static_cast<std::size_t>(n));
-  }
-  ::close(fds[0]);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
 int run_slurm(const SweepPlan& plan, bool dry_run) {
   if (plan.out.string().find_first_of(" \t\n%") != std::string::npos)
     throw InvalidArgument("plan '" + plan.file.string() + "': --slurm needs an 'out' path without spaces or '%' (it goes into #SBATCH --output), got '" + plan.out.string() + "'");
-  std::vector<std::size_t> todo;
-  for (std::size_t i = 0; i < plan.cells.size(); ++i)
-    if (read_progress(run_dir(plan, plan.cells[i]), plan.cells[i].config).state != CellState::finished)
-      todo.push_back(i);
+  const std::vector<std::size_t> todo = unfinished_cells(plan);
   if (todo.empty()) {
     std::printf("otdf sweep: all %zu cells finished; nothing to submit\n", plan.cells.size());
     return 0;
@@ -351,7 +360,7 @@ int run_slurm(const SweepPlan& plan, bool dry_run) {
     return 0;
   }
   std::string out;
-  const int rc = run_capture({"sbatch", "--parsable", script.string()}, out);
+  const int rc = run_capture({"sbatch", "--parsable", script.string()}, out, " (is Slurm installed and sbatch in PATH?)");
   while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
   if (rc != 0) throw Error("sbatch " + script.string() + " failed (exit " + std::to_string(rc) + ")");
   const std::string job = out.substr(0, out.find(';'));

@@ -123,6 +123,9 @@ for line in "--requeue" "--signal=B:USR1@300" "--partition=debug" "--time=01:00:
 done
 check "job script: bash syntax" bash -n "$work/job.sh"
 check "job script: the cells in plan order" grep -qxF "cells=($cells)" "$work/job.sh"
+plan_with "$work/nosbatch.yaml" && sed -i 's/^out: runs/out: nosbatch/' "$work/nosbatch.yaml"
+expect_exit 1 "--slurm without sbatch" env PATH=/nonexistent "$bin" sweep "$work/nosbatch.yaml" --slurm
+check "... says so" grep -q "cannot run 'sbatch'.*Slurm installed" "$work/err.txt"
 mkdir -p "$work/fakebin"
 printf '#!/bin/sh\necho "$@" >> "%s/scontrol.calls"\n' "$work" > "$work/fakebin/scontrol"
 chmod +x "$work/fakebin/scontrol"
