@@ -5,6 +5,9 @@
 #                     failing daemon's log lines in $slurm_error when the sandbox cannot run them
 #   slurm_stop        stops what slurm_start started (call it from an EXIT trap)
 # Afterwards sbatch/squeue/scontrol reach the cluster through the exported SLURM_CONF.
+# Each daemon runs under `timeout` ($slurm_lifetime s), so even a test killed with SIGKILL
+# (no EXIT trap) leaves nothing running for long.
+slurm_lifetime=${slurm_lifetime:-600}
 slurm_pids=()
 slurm_error=""
 slurm_stop() {
@@ -28,7 +31,7 @@ slurm_start() {
   chmod 700 "$d/munge"
   mungekey --create --keyfile="$d/munge/munge.key" > "$d/munge/mungekey.log" 2>&1 ||
     { slurm_fail "mungekey" "$d/munge/mungekey.log"; return 1; }
-  munged --foreground --force --socket="$d/munge/munge.socket" --key-file="$d/munge/munge.key" \
+  timeout "$slurm_lifetime" munged --foreground --force --socket="$d/munge/munge.socket" --key-file="$d/munge/munge.key" \
     --pid-file="$d/munge/munged.pid" --log-file="$d/munge/munged.log" --seed-file="$d/munge/munged.seed" \
     > "$d/munge/stdout.log" 2>&1 &
   slurm_pids+=($!)
@@ -66,9 +69,9 @@ CONF
   export SLURM_CONF=$d/slurm.conf
   for _ in $(seq 1 50); do [ -S "$d/munge/munge.socket" ] && break; sleep 0.1; done
   [ -S "$d/munge/munge.socket" ] || { slurm_fail "munged did not start" "$d/munge/munged.log"; return 1; }
-  slurmctld -D -i -f "$d/slurm.conf" > "$d/slurmctld.stdout" 2>&1 &
+  timeout "$slurm_lifetime" slurmctld -D -i -f "$d/slurm.conf" > "$d/slurmctld.stdout" 2>&1 &
   slurm_pids+=($!)
-  slurmd -D -f "$d/slurm.conf" > "$d/slurmd.stdout" 2>&1 &
+  timeout "$slurm_lifetime" slurmd -D -f "$d/slurm.conf" > "$d/slurmd.stdout" 2>&1 &
   slurm_pids+=($!)
   local state=""
   for _ in $(seq 1 150); do

@@ -18,6 +18,7 @@ done
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 source "$(dirname "${BASH_SOURCE[0]}")/slurm_cluster.sh"
 trap 'slurm_stop; rm -rf "$work"' EXIT
+trap 'exit 143' TERM INT  # through the EXIT trap
 source "$(dirname "${BASH_SOURCE[0]}")/sweep_lib.sh"
 t0=$SECONDS
 if ! slurm_start "$work/cluster"; then echo "SKIP: cannot run a Slurm cluster here: $slurm_error"; exit 0; fi
