@@ -2,7 +2,8 @@
 # `otdf sweep --slurm` against a real Slurm: a single-node cluster on localhost started by this
 # test (tests/cli/slurm_cluster.sh: munged, slurmctld, slurmd as root, all state in $work),
 # a 3-cell plan submitted as a job array; one task is sent USR1 as Slurm's --signal would
-# before the time limit (train checkpoints, the task requeues itself and resumes). Every cell
+# before the time limit (train checkpoints, the task requeues itself and resumes), another is
+# requeued by Slurm as in a preemption (SIGTERM: train checkpoints, Slurm requeues). Every cell
 # must end bit-identical to `otdf sweep --local` of the same plan. The daemons are stopped on
 # exit. Skips (with the reason) without root or the slurm-wlm / munge packages, or when the
 # daemons cannot run here (the failing daemon's log lines are printed).
@@ -34,18 +35,25 @@ job=$(cat "$work/out.txt")
 check "... and prints the job id ($job)" grep -qE '^[0-9]+$' "$work/out.txt"
 cells=$(sed -n 's/^cells=(\(.*\))$/\1/p' "$work/slurm/.sweep/job.sh")
 
-# USR1 to the batch shell of task 1 once its training loop runs (the step-0 summary exists)
-run1="$work/slurm/halfcheetah-kinematic_otdf_s1"
-for _ in $(seq 1 300); do [ -f "$run1/summary.json" ] && break; sleep 0.1; done
+# Once the training loops of tasks 0 and 1 run (their step-0 summaries exist): USR1 to task 1's
+# batch shell, as --signal does before the time limit, and a requeue of task 0, which Slurm
+# carries out with SIGTERM as it does for a preemption.
+run0="$work/slurm/halfcheetah-kinematic_otdf_s0" run1="$work/slurm/halfcheetah-kinematic_otdf_s1"
+for _ in $(seq 1 300); do [ -f "$run0/summary.json" ] && [ -f "$run1/summary.json" ] && break; sleep 0.1; done
 scancel --signal=USR1 --batch "${job}_1"
-# A requeued job waits for a begin time Slurm sets minutes ahead; the test moves it to now.
-for _ in $(seq 1 100); do
-  squeue -h -j "${job}_1" -o %r 2> /dev/null | grep -q BeginTime && { scontrol update JobId="${job}_1" StartTime=now; break; }
-  squeue -h -j "${job}_1" > /dev/null 2>&1 || break
+scontrol requeue "${job}_0"
+# A requeued task waits for a begin time Slurm sets minutes ahead; the test moves it to now.
+for _ in $(seq 1 600); do
+  left=$(squeue -h -j "$job" -o "%i %r" 2> /dev/null)
+  [ -z "$left" ] && break
+  for id in $(echo "$left" | awk '$2 == "BeginTime" { print $1 }'); do scontrol update JobId="$id" StartTime=now; done
   sleep 0.2
 done
-for _ in $(seq 1 600); do [ -z "$(squeue -h -j "$job" 2> /dev/null)" ] && break; sleep 0.2; done
 check "the job array left the queue" test -z "$(squeue -h -j "$job" 2> /dev/null)"
+log0="$work/slurm/.sweep/logs/halfcheetah-kinematic_otdf_s0.log"
+check "task 0 got TERM (requeue)" grep -q "TERM: stopping otdf train" "$log0"
+check "... train checkpointed between evaluations" grep -q "stopped by SIGTERM at step" "$log0"
+check "... and Slurm ran it again (restart 1)" grep -q "(restart 1)" "$log0"
 check "task 1 got USR1 and requeued itself" grep -q "USR1: stopping otdf train" "$work/slurm/.sweep/logs/halfcheetah-kinematic_otdf_s1.log"
 check "... after train checkpointed between evaluations" grep -q "stopped by SIGTERM at step" "$work/slurm/.sweep/logs/halfcheetah-kinematic_otdf_s1.log"
 check "... and ran again (restart 1)" grep -q "(restart 1)" "$work/slurm/.sweep/logs/halfcheetah-kinematic_otdf_s1.log"
