@@ -19,8 +19,9 @@ slurm_stop() {
   done
   slurm_pids=()
 }
-slurm_fail() {  # slurm_fail WHAT LOG
-  slurm_error="$1: $(tail -n 5 "$2" 2> /dev/null | tr '\n' ' ')"
+slurm_fail() {  # slurm_fail WHAT LOG...: the last lines of the daemon's log and output
+  local what=$1; shift
+  slurm_error="$what: $(tail -q -n 5 "$@" 2> /dev/null | tr '\n' ' ')"
   return 1
 }
 slurm_start() {
@@ -68,7 +69,7 @@ PartitionName=test Nodes=$node Default=YES MaxTime=INFINITE State=UP OverSubscri
 CONF
   export SLURM_CONF=$d/slurm.conf
   for _ in $(seq 1 50); do [ -S "$d/munge/munge.socket" ] && break; sleep 0.1; done
-  [ -S "$d/munge/munge.socket" ] || { slurm_fail "munged did not start" "$d/munge/munged.log"; return 1; }
+  [ -S "$d/munge/munge.socket" ] || { slurm_fail "munged did not start" "$d/munge/munged.log" "$d/munge/stdout.log"; return 1; }
   timeout "$slurm_lifetime" slurmctld -D -i -f "$d/slurm.conf" > "$d/slurmctld.stdout" 2>&1 &
   slurm_pids+=($!)
   timeout "$slurm_lifetime" slurmd -D -f "$d/slurm.conf" > "$d/slurmd.stdout" 2>&1 &
@@ -77,9 +78,9 @@ CONF
   for _ in $(seq 1 150); do
     state=$(sinfo -h -n "$node" -o %T 2> /dev/null)
     case "$state" in idle*|mix*|alloc*) return 0 ;; esac
-    kill -0 "${slurm_pids[1]}" 2> /dev/null || { slurm_fail "slurmctld exited" "$d/slurmctld.log"; return 1; }
-    kill -0 "${slurm_pids[2]}" 2> /dev/null || { slurm_fail "slurmd exited" "$d/slurmd.log"; return 1; }
+    kill -0 "${slurm_pids[1]}" 2> /dev/null || { slurm_fail "slurmctld exited" "$d/slurmctld.log" "$d/slurmctld.stdout"; return 1; }
+    kill -0 "${slurm_pids[2]}" 2> /dev/null || { slurm_fail "slurmd exited" "$d/slurmd.log" "$d/slurmd.stdout"; return 1; }
     sleep 0.2
   done
-  slurm_fail "node not idle after 30 s (state '$state')" "$d/slurmd.log"
+  slurm_fail "node not idle after 30 s (state '$state')" "$d/slurmctld.log" "$d/slurmd.log"
 }
