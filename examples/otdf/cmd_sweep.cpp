@@ -133,28 +133,38 @@ std::vector<std::size_t> unfinished_cells(const SweepPlan& plan) {
 }
 
 // ---- child processes -----------------------------------------------------------------------
-// posix_spawn (posix_spawnp: found in PATH) of argv with the file actions `fa` (destroyed).
+// posix_spawn (posix_spawnp: found in PATH) of argv with the file actions `fa` (destroyed),
+// in a process group of its own if `own_group`.
 pid_t spawn(const std::vector<std::string>& argv, posix_spawn_file_actions_t& fa, bool search_path,
-            const std::string& hint = "") {
+            bool own_group, const std::string& hint = "") {
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  if (own_group) {
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+    posix_spawnattr_setpgroup(&attr, 0);
+  }
   pid_t pid = 0;
-  const int err = search_path ? ::posix_spawnp(&pid, args[0], &fa, nullptr, args.data(), environ)
-                              : ::posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ);
+  const int err = search_path ? ::posix_spawnp(&pid, args[0], &fa, &attr, args.data(), environ)
+                              : ::posix_spawn(&pid, args[0], &fa, &attr, args.data(), environ);
+  posix_spawnattr_destroy(&attr);
   posix_spawn_file_actions_destroy(&fa);
   if (err != 0) throw IoError(system_error_message("run", argv[0], err) + hint);
   return pid;
 }
 
-// argv with stdin from /dev/null and stdout + stderr appended to `log`.
+// argv with stdin from /dev/null and stdout + stderr appended to `log`. Its own process group
+// keeps a terminal's Ctrl-C (SIGINT to the foreground group) from killing it mid-interval: the
+// sweep receives it and passes SIGTERM on, which train answers with a checkpoint.
 pid_t spawn_logged(const std::vector<std::string>& argv, const fs::path& log) {
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
   posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  return spawn(argv, fa, false);
+  return spawn(argv, fa, false, true);
 }
 
 // Runs argv (found in PATH) and returns its exit status; its stdout goes to `out`.
@@ -167,7 +177,7 @@ int run_capture(const std::vector<std::string>& argv, std::string& out, const st
   posix_spawn_file_actions_addclose(&fa, fds[0]);
   pid_t pid = 0;
   try {
-    pid = spawn(argv, fa, true, hint);
+    pid = spawn(argv, fa, true, false, hint);
   } catch (...) {
     ::close(fds[0]);
     ::close(fds[1]);

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # `otdf sweep` without a cluster: plan errors (exit 2, naming the file and key), --local -j 2
 # on a 2 x 2 grid (cells are ordinary runs, identical to `otdf train` with the same settings),
-# skip of finished cells, a failing cell (exit 1), SIGTERM mid-run and resume bit-identical to
+# skip of finished cells, a failing cell (exit 1), SIGINT (Ctrl-C) mid-run and resume bit-identical to
 # an uninterrupted run, --status / --finished / otdf plot, and the Slurm job script: its
 # #SBATCH lines, and run by hand as an array task (with a stand-in scontrol) including USR1:
 # checkpoint, requeue, resume, same result. tests/cli/test_sweep_slurm.sh submits to a real Slurm.
@@ -98,7 +98,7 @@ check "... and the other cell finished" grep -q '"finished": true' "$work/failru
 wait_training() { for _ in $(seq 1 600); do [ -f "$1/summary.json" ] && break; sleep 0.05; done; sleep 0.05; }
 mid_checkpoint() { ls "$1/checkpoints" | tr -cd '0-9\n' | awk '$1 % 2000 { f = 1 } END { exit !f }'; }  # one not at an evaluation
 
-# 5. SIGTERM to a running sweep: cells checkpoint mid-interval; the next sweep resumes them bit-identically
+# 5. SIGINT to a running sweep (passed on as SIGTERM): cells checkpoint mid-interval; the next sweep resumes them bit-identically
 { echo "out: long"; echo "config: tiny.yaml"; echo "steps: 4000"; echo "train: {eval_freq: 2000}"; echo "seeds: [7]"
   echo "tasks:"; echo "$task"; } > "$work/long.yaml"
 expect_exit 0 "uninterrupted reference run" "$bin" train --config "$work/tiny.yaml" --source "$work/src.hdf5" --target "$work/tar.hdf5" \
@@ -107,8 +107,8 @@ expect_exit 0 "uninterrupted reference run" "$bin" train --config "$work/tiny.ya
 pid=$!
 run="$work/long/halfcheetah-kinematic_otdf_s7"
 wait_training "$run"
-kill -TERM $pid; wait $pid; rc=$?
-check "SIGTERM stops the sweep with exit 1" test "$rc" = 1
+kill -INT $pid; wait $pid; rc=$?  # as Ctrl-C would; the cells are in process groups of their own
+check "SIGINT stops the sweep with exit 1" test "$rc" = 1
 check "... the cell saved a checkpoint between evaluations" mid_checkpoint "$run"
 check "... and says how to continue" grep -q "stopped by SIGTERM at step .* continue with --resume" "$run/../.sweep/logs/halfcheetah-kinematic_otdf_s7.log"
 expect_exit 0 "the next sweep resumes the cell" "$bin" sweep "$work/long.yaml"
