@@ -461,8 +461,10 @@ int run_demo(const DemoArgs& a) {
   line("   (normalized score of the deterministic policy in the target env: 0 = random, 100 = expert, OTDF's");
   line("   HalfCheetah-kinematic references; final = the last, best = the best of the evaluations every " +
        std::to_string(a.eval_every) + " steps,");
-  line("   " + std::to_string(a.eval_episodes) + " episodes each. " + std::to_string(a.steps) +
-       " steps are 1/200 of a full run and this is one seed: a gap of a few points can be");
+  char share[32];
+  std::snprintf(share, sizeof share, "%.2g%%", 100.0 * static_cast<double>(a.steps) / 1e6);
+  line("   " + std::to_string(a.eval_episodes) + " episodes each. " + std::to_string(a.steps) + " steps are " + share +
+       " of a full run and this is one seed: a gap of a few points can be");
   line("   noise. A full run (1e6 steps, 5 seeds) is the experiment: the paper reports OTDF 40.2");
   line("   vs IQL* 12.3 on HalfCheetah kinematic medium, with a 1e6-row D4RL medium source.)");
   line("   demo settings: " + std::to_string(a.steps) + " steps, CVAE " + std::to_string(a.vae_hidden) + " wide with " +
