@@ -1,17 +1,29 @@
 find_package(CLI11 REQUIRED)
 if(TARGET otdf_hdf5)
-  file(GLOB _otdf_cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/otdf/*.cpp)
-  add_executable(otdf_cli ${_otdf_cli_srcs})
-  set_target_properties(otdf_cli PROPERTIES OUTPUT_NAME otdf)
   if(NOT TARGET otdf_io)
     message(FATAL_ERROR "the otdf program needs the otdf::io component (yaml-cpp, nlohmann-json)")
   endif()
-  target_link_libraries(otdf_cli PRIVATE otdf otdf_hdf5 otdf_io otdf_build_flags CLI11::CLI11)
-  target_compile_definitions(otdf_cli PRIVATE OTDF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # The agents (explicitly instantiated once) and the trainer of `otdf train`: a static library
+  # that the program and the Python module (examples/python) both link, so neither compiles the
+  # agents again. Position-independent for the module.
+  set(_otdf_trainer_srcs ${CMAKE_CURRENT_SOURCE_DIR}/otdf/agents.cpp ${CMAKE_CURRENT_SOURCE_DIR}/otdf/cmd_train.cpp)
+  add_library(otdf_trainer STATIC ${_otdf_trainer_srcs})
+  set_target_properties(otdf_trainer PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_link_libraries(otdf_trainer PUBLIC otdf otdf_hdf5 otdf_io CLI11::CLI11 PRIVATE otdf_build_flags)
+  target_compile_definitions(otdf_trainer PUBLIC OTDF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(TARGET otdf_mujoco)
-    target_link_libraries(otdf_cli PRIVATE otdf_mujoco)
-    target_compile_definitions(otdf_cli PRIVATE OTDF_HAVE_MUJOCO=1)
+    target_link_libraries(otdf_trainer PUBLIC otdf_mujoco)
+    target_compile_definitions(otdf_trainer PUBLIC OTDF_HAVE_MUJOCO=1)
   endif()
+
+  file(GLOB _otdf_cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/otdf/*.cpp)
+  list(REMOVE_ITEM _otdf_cli_srcs ${_otdf_trainer_srcs})
+  add_executable(otdf_cli ${_otdf_cli_srcs})
+  set_target_properties(otdf_cli PROPERTIES OUTPUT_NAME otdf)
+  target_link_libraries(otdf_cli PRIVATE otdf_trainer otdf_build_flags)
+
+  # The Python module `otdf` (pybind11 from Debian): build/python/otdf.
+  add_subdirectory(python)
 endif()
 
 # Library examples (no MuJoCo, no HDF5): custom cost, swapped backbone/solver, user data,

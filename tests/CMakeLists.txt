@@ -85,6 +85,19 @@ foreach(script IN LISTS _cli)
     "OMP_WAIT_POLICY=PASSIVE;OTDF_BIN=${CMAKE_BINARY_DIR}/bin;OTDF_SOURCE_DIR=${OTDF_SOURCE_DIR};OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};OTDF_BINARY_DIR=${CMAKE_BINARY_DIR}")
 endforeach()
 
+# The Python module (examples/python): each tests/python/test_*.py is one pytest run with
+# build/python on PYTHONPATH; without an importable module pytest collects nothing (exit 5 =
+# skipped).
+if(TARGET otdf_python)
+  file(GLOB _py CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  foreach(script IN LISTS _py)
+    get_filename_component(name ${script} NAME_WE)
+    add_test(NAME python_${name} COMMAND ${PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${script})
+    set_tests_properties(python_${name} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 5 ENVIRONMENT
+      "OMP_WAIT_POLICY=PASSIVE;PYTHONPATH=${CMAKE_BINARY_DIR}/python;OTDF_BIN=${CMAKE_BINARY_DIR}/bin;OTDF_SOURCE_DIR=${OTDF_SOURCE_DIR};OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT}")
+  endforeach()
+endif()
+
 # Portable mode (OTDF_PORTABLE): a probe built for SSE2 and for this host's widest ISA gives
 # the same hash; without portable mode the hashes differ (the control). Four small builds.
 add_test(NAME portable_isa_independent

@@ -22,28 +22,20 @@ struct EvalArgs {
 
 int run_eval(const EvalArgs& a) {
   const fs::path run = fs::absolute(a.run).lexically_normal();
-  if (!fs::is_regular_file(run / run_files::config))
-    throw InvalidArgument("--run: '" + run.string() + "' is not a run directory (no " + run_files::config + ")");
-  io::TrainConfig c = io::load_run_config(run / run_files::config, nullptr);
-  io::validate(c);
+  io::TrainConfig c = load_existing_run_config(run, "--run");
   if (a.threads) c.threads = *a.threads;
   const long long episodes = a.episodes.value_or(c.eval_episodes);
   if (episodes < 1) throw InvalidArgument("--episodes must be >= 1, got " + std::to_string(episodes));
-  const auto checkpoints = list_checkpoints(run);
-  if (checkpoints.empty()) throw DataError("'" + run.string() + "' has no checkpoint yet");
+  const auto newest = newest_checkpoint(run);
+  const long long step = newest.first;
+  const fs::path& path = newest.second;
   const ThreadScope threads(static_cast<int>(c.threads));
   const RunData d = load_run_data(c);
 
   return with_agent_type(c, [&](auto type) {
     using Agent = typename decltype(type)::type;
-    const auto cfg = agent_config<Agent>(c);
-    // The scores only steer sampling during training; evaluation needs none of their values.
-    std::vector<double> scores(
-        ot::rule_needs_scores(cfg.rule) ? data::feature_rows(d.source, parse_enum<data::NextObs>(c.next_obs)) : 0, 0.0);
-    Agent agent(d.source, d.target, std::move(scores), cfg, c.seed);  // the rule says whether source is read
-    const auto& [step, path] = checkpoints.front();
-    agent.load(path);
-    const Evaluation e = evaluate_agent(agent, c, episodes, !a.quiet);
+    const auto agent = load_agent<Agent>(c, d, path);
+    const Evaluation e = evaluate_agent(*agent, c, episodes, !a.quiet);
     if (a.json) {
       io::json j;
       j["run_dir"] = run.string();

@@ -18,19 +18,12 @@
 #include "otdf/data/score_file.hpp"
 #include "score_dispatch.hpp"
 #include "trace.hpp"
+#include "train_run.hpp"
 #include "training.hpp"
 
 namespace otdf::cli {
 
 namespace {
-
-struct TrainArgs {
-  std::string source, target, robot, shift, out, algo, backbone, scores, config, trace;
-  std::optional<double> proportion, reg_weight;
-  std::optional<long long> steps, eval_every, eval_episodes, threads, vae_steps, trace_steps;
-  std::optional<std::uint64_t> seed;
-  bool no_weight = false, resume = false, quiet = false;
-};
 
 std::string absolute(const std::string& p) { return p.empty() ? p : fs::absolute(p).lexically_normal().string(); }
 
@@ -88,6 +81,7 @@ io::TrainConfig resolve_config(const TrainArgs& a, const fs::path& run, bool res
   io::TrainConfig base;
   if (resuming) base = io::load_run_config(run / run_files::config, nullptr);
   io::TrainConfig c = a.config.empty() ? base : io::load_config(a.config, base);
+  if (!a.config_text.empty()) c = io::parse_config(a.config_text, a.config_name, c);
   refuse_ignored_flags(a, a.algo.empty() ? c.algo : a.algo);
   apply_flags(c, a);
   if (c.robot.empty()) throw InvalidArgument("config key 'robot' (--env) is required");
@@ -209,7 +203,11 @@ struct LossMeans {
 
 template <class Agent>
 int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> scores, const fs::path& run,
-                io::RunSummary summary, bool quiet, TrainTrace* trace) {
+                io::RunSummary summary, const TrainArgs& a, TrainTrace* trace) {
+  const bool quiet = a.quiet;
+  auto check_interrupt = [&a] {
+    if (a.check_interrupt) a.check_interrupt();
+  };
   using Clock = std::chrono::steady_clock;
   const auto t_start = Clock::now();
   auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
@@ -315,7 +313,12 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
       std::function<void(long long, double)> on_step;
       if constexpr (traceable)
         if (trace) on_step = [&](long long t, double loss) { trace->on_pretrain_step(agent, t, loss); };
-      agent.pretrain_behavior([&](long long done, long long) { p.update(done); }, on_step);
+      agent.pretrain_behavior(
+          [&](long long done, long long) {
+            check_interrupt();
+            p.update(done);
+          },
+          on_step);
       p.finish();
     }
     if constexpr (traceable)
@@ -327,6 +330,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   Progress progress("train", c.steps - start, !quiet && start < c.steps);
   auto t_interval = Clock::now();
   for (long long step = start + 1; step <= c.steps; ++step) {
+    check_interrupt();
     const algo::StepStats st = agent.train_step();
     if (const auto bad = non_finite_loss(st))
       throw Error("training diverged at step " + std::to_string(step) + ": " + bad->name + " is " +
@@ -357,12 +361,15 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   summary.finished = true;
   summary.steps = c.steps;
   io::write_summary(summary, run / run_files::summary);
-  std::printf("%s: %s seed %llu, %lld steps, final normalized target score %.2f (best %.2f at step %lld), "
-              "%.1f steps/s\n",
-              run.c_str(), c.algo.c_str(), static_cast<unsigned long long>(c.seed), c.steps,
-              summary.final_target_score, summary.best_target_score, summary.best_step, summary.steps_per_second);
+  if (a.print_result)
+    std::printf("%s: %s seed %llu, %lld steps, final normalized target score %.2f (best %.2f at step %lld), "
+                "%.1f steps/s\n",
+                run.c_str(), c.algo.c_str(), static_cast<unsigned long long>(c.seed), c.steps,
+                summary.final_target_score, summary.best_target_score, summary.best_step, summary.steps_per_second);
   return 0;
 }
+
+}  // namespace
 
 int run_train(const TrainArgs& a) {
   if (a.out.empty()) throw InvalidArgument("--out RUN_DIR is required");
@@ -393,8 +400,9 @@ int run_train(const TrainArgs& a) {
   if (resuming && fs::exists(run / run_files::summary)) {
     const auto s = io::read_summary(run / run_files::summary);
     if (s.finished && s.steps >= c.steps) {
-      std::printf("%s: already finished (%s seed %llu, %lld steps, final normalized target score %.2f)\n", run.c_str(),
-                  s.algo.c_str(), static_cast<unsigned long long>(s.seed), s.steps, s.final_target_score);
+      if (a.print_result)
+        std::printf("%s: already finished (%s seed %llu, %lld steps, final normalized target score %.2f)\n",
+                    run.c_str(), s.algo.c_str(), static_cast<unsigned long long>(s.seed), s.steps, s.final_target_score);
       return 0;
     }
   }
@@ -426,7 +434,7 @@ int run_train(const TrainArgs& a) {
     if (c.algo == "otdf" || c.algo == "uotdf") scores = run_scores(c, d, run, a.quiet, summary.scores_file);
     return with_agent_type(c, [&](auto type) {
       using Agent = typename decltype(type)::type;
-      return train_agent<Agent>(c, d, std::move(scores), run, summary, a.quiet, trace.get());
+      return train_agent<Agent>(c, d, std::move(scores), run, summary, a, trace.get());
     });
   } catch (...) {
     // A new run that failed before its first checkpoint (bad scores, disk full, zero-norm
@@ -438,8 +446,6 @@ int run_train(const TrainArgs& a) {
     throw;
   }
 }
-
-}  // namespace
 
 Command add_train_command(CLI::App& parent) {
   auto a = std::make_shared<TrainArgs>();

@@ -174,7 +174,7 @@ struct ScoreSettings {
 };
 
 // The composition the settings name: cost object x solver object -> ot::deviation_scores.
-inline ot::ScoreResult compute_scores(const ScoreSettings& s, const RowMatrix<double>& xs, const RowMatrix<double>& xt,
+inline ot::ScoreResult compute_scores(const ScoreSettings& s, const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt,
                                       const ot::ScoreProgress& progress = {}) {
   s.validate();
   const ot::ScoreOptions opt = s.score_options();
@@ -190,15 +190,20 @@ inline ot::ScoreResult compute_scores(const ScoreSettings& s, const RowMatrix<do
   throw InvalidArgument("unknown --cost");
 }
 
+// UOTDF masks the Ant's features to their first 13 dims (its 111-dim observation is mostly
+// contact forces); every other robot keeps the first half of [s, a, s'] (mask_dims 0).
+inline long long uotdf_mask_dims(const ScoreSettings& s, std::size_t obs_dim) {
+  return s.rule == ot::ScoreRule::uotdf && obs_dim == 111 ? 13 : s.mask_dims;
+}
+
 // Scores the source transitions against the target ones ([s, a, s'] features, s' per `mode`)
-// with progress on stderr unless quiet, and writes the score file `out_file` atomically. UOTDF
-// masks the Ant's features to their first 13 dims (its 111-dim observation is mostly contact
-// forces); every other robot keeps the first half of [s, a, s'].
+// with progress on stderr unless quiet, and writes the score file `out_file` atomically (UOTDF:
+// uotdf_mask_dims).
 inline ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& source,
                                        const data::TransitionDataset& target, data::NextObs mode,
                                        const std::string& source_file, const std::string& target_file,
                                        const std::string& out_file, bool quiet) {
-  if (s.rule == ot::ScoreRule::uotdf && source.obs_dim() == 111) s.mask_dims = 13;
+  s.mask_dims = uotdf_mask_dims(s, source.obs_dim());
   s.validate();
   const auto xs = data::transition_features(source, mode);
   const auto xt = data::transition_features(target, mode);

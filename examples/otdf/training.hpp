@@ -23,6 +23,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -228,15 +229,19 @@ inline Evaluation evaluate_policy(const EvalPolicy& policy, const io::TrainConfi
   return e;
 }
 
-// The agent's deterministic policy (float networks) evaluated as above.
+// The agent's deterministic actions (float networks) on double observations.
+template <class Agent>
+otdf::RowMatrix<double> deterministic_action(Agent& agent, const otdf::RowMatrix<double>& obs) {
+  const otdf::RowMatrix<float> o = obs.cast<float>();
+  return agent.policy_action(o).template cast<double>();
+}
+
+// The agent's deterministic policy evaluated as above.
 template <class Agent>
 Evaluation evaluate_agent(Agent& agent, const io::TrainConfig& c, long long episodes, bool show_progress) {
   return evaluate_policy(
-      [&agent](const otdf::RowMatrix<double>& obs) -> otdf::RowMatrix<double> {
-        const otdf::RowMatrix<float> o = obs.cast<float>();
-        return agent.policy_action(o).template cast<double>();
-      },
-      c, episodes, show_progress);
+      [&agent](const otdf::RowMatrix<double>& obs) { return deterministic_action(agent, obs); }, c, episodes,
+      show_progress);
 }
 
 // ---- checkpoints -------------------------------------------------------------------------
@@ -260,6 +265,23 @@ inline std::vector<std::pair<long long, fs::path>> list_checkpoints(const fs::pa
   }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   return out;
+}
+
+// ---- existing runs ---------------------------------------------------------------------------
+// The validated config of an existing run directory (`otdf eval --run`, otdf.load_policy).
+inline io::TrainConfig load_existing_run_config(const fs::path& run, const std::string& what) {
+  if (!fs::is_regular_file(run / run_files::config))
+    throw InvalidArgument(what + ": '" + run.string() + "' is not a run directory (no " + run_files::config + ")");
+  io::TrainConfig c = io::load_run_config(run / run_files::config, nullptr);
+  io::validate(c);
+  return c;
+}
+
+// The newest checkpoint of a run (step, file).
+inline std::pair<long long, fs::path> newest_checkpoint(const fs::path& run) {
+  auto checkpoints = list_checkpoints(run);
+  if (checkpoints.empty()) throw DataError("'" + run.string() + "' has no checkpoint yet");
+  return checkpoints.front();
 }
 
 // ---- data --------------------------------------------------------------------------------
@@ -291,6 +313,18 @@ inline RunData load_run_data(const io::TrainConfig& c) {
     d.source_hash = data::feature_hash(data::transition_features(d.source, mode));
   }
   return d;
+}
+
+// The agent of a run with a checkpoint loaded, for evaluation. The scores only steer sampling
+// during training; evaluation needs none of their values. `d` must outlive the agent.
+template <class Agent>
+std::unique_ptr<Agent> load_agent(const io::TrainConfig& c, const RunData& d, const fs::path& checkpoint) {
+  const auto cfg = agent_config<Agent>(c);
+  std::vector<double> scores(
+      ot::rule_needs_scores(cfg.rule) ? data::feature_rows(d.source, parse_enum<data::NextObs>(c.next_obs)) : 0, 0.0);
+  auto agent = std::make_unique<Agent>(d.source, d.target, std::move(scores), cfg, c.seed);  // the rule says whether source is read
+  agent->load(checkpoint);
+  return agent;
 }
 
 }  // namespace otdf::cli

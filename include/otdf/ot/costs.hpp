@@ -28,13 +28,18 @@ RowMap<S> as_map(RowMatrix<S>& m) {
   return RowMap<S>(m.data(), m.rows(), m.cols(), Eigen::OuterStride<>(m.cols()));
 }
 
-// Rows r0 .. r0 + rows − 1 of a row-major matrix as a view (e.g. one chunk of the source).
+// Rows r0 .. r0 + rows − 1 of a row-major matrix (or a view of one, e.g. of numpy memory) as
+// a view (e.g. one chunk of the source).
 template <class S>
-ConstRowMap<S> row_block(const RowMatrix<S>& m, Index r0, Index rows) {
+ConstRowMap<S> row_block(const ConstMatrixRef<S>& m, Index r0, Index rows) {
   if (r0 < 0 || rows < 0 || r0 + rows > m.rows())
     throw InvalidArgument("row_block: rows [" + std::to_string(r0) + ", " + std::to_string(r0 + rows) +
                           ") outside a matrix of " + std::to_string(m.rows()) + " rows");
-  return ConstRowMap<S>(m.data() + r0 * m.cols(), rows, m.cols(), Eigen::OuterStride<>(m.cols()));
+  return ConstRowMap<S>(m.data() + r0 * m.outerStride(), rows, m.cols(), Eigen::OuterStride<>(m.outerStride()));
+}
+template <class S>
+ConstRowMap<S> row_block(const RowMatrix<S>& m, Index r0, Index rows) {
+  return row_block<S>(ConstMatrixRef<S>(m), r0, rows);
 }
 
 // Per-pair form: c(x, y) for two rows of equal length.

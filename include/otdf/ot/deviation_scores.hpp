@@ -117,7 +117,7 @@ namespace detail {
 
 // UOTDF preprocessing: z-score every column over source + target (population std + 1e-6),
 // then keep the first `dims` columns.
-inline void uotdf_features(const RowMatrix<double>& xs, const RowMatrix<double>& xt, long long dims,
+inline void uotdf_features(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt, long long dims,
                            RowMatrix<double>& zs, RowMatrix<double>& zt) {
   const Index d = xs.cols();
   const Index keep = dims > 0 ? std::min<Index>(static_cast<Index>(dims), d) : d / 2;
@@ -134,8 +134,8 @@ inline void uotdf_features(const RowMatrix<double>& xs, const RowMatrix<double>&
 
 // Builds the geometry of one chunk.
 template <class Cost>
-PointCloud<Cost, double> chunk_geometry(const RowMatrix<double>& xs, Index r0, Index rows,
-                                        const RowMatrix<double>& xt, const Cost& cost, const ScoreOptions& opt,
+PointCloud<Cost, double> chunk_geometry(const ConstMatrixRef<double>& xs, Index r0, Index rows,
+                                        const ConstMatrixRef<double>& xt, const Cost& cost, const ScoreOptions& opt,
                                         Storage storage) {
   GeometryOptions g;
   g.scale = opt.scale;
@@ -143,7 +143,7 @@ PointCloud<Cost, double> chunk_geometry(const RowMatrix<double>& xs, Index r0, I
   g.threads = opt.threads;
   g.source_row_offset = r0;
   g.storage = storage;
-  return PointCloud<Cost, double>(row_block(xs, r0, rows), as_map(xt), g, cost);
+  return PointCloud<Cost, double>(row_block(xs, r0, rows), row_block(xt, 0, xt.rows()), g, cost);
 }
 
 // Solves one chunk's problem and writes its scores into score[r0 .. r0 + n).
@@ -178,7 +178,7 @@ ChunkReport solve_chunk(const G& geom, Index r0, Solver& solver, const ScoreOpti
 // solver keeps K = exp(-C~/eps), so no cost matrix is stored) gets one; every other solve gets
 // automatic storage (the cost stored when it fits).
 template <class Cost, class Solver>
-ChunkReport score_chunk(const RowMatrix<double>& xs, Index r0, Index rows, const RowMatrix<double>& xt,
+ChunkReport score_chunk(const ConstMatrixRef<double>& xs, Index r0, Index rows, const ConstMatrixRef<double>& xt,
                         const Cost& cost, Solver& solver, const ScoreOptions& opt, Eigen::VectorXd& score) {
   using G = PointCloud<Cost, double>;
   if constexpr (ChoosesGeometryStorage<Solver, G>) {
@@ -189,7 +189,7 @@ ChunkReport score_chunk(const RowMatrix<double>& xs, Index r0, Index rows, const
 }
 
 template <class Cost, class Solver>
-ScoreResult scores_with(const RowMatrix<double>& xs, const RowMatrix<double>& xt, const Cost& cost, Solver& solver,
+ScoreResult scores_with(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt, const Cost& cost, Solver& solver,
                         const ScoreOptions& opt, const ScoreProgress& progress) {
   const Index n = xs.rows();
   const Index chunk = opt.chunk > 0 ? static_cast<Index>(opt.chunk) : n;
@@ -209,7 +209,7 @@ ScoreResult scores_with(const RowMatrix<double>& xs, const RowMatrix<double>& xt
 // solver object (copied: the solver's buffers live for this call; chunks share them).
 template <class Cost = Cosine, class Solver = Sinkhorn>
   requires CostFunction<Cost, double> && LinearSolver<Solver, PointCloud<Cost, double>>
-ScoreResult deviation_scores(const RowMatrix<double>& xs, const RowMatrix<double>& xt, const Cost& cost = {},
+ScoreResult deviation_scores(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt, const Cost& cost = {},
                              Solver solver = {}, const ScoreOptions& opt = {}, const ScoreProgress& progress = {}) {
   opt.validate();
   otdf::detail::require<DataError>(xs.rows() > 0 && xt.rows() > 0, "deviation_scores: empty source or target");
@@ -228,13 +228,13 @@ ScoreResult deviation_scores(const RowMatrix<double>& xs, const RowMatrix<double
 // Default solver (Sinkhorn with its defaults), a given cost.
 template <class Cost>
   requires CostFunction<Cost, double>
-ScoreResult deviation_scores(const RowMatrix<double>& xs, const RowMatrix<double>& xt, const Cost& cost,
+ScoreResult deviation_scores(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt, const Cost& cost,
                              const ScoreOptions& opt, const ScoreProgress& progress = {}) {
   return deviation_scores(xs, xt, cost, Sinkhorn{}, opt, progress);
 }
 
 // Default cost and solver (cosine, Sinkhorn: the official OTDF settings).
-inline ScoreResult deviation_scores(const RowMatrix<double>& xs, const RowMatrix<double>& xt,
+inline ScoreResult deviation_scores(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt,
                                     const ScoreOptions& opt, const ScoreProgress& progress = {}) {
   return deviation_scores(xs, xt, Cosine{}, Sinkhorn{}, opt, progress);
 }
@@ -243,7 +243,7 @@ inline ScoreResult deviation_scores(const RowMatrix<double>& xs, const RowMatrix
 // with threshold 1e-5, ScoreOptions::uotdf_defaults(). opt.rule is set to uotdf.
 template <class Cost = Euclidean, class Solver = Sinkhorn>
   requires CostFunction<Cost, double> && LinearSolver<Solver, PointCloud<Cost, double>>
-ScoreResult uotdf_scores(const RowMatrix<double>& xs, const RowMatrix<double>& xt, const Cost& cost = uotdf_cost(),
+ScoreResult uotdf_scores(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt, const Cost& cost = uotdf_cost(),
                          Solver solver = uotdf_solver(), ScoreOptions opt = ScoreOptions::uotdf_defaults(),
                          const ScoreProgress& progress = {}) {
   opt.rule = ScoreRule::uotdf;

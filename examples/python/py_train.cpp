@@ -1,0 +1,99 @@
+// otdf.train: the trainer of `otdf train` (run_train, cmd_train.cpp) with Ctrl-C checked between
+// steps; otdf.load_policy: a run's newest checkpoint as a callable deterministic actor.
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "otdf/core/parallel.hpp"
+#include "py_common.hpp"
+#include "train_run.hpp"
+#include "training.hpp"
+
+namespace otdf::py {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Returns the run directory; otdf.train (__init__.py) reads its summary.json.
+std::string train(const std::string& out, const std::string& config_file, const std::string& config_text,
+                  bool resume, bool quiet) {
+  cli::TrainArgs a;
+  a.out = out;
+  a.config = config_file;
+  a.config_text = config_text;
+  a.config_name = "config dict";
+  a.resume = resume;
+  a.quiet = quiet;
+  a.print_result = false;
+  a.check_interrupt = [] {
+    const pyb::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) throw pyb::error_already_set();  // KeyboardInterrupt; the run stays resumable
+  };
+  const pyb::gil_scoped_release release;
+  cli::run_train(a);
+  return fs::absolute(out).lexically_normal().string();
+}
+
+// One agent type per backbone (instantiated in agents.cpp); the data stay alive with it.
+template <class Agent>
+class AgentPolicy final : public NativePolicy {
+ public:
+  AgentPolicy(io::TrainConfig c, const fs::path& checkpoint)
+      : config_(std::move(c)), data_(cli::load_run_data(config_)), agent_(cli::load_agent<Agent>(config_, data_, checkpoint)) {}
+  RowMatrix<double> act(const RowMatrix<double>& obs) override {
+    const std::lock_guard lock(mutex_);  // the agent's forward pass reuses its buffers
+    const ThreadScope threads(static_cast<int>(config_.threads));
+    return cli::deterministic_action(*agent_, obs);
+  }
+
+ private:
+  io::TrainConfig config_;
+  cli::RunData data_;
+  std::unique_ptr<Agent> agent_;
+  std::mutex mutex_;
+};
+
+std::shared_ptr<NativePolicy> load_policy(const std::string& run_dir, pyb::object& info) {
+  const fs::path run = fs::absolute(run_dir).lexically_normal();
+  const io::TrainConfig c = cli::load_existing_run_config(run, "load_policy");
+  const auto newest = cli::newest_checkpoint(run);
+  const long long step = newest.first;
+  const fs::path& checkpoint = newest.second;
+  std::shared_ptr<NativePolicy> p;
+  {
+    const pyb::gil_scoped_release release;
+    p = cli::with_agent_type(c, [&](auto type) -> std::shared_ptr<NativePolicy> {
+      return std::make_shared<AgentPolicy<typename decltype(type)::type>>(c, checkpoint);
+    });
+  }
+  info = pyb::dict(pyb::arg("run_dir") = run.string(), pyb::arg("step") = step, pyb::arg("robot") = c.robot,
+                   pyb::arg("shift") = c.shift, pyb::arg("algo") = c.algo, pyb::arg("backbone") = c.backbone,
+                   pyb::arg("seed") = c.seed, pyb::arg("eval_horizon") = c.eval_horizon,
+                   pyb::arg("threads") = c.threads);
+  return p;
+}
+
+}  // namespace
+
+void bind_train(pyb::module_& m) {
+  using pyb::arg;
+  m.def("_train", &train, arg("out"), arg("config_file"), arg("config_text"), arg("resume"), arg("quiet"));
+  pyb::class_<NativePolicy, std::shared_ptr<NativePolicy>>(m, "_Policy")
+      .def("act", [](NativePolicy& p, const DoubleArray& obs) {
+        const RowMatrix<double> o = matrix_view(obs, "obs");
+        RowMatrix<double> a;
+        {
+          const pyb::gil_scoped_release release;
+          a = p.act(o);
+        }
+        return to_numpy_matrix(a);
+      });
+  m.def("_load_policy", [](const std::string& run_dir) {
+    pyb::object info;
+    auto p = load_policy(run_dir, info);
+    return pyb::make_tuple(p, info);
+  }, arg("run_dir"));
+}
+
+}  // namespace otdf::py

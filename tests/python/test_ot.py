@@ -1,0 +1,126 @@
+"""otdf.sinkhorn / otdf.emd against POT (ot.sinkhorn, ot.emd) and otdf.score against an
+independent numpy + POT implementation of the OTDF score and against the otdf program."""
+import subprocess
+
+import numpy as np
+import pytest
+
+import otdf
+
+ot = pytest.importorskip("ot", reason="POT (python3-pot) is not installed")
+
+
+def problem(n=30, m=20, seed=0):
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(0.5, 1.5, n), rng.uniform(0.5, 1.5, m)
+    return a / a.sum(), b / b.sum(), rng.uniform(0, 1, (n, m))
+
+
+def test_sinkhorn_matches_pot_plan_and_log():
+    a, b, M = problem()
+    P, log = otdf.sinkhorn(a, b, M, 0.05, numItermax=5000, stopThr=1e-12, log=True)
+    Q = ot.sinkhorn(a, b, M, 0.05, numItermax=5000, stopThr=1e-12)
+    assert P.shape == (30, 20) and P.dtype == np.float64
+    np.testing.assert_allclose(P, Q, rtol=1e-7, atol=1e-12)
+    np.testing.assert_allclose(P.sum(1), a, rtol=1e-9)
+    # POT's log contract: the scalings rebuild the plan with K = exp(-M / reg).
+    assert set(log) >= {"err", "niter", "u", "v", "log_u", "log_v"}
+    np.testing.assert_allclose(log["u"][:, None] * np.exp(-M / 0.05) * log["v"][None, :], P, rtol=1e-9)
+    assert log["err"][-1] < 1e-12 and 0 < log["niter"] <= 5000
+
+
+def test_sinkhorn_zero_weights_and_uniform_default():
+    a, b, M = problem(12, 9, 1)
+    a[3] = 0.0
+    a /= a.sum()
+    P = otdf.sinkhorn(a, b, M, 0.1, numItermax=3000, stopThr=1e-12)
+    np.testing.assert_allclose(P, ot.sinkhorn(a, b, M, 0.1, numItermax=3000, stopThr=1e-12), rtol=1e-7, atol=1e-13)
+    assert np.all(P[3] == 0)
+    np.testing.assert_allclose(otdf.sinkhorn([], [], M, 0.1, numItermax=3000, stopThr=1e-12),
+                               ot.sinkhorn([], [], M, 0.1, numItermax=3000, stopThr=1e-12), rtol=1e-7)
+
+
+def test_sinkhorn_bad_input():
+    a, b, M = problem()
+    with pytest.raises(ValueError, match="Dimension mismatch"):
+        otdf.sinkhorn(a[:-1], b, M, 0.1)
+    with pytest.raises(ValueError, match="reg"):
+        otdf.sinkhorn(a, b, M, 0.0)
+    with pytest.raises(ValueError, match="method"):
+        otdf.sinkhorn(a, b, M, 0.1, method="greenkhorn")
+    with pytest.warns(UserWarning, match="did not converge"):
+        otdf.sinkhorn(a, b, M, 0.001, numItermax=2)
+
+
+def test_emd_matches_pot():
+    a, b, M = problem(40, 25, 2)
+    P, log = otdf.emd(a, b, M, log=True)
+    Q, qlog = ot.emd(a, b, M, log=True)
+    np.testing.assert_allclose(P, Q, atol=1e-12)  # random costs: the optimal plan is unique
+    assert log["cost"] == pytest.approx(qlog["cost"], rel=1e-12)
+    assert log["result_code"] == 1 and log["warning"] is None
+    # Dual optimality: u_i + v_j <= M_ij, equality on the support, objective = cost.
+    assert np.all(log["u"][:, None] + log["v"][None, :] <= M + 1e-12)
+    assert a @ log["u"] + b @ log["v"] == pytest.approx(log["cost"], rel=1e-10)
+    with pytest.raises(ValueError, match="same sum"):
+        otdf.emd(a, 2 * b, M)
+
+
+def cosine(x, y):
+    return 1.0 - (x @ y.T) / (np.linalg.norm(x, axis=1)[:, None] * np.linalg.norm(y, axis=1)[None, :])
+
+
+def test_score_matches_independent_otdf_score():
+    """-sum_j P_ij C_ij with P the entropic plan of the max-scaled cosine cost, eps = 0.05 x
+    mean scaled cost, uniform marginals, per chunk: converged, so iteration order does not matter."""
+    rng = np.random.default_rng(4)
+    xs, xt = rng.normal(size=(70, 5)), rng.normal(size=(40, 5)) + 0.3
+    s = otdf.score(xs, xt, chunk=30, max_iterations=20000, threshold=1e-13)
+    ref = []
+    for r0 in range(0, 70, 30):
+        c = cosine(xs[r0:r0 + 30], xt)
+        ct = c / c.max()
+        p = ot.sinkhorn([], [], ct, 0.05 * ct.mean(), method="sinkhorn_log", numItermax=20000, stopThr=1e-14)
+        ref.append(-(p * c).sum(1))
+    assert s.dtype == np.float64 and s.shape == (70,)
+    np.testing.assert_allclose(s, np.concatenate(ref), rtol=1e-7)
+
+
+def test_score_dicts_features_and_layouts(data_dir):
+    src, tar = otdf.load_d4rl(data_dir / "source.hdf5"), otdf.load_d4rl(data_dir / "target.hdf5")
+    feats = lambda d: np.concatenate([d["observations"], d["actions"], d["next_observations"]], 1).astype(np.float64)
+    from_dicts, log = otdf.score(src, tar, log=True)
+    assert np.array_equal(from_dicts, otdf.score(feats(src), feats(tar)))
+    # A Fortran-ordered or float32 matrix is converted, with the same result.
+    assert np.array_equal(from_dicts, otdf.score(np.asfortranarray(feats(src)), feats(tar)))
+    assert [c["rows"] for c in log["chunks"]] == [600] and log["settings"]["cost_fn"] == "cosine"
+    shifted = otdf.score(src, tar, next_obs="shifted")
+    assert shifted.shape == (599,)
+
+
+def test_score_errors_name_keywords():
+    x = np.random.default_rng(0).normal(size=(10, 4))
+    with pytest.raises(ValueError, match="^tau_a/tau_b below 1 need solver unbalanced"):
+        otdf.score(x, x, tau_a=0.5)
+    with pytest.raises(ValueError, match="^max_iterations must be >= 1"):
+        otdf.score(x, x, max_iterations=0)
+    with pytest.raises(ValueError, match="^cost must be cosine, sqeuclidean or euclidean, got 'l1'"):
+        otdf.score(x, x, cost="l1")
+    with pytest.raises(ValueError, match="columns"):
+        otdf.score(x, x[:, :3])
+    with pytest.raises(ValueError, match="missing key 'actions'"):
+        otdf.score({"observations": x.astype(np.float32)}, x)
+
+
+@pytest.mark.parametrize("args,kw", [([], {}), (["--rule", "uotdf"], {"rule": "uotdf"}),
+                                     (["--solver", "exact", "--chunk", "0"], {"solver": "exact", "chunk": 0})])
+def test_score_equals_the_program(data_dir, otdf_bin, tmp_path, args, kw):
+    """The same dispatch and defaults as `otdf score`: bit-identical scores."""
+    out = tmp_path / "scores.hdf5"
+    subprocess.run([otdf_bin, "score", "--source", str(data_dir / "source.hdf5"), "--target",
+                    str(data_dir / "target.hdf5"), "--out", str(out), "--quiet", *args], check=True)
+    h5py = pytest.importorskip("h5py")
+    with h5py.File(out, "r") as f:
+        cli = f["cost"][()]
+    py = otdf.score(otdf.load_d4rl(data_dir / "source.hdf5"), otdf.load_d4rl(data_dir / "target.hdf5"), **kw)
+    assert np.array_equal(py, cli)

@@ -1,0 +1,90 @@
+"""otdf.train runs the trainer of `otdf train`; otdf.load_policy gives the run's actor, whose
+evaluation reproduces the run's own logged evaluation; Ctrl-C stops a run resumably."""
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import otdf
+from conftest import TINY
+
+
+def last_row(run):
+    with open(os.path.join(run, "progress.csv")) as f:
+        return list(csv.DictReader(f))[-1]
+
+
+def test_train_writes_a_finished_run(tiny_run):
+    run, summary = tiny_run
+    assert summary["finished"] is True and summary["steps"] == 40 and summary["algo"] == "otdf"
+    for name in ("config.yaml", "progress.csv", "scores.hdf5", "summary.json"):
+        assert (run / name).exists(), name
+    assert float(last_row(run)["step"]) == 40
+
+
+def test_policy_reproduces_the_logged_evaluation(tiny_run):
+    """otdf eval's protocol: the eval env's reset streams start at seed + 100."""
+    run, summary = tiny_run
+    policy = otdf.load_policy(run)
+    assert policy.info["step"] == 40 and policy.info["robot"] == "halfcheetah"
+    obs = np.random.default_rng(0).normal(size=(4, 17))
+    act = policy(obs)
+    assert act.shape == (4, 6) and np.all(np.abs(act) <= 1)
+    np.testing.assert_array_equal(policy(obs[1]), act[1])
+    row = last_row(run)
+    for shift, key in (("kinematic", "target_return"), ("none", "source_return")):
+        env = otdf.make_env("halfcheetah", shift, max_episode_steps=TINY["eval_horizon"])
+        r = otdf.evaluate(policy, env, episodes=TINY["eval_episodes"], seed=TINY["seed"] + 100, threads=1)
+        assert r["mean_return"] == float(row[key]), shift
+    assert summary["final_target_score"] == pytest.approx(
+        otdf.evaluate(policy, otdf.make_env("halfcheetah", "kinematic", TINY["eval_horizon"]),
+                      TINY["eval_episodes"], TINY["seed"] + 100, threads=1)["mean_normalized"], rel=1e-12)
+
+
+def test_resume_of_a_finished_run_and_config_errors(tiny_run, data_dir, tmp_path):
+    run, summary = tiny_run
+    again = otdf.train(dict(TINY, source=str(data_dir / "source.hdf5"), target=str(data_dir / "target.hdf5")),
+                       out=run, resume=True, quiet=True)
+    assert again == summary
+    with pytest.raises(ValueError, match="exists \\(use resume to continue it\\)"):
+        otdf.train(dict(TINY), out=run)
+    with pytest.raises(ValueError, match="config dict: unknown key 'stepz'"):
+        otdf.train(dict(TINY, stepz=3), out=tmp_path / "r")
+    with pytest.raises(ValueError, match="not a run directory"):
+        otdf.load_policy(tmp_path)
+
+
+def test_yaml_config_with_overrides(data_dir, tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("".join(f"{k}: {v}\n" for k, v in TINY.items()) + f"source: {data_dir / 'source.hdf5'}\n"
+                   f"target: {data_dir / 'target.hdf5'}\n")
+    s = otdf.train(cfg, out=tmp_path / "run", quiet=True, steps=20, algo="iql-star")
+    assert s["steps"] == 20 and s["algo"] == "iql-star" and s["finished"]
+
+
+def test_ctrl_c_interrupts_and_resume_finishes(data_dir, tmp_path):
+    """SIGINT once the step-50 checkpoint exists: KeyboardInterrupt, the run is kept, and
+    resume=True (same config) finishes it."""
+    run = tmp_path / "long"
+    cfg = dict(TINY, steps=LONG_STEPS, eval_freq=50, source=str(data_dir / "source.hdf5"),
+               target=str(data_dir / "target.hdf5"))
+    code = f"import otdf; otdf.train({cfg!r}, out={str(run)!r}, quiet=True)"
+    p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while len(list((run / "checkpoints").glob("*.ckpt"))) < 2 and time.time() < deadline and p.poll() is None:
+        time.sleep(0.02)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode != 0 and "KeyboardInterrupt" in err, err
+    interrupted_at = int(float(last_row(run)["step"]))
+    assert 50 <= interrupted_at < LONG_STEPS
+    s = otdf.train(cfg, out=run, resume=True, quiet=True)
+    assert s["finished"] and s["steps"] == LONG_STEPS
+
+
+LONG_STEPS = 2000
