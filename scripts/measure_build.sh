@@ -2,7 +2,7 @@
 # Full-build time of a source tree, per translation unit: configures SRC into BUILD with a
 # compiler launcher that logs CPU and wall seconds of every compile, builds with -j JOBS and
 # prints the wall time of the whole build, the summed compile CPU time and the CPU time of
-# the otdf program's translation units (otdf_cli).
+# the otdf program's translation units (otdf_cli and otdf_trainer).
 #   scripts/measure_build.sh SRC BUILD [JOBS]        (BUILD is wiped)
 # Compare two trees in ONE run (the machines are shared): start both at once with JOBS=1.
 set -euo pipefail
@@ -38,7 +38,9 @@ for line in open(log):
     target = out.split('CMakeFiles/')[1].split('.dir')[0] if 'CMakeFiles/' in out else out
     cpu[target] += c; n[target] += 1
 print(f"tree {src}: full build wall {t1 - t0:.0f} s, compile CPU {total:.0f} s over {sum(n.values())} translation units")
-print(f"  otdf_cli: compile CPU {cpu['otdf_cli']:.0f} s over {n['otdf_cli']} translation units")
+# The program's translation units: otdf_cli plus otdf_trainer (agents and trainer, shared with the Python module).
+prog = ('otdf_cli', 'otdf_trainer')
+print(f"  otdf_cli: compile CPU {sum(cpu[t] for t in prog):.0f} s over {sum(n[t] for t in prog)} translation units")
 for t, c in cpu.most_common(8):
     print(f"  {t}: {c:.0f} s ({n[t]} TU)")
 PY

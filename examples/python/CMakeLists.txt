@@ -6,7 +6,13 @@ if(NOT DEFINED PYTHON_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(PYTHON_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python of the otdf module")
 endif()
 find_package(pybind11 2.6 CONFIG QUIET)
-option(OTDF_BUILD_PYTHON "Build the Python module otdf (needs pybind11)" ${pybind11_FOUND})
+# Off by default in the sanitizer build: an ASan extension cannot be loaded into a plain python3.
+if(pybind11_FOUND AND NOT OTDF_SANITIZE)
+  set(_otdf_python_default ON)
+else()
+  set(_otdf_python_default OFF)
+endif()
+option(OTDF_BUILD_PYTHON "Build the Python module otdf (needs pybind11)" ${_otdf_python_default})
 if(NOT OTDF_BUILD_PYTHON)
   return()
 endif()
@@ -18,7 +24,7 @@ if(NOT TARGET otdf_mujoco)
   return()
 endif()
 
-set(OTDF_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)  # PYTHONPATH of the module (tests/CMakeLists.txt)
+set(OTDF_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)  # PYTHONPATH of the module
 pybind11_add_module(otdf_python MODULE NO_EXTRAS
   ${CMAKE_CURRENT_SOURCE_DIR}/module.cpp ${CMAKE_CURRENT_SOURCE_DIR}/py_ot.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/py_env.cpp ${CMAKE_CURRENT_SOURCE_DIR}/py_train.cpp)

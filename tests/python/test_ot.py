@@ -1,12 +1,17 @@
 """otdf.sinkhorn / otdf.emd against POT (ot.sinkhorn, ot.emd) and otdf.score against an
 independent numpy + POT implementation of the OTDF score and against the otdf program."""
 import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 import otdf
 
+# POT imports every array backend it finds (torch alone takes seconds to import); these tests
+# use numpy arrays only.
+for _backend in ("torch", "jax", "cupy", "tensorflow"):
+    sys.modules.setdefault(_backend, None)
 ot = pytest.importorskip("ot", reason="POT (python3-pot) is not installed")
 
 
@@ -29,6 +34,7 @@ def test_sinkhorn_matches_pot_plan_and_log():
     assert log["err"][-1] < 1e-12 and 0 < log["niter"] <= 5000
 
 
+@pytest.mark.filterwarnings("ignore:divide by zero:RuntimeWarning")  # POT's 1 / a on the zero weight
 def test_sinkhorn_zero_weights_and_uniform_default():
     a, b, M = problem(12, 9, 1)
     a[3] = 0.0

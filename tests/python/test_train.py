@@ -35,7 +35,7 @@ def test_policy_reproduces_the_logged_evaluation(tiny_run):
     obs = np.random.default_rng(0).normal(size=(4, 17))
     act = policy(obs)
     assert act.shape == (4, 6) and np.all(np.abs(act) <= 1)
-    np.testing.assert_array_equal(policy(obs[1]), act[1])
+    np.testing.assert_allclose(policy(obs[1]), act[1], rtol=1e-5, atol=1e-7)  # float GEMMs of another batch size
     row = last_row(run)
     for shift, key in (("kinematic", "target_return"), ("none", "source_return")):
         env = otdf.make_env("halfcheetah", shift, max_episode_steps=TINY["eval_horizon"])
@@ -87,4 +87,4 @@ def test_ctrl_c_interrupts_and_resume_finishes(data_dir, tmp_path):
     assert s["finished"] and s["steps"] == LONG_STEPS
 
 
-LONG_STEPS = 2000
+LONG_STEPS = 400  # the resume runs the rest: about 2 s
