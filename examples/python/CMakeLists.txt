@@ -1,5 +1,5 @@
-# The Python module `otdf` (pybind11): build/python/otdf/ holds the package (__init__.py, the
-# Gymnasium-style wrappers) and its extension _core; `PYTHONPATH=build/python python3 -c 'import otdf'`.
+# The Python module `otdf` (pybind11): build/python/otdf/ holds the package (src/otdf/__init__.py,
+# the POT- and Gymnasium-shaped wrappers) and its extension _core: PYTHONPATH=build/python.
 # Debian's pybind11-dev builds for Debian's /usr/bin/python3 (numpy, POT, pytest live there), not for
 # another python3 that may come first on PATH.
 if(NOT DEFINED PYTHON_EXECUTABLE AND EXISTS /usr/bin/python3)
@@ -31,4 +31,4 @@ pybind11_add_module(otdf_python MODULE NO_EXTRAS
 set_target_properties(otdf_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${OTDF_PYTHON_DIR}/otdf)
 target_link_libraries(otdf_python PRIVATE otdf_trainer otdf_build_flags)
 target_include_directories(otdf_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../otdf)
-configure_file(${CMAKE_CURRENT_SOURCE_DIR}/otdf/__init__.py ${OTDF_PYTHON_DIR}/otdf/__init__.py COPYONLY)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/otdf/__init__.py ${OTDF_PYTHON_DIR}/otdf/__init__.py COPYONLY)
