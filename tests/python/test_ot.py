@@ -130,3 +130,21 @@ def test_score_equals_the_program(data_dir, otdf_bin, tmp_path, args, kw):
         cli = f["cost"][()]
     py = otdf.score(otdf.load_d4rl(data_dir / "source.hdf5"), otdf.load_d4rl(data_dir / "target.hdf5"), **kw)
     assert np.array_equal(py, cli)
+
+
+def test_score_releases_the_gil():
+    """While otdf.score solves in a thread, the main thread keeps running Python code: its
+    longest stall is a small part of the solve (it would be all of it with the GIL held)."""
+    import threading
+    import time
+    rng = np.random.default_rng(5)
+    xs, xt = rng.normal(size=(1000, 8)), rng.normal(size=(800, 8))
+    t = threading.Thread(target=otdf.score, args=(xs, xt), kwargs=dict(max_iterations=300, threshold=0.0, threads=1))
+    stamps = [time.perf_counter()]
+    t.start()
+    while t.is_alive():
+        stamps.append(time.perf_counter())
+    t.join()
+    duration, stall = stamps[-1] - stamps[0], float(np.max(np.diff(stamps)))
+    assert duration > 0.1  # long enough to tell
+    assert stall < 0.5 * duration, (stall, duration)
