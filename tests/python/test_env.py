@@ -9,7 +9,8 @@ def test_spaces_reset_step():
     env = otdf.make_env("hopper", max_episode_steps=5)
     assert env.observation_space.shape == (11,) and env.action_space.shape == (3,)
     assert env.action_space.dtype == np.float32 and env.observation_space.dtype == np.float64
-    np.testing.assert_array_equal(env.action_space.low, -1) and np.testing.assert_array_equal(env.action_space.high, 1)
+    np.testing.assert_array_equal(env.action_space.low, -1)
+    np.testing.assert_array_equal(env.action_space.high, 1)
     env.action_space.seed(0)
     samples = np.array([env.action_space.sample() for _ in range(200)])
     assert samples.shape == (200, 3) and samples.min() >= -1 and samples.max() <= 1 and samples.std() > 0.4
