@@ -8,10 +8,14 @@ import pytest
 
 try:
     import otdf
-except ImportError as e:  # not built (pybind11-dev missing) or not on PYTHONPATH=build/python
+except ImportError:  # not built (pybind11-dev missing) or not on PYTHONPATH=build/python
     otdf = None
-    collect_ignore_glob = ["test_*.py"]
-    print(f"otdf Python module not importable ({e}): tests/python skipped")
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Every test skipped for want of the module: exit 5, which ctest reports as skipped."""
+    if otdf is None and exitstatus == 0:
+        session.exitstatus = 5
 
 
 def rollouts(env, n, seed):

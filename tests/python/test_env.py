@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-import otdf
+otdf = pytest.importorskip("otdf", reason="the otdf Python module is not built")
 
 
 def test_spaces_reset_step():

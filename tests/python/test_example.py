@@ -6,6 +6,8 @@ import sys
 
 import pytest
 
+pytest.importorskip("otdf", reason="the otdf Python module is not built")
+
 SOURCE_DIR = os.environ.get("OTDF_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
 SHARED = os.environ.get("OTDF_SHARED", os.environ.get("OTDF_SHARED_DEFAULT", os.path.join(SOURCE_DIR, "..", "shared")))
 TARGET = os.path.join(SHARED, "data", "otdf-target", "hopper_kinematic_medium.hdf5")

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-import otdf
+otdf = pytest.importorskip("otdf", reason="the otdf Python module is not built")
 
 # POT imports every array backend it finds (torch alone takes seconds to import); these tests
 # use numpy arrays only.

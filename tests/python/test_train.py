@@ -10,8 +10,8 @@ import time
 import numpy as np
 import pytest
 
-import otdf
-from conftest import TINY
+otdf = pytest.importorskip("otdf", reason="the otdf Python module is not built")
+from conftest import TINY  # noqa: E402  (after the skip)
 
 
 def last_row(run):
