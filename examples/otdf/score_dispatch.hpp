@@ -177,7 +177,7 @@ struct ScoreSettings {
 // The composition the settings name: cost object x solver object -> ot::deviation_scores,
 // its chunks solved by the processes of `dist` (serial: this one).
 template <ot::ChunkDistribution Dist = ot::SerialChunks>
-ot::ScoreResult compute_scores(const ScoreSettings& s, const RowMatrix<double>& xs, const RowMatrix<double>& xt,
+ot::ScoreResult compute_scores(const ScoreSettings& s, const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt,
                                const ot::ScoreProgress& progress = {}, const Dist& dist = {}) {
   s.validate();
   const ot::ScoreOptions opt = s.score_options();
@@ -194,18 +194,23 @@ ot::ScoreResult compute_scores(const ScoreSettings& s, const RowMatrix<double>& 
   throw InvalidArgument("unknown --cost");
 }
 
+// UOTDF masks the Ant's features to their first 13 dims (its 111-dim observation is mostly
+// contact forces); every other robot keeps the first half of [s, a, s'] (mask_dims 0).
+inline long long uotdf_mask_dims(const ScoreSettings& s, std::size_t obs_dim) {
+  return s.rule == ot::ScoreRule::uotdf && obs_dim == 111 ? 13 : s.mask_dims;
+}
+
 // Scores the source transitions against the target ones ([s, a, s'] features, s' per `mode`)
-// with progress on stderr unless quiet, and writes the score file `out_file` atomically. UOTDF
-// masks the Ant's features to their first 13 dims (its 111-dim observation is mostly contact
-// forces); every other robot keeps the first half of [s, a, s']. Under a distribution, every
-// process calls this with the same data: the root shows the progress of its own chunks and
-// writes the file, and a failure of the write fails every process.
+// with progress on stderr unless quiet, and writes the score file `out_file` atomically (UOTDF:
+// uotdf_mask_dims). Under a distribution, every process calls this with the same data: the
+// root shows the progress of its own chunks and writes the file, and a failure of the write
+// fails every process.
 template <ot::ChunkDistribution Dist = ot::SerialChunks>
 ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& source,
                                 const data::TransitionDataset& target, data::NextObs mode,
                                 const std::string& source_file, const std::string& target_file,
                                 const std::string& out_file, bool quiet, const Dist& dist = {}) {
-  if (s.rule == ot::ScoreRule::uotdf && source.obs_dim() == 111) s.mask_dims = 13;
+  s.mask_dims = uotdf_mask_dims(s, source.obs_dim());
   s.validate();
   const auto features = ot::agreed(dist, [&] {  // one process out of memory fails them all
     return std::pair{data::transition_features(source, mode), data::transition_features(target, mode)};
