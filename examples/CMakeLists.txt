@@ -12,6 +12,9 @@ if(TARGET otdf_hdf5)
     target_link_libraries(otdf_cli PRIVATE otdf_mujoco)
     target_compile_definitions(otdf_cli PRIVATE OTDF_HAVE_MUJOCO=1)
   endif()
+  # `cmake --install` puts the program in PREFIX/bin next to the headers and package files
+  # (OPTIONAL: a build that skipped the program still installs the library).
+  install(TARGETS otdf_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} OPTIONAL)
 endif()
 
 # Library examples (no MuJoCo, no HDF5): custom cost, swapped backbone/solver, user data,

@@ -40,6 +40,22 @@ if(TARGET otdf_mujoco AND TARGET otdf_hdf5)
   otdf_add_test_dir(env otdf_mujoco otdf_hdf5)
 endif()
 
+# The README's C++ snippet ("Composition in 20 lines"), extracted at configure time (a README
+# edit re-runs the extraction) and compiled as written: the documented code keeps building.
+if(TARGET otdf_hdf5)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/README.md)
+  file(READ ${PROJECT_SOURCE_DIR}/README.md _readme)
+  string(REGEX MATCH "```cpp\n([^`]*)```" _snippet "${_readme}")
+  if(NOT CMAKE_MATCH_1)
+    message(FATAL_ERROR "README.md has no ```cpp snippet for the readme_snippet test")
+  endif()
+  file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/readme_snippet.cpp CONTENT "${CMAKE_MATCH_1}" @ONLY)
+  add_executable(readme_snippet ${CMAKE_CURRENT_BINARY_DIR}/readme_snippet.cpp)
+  target_link_libraries(readme_snippet PRIVATE otdf otdf_hdf5 otdf_build_flags)
+  set_target_properties(readme_snippet PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME readme_snippet_compiles COMMAND test -x $<TARGET_FILE:readme_snippet>)
+endif()
+
 # Loader fuzz harnesses (OTDF_BUILD_FUZZ, on in the sanitizer build): a bounded, seeded
 # mutation run per loader (ctest label "fuzz") and the replay of every kept regression input.
 if(OTDF_BUILD_FUZZ)

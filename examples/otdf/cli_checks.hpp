@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <iterator>
 #include <limits>
 #include <string>
 #include <utility>
@@ -40,6 +41,12 @@ CLI::Validator integer_in(T lo, T hi = std::numeric_limits<T>::max()) {
       "INT in " + range);
 }
 inline CLI::Validator seed_value() { return integer_in<std::uint64_t>(0); }
+
+// CLI11 choices (CLI::IsMember) from a fixed array of names, e.g. env::shift_names.
+template <std::size_t N>
+std::vector<std::string> choices(const char* const (&names)[N]) {
+  return {std::begin(names), std::end(names)};
+}
 inline CLI::Validator thread_count() { return integer_in<long long>(0, 4096); }
 
 // An input file given by `flag`: it exists and is not a directory.

@@ -103,9 +103,11 @@ Command add_collect_command(CLI::App& parent) {
   auto args = std::make_shared<CollectArgs>();
   auto* app = parent.add_subcommand(
       "collect", "Make a D4RL-style dataset (random, medium, medium-replay, expert, medium-expert) with online SAC");
-  app->add_option("--env", args->env, "Robot: halfcheetah, hopper, walker2d, ant")->required();
-  app->add_option("--shift", args->shift, "Domain: none, kinematic, morph, gravity")->capture_default_str();
-  app->add_option("--recipe", args->recipe, enum_choice_list<collect::Recipe>())->required();
+  app->add_option("--env", args->env, "Robot")->required()->check(CLI::IsMember(enum_choices<env::Robot>()));
+  app->add_option("--shift", args->shift, "Domain")->check(CLI::IsMember(choices(env::shift_names)))->capture_default_str();
+  app->add_option("--recipe", args->recipe, "Dataset recipe (D4RL's)")
+      ->required()
+      ->check(CLI::IsMember(enum_choices<collect::Recipe>()));
   app->add_option("--size", args->size, "Rows of the output (exactly)")->required()->check(integer_in(1LL));
   app->add_option("--out", args->out, "Output D4RL-format HDF5 file")->required();
   app->add_option("--seed", args->seed, "Seed of the SAC run and of the logging")->check(seed_value())->capture_default_str();

@@ -53,6 +53,7 @@ struct DemoArgs {
   long long filter_batches = 20000;
   long long seed = 0, threads = 0;
   std::string config;  // extra train config (e.g. smaller networks for a smoke test)
+  bool quiet = false;
 };
 
 // The batch rule the demo simulates: the official batch size and xi. The data preparation
@@ -68,14 +69,15 @@ std::string quote(const std::string& s) {
   return q + "'";
 }
 
-// Runs `otdf ARGS...` (this executable) and fails unless it exits 0.
-void run_otdf(const std::vector<std::string>& args) {
+// Runs `otdf ARGS...` (this executable; with --quiet and not echoed when quiet) and fails unless it exits 0.
+void run_otdf(std::vector<std::string> args, bool quiet) {
+  if (quiet) args.emplace_back("--quiet");
   // /proc/self/exe (not the path it links to): the same program even if the file on disk
   // is replaced (rebuilt) while the demo runs.
   const std::string exe = "/proc/self/exe";
   std::string shown = "otdf";
   for (const auto& a : args) shown += " " + quote(a);
-  std::fprintf(stderr, "\n$ %s\n", shown.c_str());
+  if (!quiet) std::fprintf(stderr, "\n$ %s\n", shown.c_str());
   std::vector<std::string> full{exe};
   full.insert(full.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -237,7 +239,7 @@ int run_demo(const DemoArgs& a) {
     if (fs::exists(out)) return;
     run_otdf({"collect", "--env", "halfcheetah", "--shift", shift, "--recipe", recipe, "--size", std::to_string(size),
               "--sac-steps", std::to_string(a.sac_steps), "--sac-hidden", std::to_string(a.sac_hidden), "--out",
-              out.string(), "--work", sac_dir.string(), "--seed", seed, "--threads", threads});
+              out.string(), "--work", sac_dir.string(), "--seed", seed, "--threads", threads}, a.quiet);
   };
 
   // 1. data: the target, the rows with the target dynamics, the rows with other dynamics
@@ -331,7 +333,7 @@ int run_demo(const DemoArgs& a) {
   timed("score", [&] {
     if (!fs::exists(scores_file))
       run_otdf({"score", "--source", mixed.string(), "--target", target.string(), "--out", scores_file.string(),
-                "--chunk", std::to_string(chunk), "--threads", threads});
+                "--chunk", std::to_string(chunk), "--threads", threads}, a.quiet);
   });
   const auto sf = data::read_score_file(scores_file);
   if (static_cast<std::size_t>(sf.cost.size()) != n)
@@ -380,7 +382,7 @@ int run_demo(const DemoArgs& a) {
                                        std::to_string(a.vae_steps), "--seed", seed, "--threads", threads, "--config",
                                        train_config.string(), "--resume"};
       if (algo == "otdf") args.insert(args.end(), {"--scores", scores_file.string()});
-      run_otdf(args);
+      run_otdf(args, a.quiet);
       runs.push_back(run);
     }
   });
@@ -390,7 +392,7 @@ int run_demo(const DemoArgs& a) {
     for (const auto& r : runs) plot.push_back(r.string());
     plot.insert(plot.end(), {"--out", curves.string(), "--table", table.string(), "--title",
                              "IQL* vs OTDF on the mixed source, HalfCheetah kinematic target (demo)"});
-    run_otdf(plot);
+    run_otdf(plot, a.quiet);
   });
   std::vector<io::RunSummary> sums;
   for (const auto& r : runs) sums.push_back(io::read_summary(r / run_files::summary));
@@ -531,7 +533,7 @@ Command add_demo_command(CLI::App& parent) {
   auto a = std::make_shared<DemoArgs>();
   auto* app = parent.add_subcommand(
       "demo", "A small cross-domain experiment: how the OT filter separates source data by dynamics, then IQL* vs OTDF");
-  app->add_option("--shared", a->shared, "Shared folder with data/otdf-target/ [$OTDF_SHARED, else ../shared]");
+  app->add_option("--shared", a->shared, "Shared folder with data/otdf-target/")->default_str("$OTDF_SHARED, else ../shared");
   app->add_option("--work", a->work, "Working directory; the demo writes only here")->capture_default_str();
   app->add_option("--steps", a->steps, "Gradient steps per run")->capture_default_str()->check(integer_in(1LL));
   app->add_option("--eval-every", a->eval_every, "Evaluate every N steps")->capture_default_str()->check(integer_in(1LL));
@@ -554,6 +556,7 @@ Command add_demo_command(CLI::App& parent) {
   app->add_option("--filter-batches", a->filter_batches, "Source batches of 128 drawn to measure the kept fractions")
       ->capture_default_str()->check(integer_in(1LL));
   app->add_option("--seed", a->seed, "Seed")->capture_default_str()->check(integer_in(0LL));
+  app->add_flag("--quiet", a->quiet, "No progress output (the steps run with --quiet and are not echoed)");
   app->add_option("--threads", a->threads, "Threads (0 = all)")->capture_default_str()->check(thread_count());
   app->add_option("--config", a->config, "Extra YAML train config (e.g. smaller networks)")->check(CLI::ExistingFile);
   return {app, [a] { return run_demo(*a); }};

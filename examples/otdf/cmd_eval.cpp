@@ -85,9 +85,10 @@ Command add_eval_command(CLI::App& parent) {
   auto a = std::make_shared<EvalArgs>();
   auto* app = parent.add_subcommand("eval", "Evaluate a run's final checkpoint in the target and source environments");
   app->add_option("--run", a->run, "Run directory written by `otdf train`")->required();
-  app->add_option("--episodes", a->episodes, "Episodes per domain [the run's eval_episodes]")
-      ->check(integer_in(1LL, 100000LL));
-  app->add_option("--threads", a->threads, "Threads (0 = all) [the run's]")->check(thread_count());
+  app->add_option("--episodes", a->episodes, "Episodes per domain")
+      ->check(integer_in(1LL, 100000LL))
+      ->default_str("the run's eval_episodes");
+  app->add_option("--threads", a->threads, "Threads (0 = all)")->check(thread_count())->default_str("the run's");
   app->add_flag("--json", a->json, "Print the result as JSON");
   app->add_flag("--quiet", a->quiet, "No progress output");
   return {app, [a] { return run_eval(*a); }};

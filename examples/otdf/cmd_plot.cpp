@@ -1,7 +1,10 @@
 // otdf plot: learning curves (normalized target score vs gradient step) of one or more runs
 // as SVG. Runs of one configuration (same resolved config.yaml apart from seed and threads)
-// form one curve: the mean over seeds with a min-max (or +-std) band. Also prints a Markdown
-// table of the final normalized target score, mean +- std over seeds, per configuration.
+// form one curve: the mean over seeds with a min-max (or +-1 sample std) band, a marker at
+// every evaluation. A run given twice (the same directory, or a copy: same configuration and
+// seed) is counted once, with a warning. Also prints a Markdown table of the final normalized
+// target score, mean +- sample std over seeds (n/a for one seed), per configuration.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -27,6 +30,8 @@ namespace fs = std::filesystem;
 struct PlotArgs {
   std::vector<std::string> runs;
   std::string out, table, band = "minmax", title, column = "target_score";
+  std::vector<double> ylim;  // empty or {lo, hi}
+  bool quiet = false;
 };
 
 struct Run {
@@ -116,6 +121,16 @@ std::vector<Group> make_groups(const std::vector<Run>& runs) {
   return groups;
 }
 
+// mean and sample standard deviation (NaN for one value: no spread to state)
+std::pair<double, double> mean_std(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m += x;
+  m /= static_cast<double>(v.size());
+  double var = 0;
+  for (double x : v) var += (x - m) * (x - m);
+  return {m, v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : NAN};
+}
+
 io::Series curve(const Group& g, bool std_band) {
   std::map<double, std::vector<double>> at;
   for (const Run* r : g.runs)
@@ -124,12 +139,8 @@ io::Series curve(const Group& g, bool std_band) {
   io::Series s;
   s.label = g.label + (g.runs.size() > 1 ? " (" + std::to_string(g.runs.size()) + " seeds)" : "");
   for (const auto& [x, v] : at) {
-    double m = 0;
-    for (double y : v) m += y;
-    m /= static_cast<double>(v.size());
-    double var = 0;
-    for (double y : v) var += (y - m) * (y - m);
-    const double sd = std::sqrt(var / static_cast<double>(v.size()));
+    const auto [m, sample_sd] = mean_std(v);
+    const double sd = std::isfinite(sample_sd) ? sample_sd : 0.0;  // one seed at this step
     s.x.push_back(x);
     s.y.push_back(m);
     s.lo.push_back(std_band ? m - sd : *std::min_element(v.begin(), v.end()));
@@ -137,16 +148,6 @@ io::Series curve(const Group& g, bool std_band) {
   }
   if (g.runs.size() < 2) s.lo.clear(), s.hi.clear();
   return s;
-}
-
-// mean and sample standard deviation (0 for one value)
-std::pair<double, double> mean_std(const std::vector<double>& v) {
-  double m = 0;
-  for (double x : v) m += x;
-  m /= static_cast<double>(v.size());
-  double var = 0;
-  for (double x : v) var += (x - m) * (x - m);
-  return {m, v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : 0.0};
 }
 
 std::string markdown_table(const std::vector<Group>& groups, const std::string& column) {
@@ -171,23 +172,52 @@ std::string markdown_table(const std::vector<Group>& groups, const std::string& 
     const double wm = walls.empty() ? NAN : mean_std(walls).first;
     const std::string steps = steps_min == steps_max ? std::to_string(steps_max)
                                                      : std::to_string(steps_min) + "-" + std::to_string(steps_max);
-    std::snprintf(buf, sizeof buf, "| %s | %zu (%s) | %s | %.2f +- %.2f | %.2f | %.0f s |\n", g.label.c_str(),
-                  g.runs.size(), seeds.c_str(), steps.c_str(), fm, fs_, bm, wm);
+    char spread[32] = "n/a";  // one seed has no spread
+    if (std::isfinite(fs_)) std::snprintf(spread, sizeof spread, "%.2f", fs_);
+    std::snprintf(buf, sizeof buf, "| %s | %zu (%s) | %s | %.2f +- %s | %.2f | %.0f s |\n", g.label.c_str(),
+                  g.runs.size(), seeds.c_str(), steps.c_str(), fm, spread, bm, wm);
     t += buf;
   }
   return t;
 }
 
+// The run already in `runs` that `r` repeats: the same directory, or the same configuration
+// and seed (a copy, which would weigh one seed twice); nullptr if none.
+const Run* repeated_run(const std::vector<Run>& runs, const Run& r) {
+  for (const auto& o : runs) {
+    std::error_code ec;
+    if (fs::equivalent(o.dir, r.dir, ec) ||
+        (o.config.seed == r.config.seed && group_key(o.config) == group_key(r.config)))
+      return &o;
+  }
+  return nullptr;
+}
+
+// "(mean over seeds, band: min-max)": what the plot draws, as its title says it.
+std::string statistic_title(const std::vector<io::Series>& series, const std::string& band) {
+  const bool any_band = std::any_of(series.begin(), series.end(), [](const io::Series& s) { return !s.lo.empty() && s.x.size() >= 2; });
+  if (!any_band) return "one seed per curve, no band";
+  return std::string("mean over seeds, band: ") + (band == "std" ? "+-1 sample std" : "min-max");
+}
+
 int run_plot(const PlotArgs& a) {
   if (a.band != "minmax" && a.band != "std") throw InvalidArgument("--band must be minmax or std, got '" + a.band + "'");
+  if (!a.ylim.empty() && !(a.ylim.size() == 2 && std::isfinite(a.ylim[0]) && std::isfinite(a.ylim[1]) && a.ylim[0] < a.ylim[1]))
+    throw InvalidArgument("--ylim needs two finite numbers LO HI with LO < HI");
   std::vector<Run> runs;
   runs.reserve(a.runs.size());
   for (const auto& d : a.runs) {
-    runs.push_back(read_run(d, a.column));
-    if (runs.back().steps.empty()) {
+    Run r = read_run(d, a.column);
+    if (r.steps.empty()) {
       std::fprintf(stderr, "otdf plot: warning: %s has no evaluation yet; skipped\n", d.c_str());
-      runs.pop_back();
+      continue;
     }
+    if (const Run* first = repeated_run(runs, r)) {
+      std::fprintf(stderr, "otdf plot: warning: %s repeats %s (same run, or same configuration and seed %llu); "
+                   "counted once\n", d.c_str(), first->dir.c_str(), static_cast<unsigned long long>(r.config.seed));
+      continue;
+    }
+    runs.push_back(std::move(r));
   }
   if (runs.empty()) throw DataError("no run with an evaluation to plot");
   const auto groups = make_groups(runs);
@@ -199,13 +229,15 @@ int run_plot(const PlotArgs& a) {
   for (const auto& r : runs) one_task &= r.config.robot == c0.robot && r.config.shift == c0.shift;
   opt.title = !a.title.empty() ? a.title
                                : (one_task ? c0.robot + " " + c0.shift + ": " : std::string()) + "learning curves (" +
-                                     (a.band == "std" ? "mean +- std" : "mean, min-max") + " over seeds)";
+                                     statistic_title(series, a.band) + ")";
+  if (!a.ylim.empty()) opt.y_min = a.ylim[0], opt.y_max = a.ylim[1];
   opt.y_label = a.column == "target_score" ? "normalized target score" : a.column;
   io::write_svg(series, opt, a.out);
   const std::string table = markdown_table(groups, a.column);
   if (!a.table.empty()) write_file_atomically(a.table, table);
   std::printf("%s", table.c_str());
-  std::fprintf(stderr, "otdf plot: %zu runs in %zu curves -> %s\n", runs.size(), groups.size(), a.out.c_str());
+  if (!a.quiet)
+    std::fprintf(stderr, "otdf plot: %zu runs in %zu curves -> %s\n", runs.size(), groups.size(), a.out.c_str());
   return 0;
 }
 
@@ -217,9 +249,13 @@ Command add_plot_command(CLI::App& parent) {
   app->add_option("runs", a->runs, "Run directories written by `otdf train`")->required()->check(CLI::ExistingDirectory);
   app->add_option("--out", a->out, "Output SVG file")->required();
   app->add_option("--table", a->table, "Also write the Markdown table of final scores to this file");
-  app->add_option("--band", a->band, "Spread over seeds: minmax or std")->check(CLI::IsMember({"minmax", "std"}))->capture_default_str();
+  app->add_option("--band", a->band, "Spread over seeds: min-max, or +-1 sample std (as the table)")
+      ->check(CLI::IsMember({"minmax", "std"}))
+      ->capture_default_str();
   app->add_option("--column", a->column, "progress.csv column to plot")->capture_default_str();
-  app->add_option("--title", a->title, "Plot title");
+  app->add_option("--title", a->title, "Plot title (default: the task and the statistic drawn)");
+  app->add_flag("--quiet", a->quiet, "No summary line on stderr (warnings still go there)");
+  app->add_option("--ylim", a->ylim, "Fixed y range LO HI (default: the data's range, padded by 5 %)")->expected(2);
   return {app, [a] { return run_plot(*a); }};
 }
 

@@ -14,7 +14,7 @@ namespace {
 
 struct ReplayArgs {
   std::string env, shift = "none", data, inertia = "legacy";
-  bool json = false;
+  bool json = false, quiet = false;
   int threads = 0;
 };
 
@@ -50,7 +50,7 @@ int run_replay(const ReplayArgs& a) {
     std::printf("  terminal mismatches %zu\n", r.terminal_mismatches);
   }
   // The individual warnings went to stderr as MuJoCo raised them (first of each kind per env copy).
-  if (r.mujoco_warnings.total() > 0) std::fprintf(stderr, "otdf replay: %s\n", r.mujoco_warnings.summary().c_str());
+  if (r.mujoco_warnings.total() > 0 && !a.quiet) std::fprintf(stderr, "otdf replay: %s\n", r.mujoco_warnings.summary().c_str());
   return 0;
 }
 
@@ -60,13 +60,15 @@ Command add_replay_command(CLI::App& parent) {
   auto args = std::make_shared<ReplayArgs>();
   auto* app = parent.add_subcommand(
       "replay", "One-step replay of a dataset in a simulator: which dynamics did the data come from?");
-  app->add_option("--env", args->env, "Robot: halfcheetah, hopper, walker2d, ant")->required();
-  app->add_option("--shift", args->shift, "Target domain: none, kinematic, morph, gravity")->capture_default_str();
+  app->add_option("--env", args->env, "Robot")->required()->check(CLI::IsMember(enum_choices<env::Robot>()));
+  app->add_option("--shift", args->shift, "Target domain")->check(CLI::IsMember(choices(env::shift_names)))->capture_default_str();
   app->add_option("--data", args->data, "D4RL-format HDF5 file")->required()->check(CLI::ExistingFile);
   app->add_option("--inertia", args->inertia, "Capsule inertia rule: legacy (pre-2.1.2, the data's) or exact")
+      ->check(CLI::IsMember({"legacy", "exact"}))
       ->capture_default_str();
   app->add_option("--threads", args->threads, "Threads (0 = all)")->check(thread_count())->capture_default_str();
   app->add_flag("--json", args->json, "Print one JSON object on stdout");
+  app->add_flag("--quiet", args->quiet, "No summary of MuJoCo warnings on stderr (the warnings themselves still go there)");
   return {app, [args] { return run_replay(*args); }};
 }
 

@@ -86,10 +86,10 @@ Command add_score_command(CLI::App& parent) {
   app->add_option("--solver", args->solver, "OT solver (exact runs to optimality; unbalanced uses --tau-a/--tau-b)")
       ->check(CLI::IsMember(enum_choices<SolverKind>()))
       ->capture_default_str();
-  app->add_option("--scale", args->scale, "Cost scaling before epsilon is chosen (or a positive constant)")
+  app->add_option("--scale", args->scale, "Cost scaling before epsilon is chosen: max_cost, mean, median, none, or a positive constant")
       ->capture_default_str();
-  app->add_option("--epsilon", args->epsilon,
-                  "Entropic regularization; default: ott-jax's 0.05 x mean of the scaled cost");
+  app->add_option("--epsilon", args->epsilon, "Entropic regularization")
+      ->default_str("ott-jax's 0.05 x mean of the scaled cost");
   app->add_flag("--relative-epsilon", args->relative_epsilon,
                 "Interpret --epsilon relative to the mean of the scaled cost");
   app->add_option("--max-iterations", args->max_iterations, "Sinkhorn iterations at most")

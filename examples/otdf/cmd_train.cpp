@@ -81,6 +81,18 @@ void refuse_ignored_flags(const TrainArgs& a, const std::string& algo) {
     std::fprintf(stderr, "otdf train: warning: --algo iql trains on the target data alone; --source is not read\n");
 }
 
+// What a progress line says of the last evaluation: "target score 41.37".
+std::string target_score_note(double score) {
+  char s[48];
+  std::snprintf(s, sizeof s, "target score %.2f", score);
+  return s;
+}
+
+// True when RUN_DIR's summary says the run finished: --resume then only reports it.
+bool run_finished(const fs::path& run) {
+  return fs::is_regular_file(run / run_files::summary) && io::read_summary(run / run_files::summary).finished;
+}
+
 // The configuration of this invocation, validated. On --resume of an existing run the stored
 // config is the base and any flag that changes it is an error (except --threads, which only
 // breaks bit-identity with the interrupted part, so it warns).
@@ -101,6 +113,7 @@ io::TrainConfig resolve_config(const TrainArgs& a, const fs::path& run, bool res
     const io::TrainConfig stored = base;
     for (const auto& key : io::differing_keys(c, stored)) {
       if (key == "threads") {
+        if (run_finished(run)) continue;  // nothing runs, so nothing differs from an uninterrupted run
         std::fprintf(stderr, "otdf train: warning: --threads %lld differs from the interrupted run's %lld; the "
                      "result is not bit-identical to an uninterrupted run\n", c.threads, stored.threads);
         continue;
@@ -346,8 +359,8 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
       train_s += dt;
       interval_s = dt;
       interval_steps = losses.n;
-      progress.update(step - start, "score " + io::format_number(summary.final_target_score));
       evaluate_and_save(step);
+      progress.update(step - start, target_score_note(summary.final_target_score));
       t_interval = Clock::now();
     } else if (step % 50 == 0) {
       progress.update(step - start);
@@ -446,35 +459,41 @@ Command add_train_command(CLI::App& parent) {
   auto* app = parent.add_subcommand("train", "Train an offline cross-domain agent (OTDF, UOTDF, IQL, IQL*)");
   app->add_option("--source", a->source, "Source-domain dataset (D4RL HDF5)");
   app->add_option("--target", a->target, "Target-domain dataset (D4RL HDF5)");
-  app->add_option("--env", a->robot, "Robot (config key robot)")
-      ->check(CLI::IsMember({"halfcheetah", "hopper", "walker2d", "ant"}));
-  app->add_option("--shift", a->shift, "Target-domain shift (config key shift)")
-      ->check(CLI::IsMember({"kinematic", "morph", "gravity", "none"}));
+  app->add_option("--env", a->robot, "Robot (config key robot)")->check(CLI::IsMember(enum_choices<env::Robot>()));
+  app->add_option("--shift", a->shift, "Target-domain shift (config key shift)")->check(CLI::IsMember(choices(env::shift_names)));
   app->add_option("--out", a->out, "Run directory (created; must not exist unless --resume)")->required();
-  app->add_option("--algo", a->algo, "Algorithm [otdf]")->check(CLI::IsMember(enum_choices<algo::Algo>()));
-  app->add_option("--backbone", a->backbone, "Offline RL backbone [iql]")->check(CLI::IsMember({"iql", "td3bc", "cql"}));
+  app->add_option("--algo", a->algo, "Algorithm")->check(CLI::IsMember(enum_choices<algo::Algo>()))->default_str("otdf");
+  app->add_option("--backbone", a->backbone, "Offline RL backbone")
+      ->check(CLI::IsMember({"iql", "td3bc", "cql"}))
+      ->default_str("iql");
   app->add_option("--scores", a->scores, "OT score file from `otdf score` (default: computed into RUN_DIR/scores.hdf5)");
-  app->add_option("--proportion", a->proportion, "Kept fraction xi of each source batch [0.8]");
+  app->add_option("--proportion", a->proportion, "Kept fraction xi of each source batch")->default_str("0.8");
   app->add_flag("--no-weight", a->no_weight, "No exp(score) weights on the kept source samples");
-  app->add_option("--reg-weight", a->reg_weight, "Dataset-constraint weight [0.1 HalfCheetah kinematic, else 0.5]");
-  app->add_option("--steps", a->steps, "Gradient steps of the run (config key steps; the LR horizon is max_step) [1e6]")
-      ->check(integer_in(1LL));
-  app->add_option("--eval-every", a->eval_every, "Evaluate and checkpoint every N steps (eval_freq) [10000]")
-      ->check(integer_in(1LL));
-  app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation and domain [10]")
-      ->check(integer_in(1LL, 100000LL));
-  app->add_option("--vae-steps", a->vae_steps, "Behavior-model pre-training steps (vae_steps) [10000]")
-      ->check(integer_in(0LL));
-  app->add_option("--seed", a->seed, "Seed [0]")->check(seed_value());
+  app->add_option("--reg-weight", a->reg_weight, "Dataset-constraint weight")
+      ->default_str("0.1 HalfCheetah kinematic, else 0.5");
+  app->add_option("--steps", a->steps, "Gradient steps of the run (config key steps; the LR horizon is max_step)")
+      ->check(integer_in(1LL))
+      ->default_str("1000000");
+  app->add_option("--eval-every", a->eval_every, "Evaluate and checkpoint every N steps (eval_freq)")
+      ->check(integer_in(1LL))
+      ->default_str("10000");
+  app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation and domain")
+      ->check(integer_in(1LL, 100000LL))
+      ->default_str("10");
+  app->add_option("--vae-steps", a->vae_steps, "Behavior-model pre-training steps (vae_steps)")
+      ->check(integer_in(0LL))
+      ->default_str("10000");
+  app->add_option("--seed", a->seed, "Seed")->check(seed_value())->default_str("0");
   app->add_option("--config", a->config, "YAML config (official OTDF key names); flags override it");
   app->add_flag("--resume", a->resume, "Continue RUN_DIR from its last checkpoint (or start it)");
-  app->add_option("--threads", a->threads, "Threads (0 = all) [0]")->check(thread_count());
+  app->add_option("--threads", a->threads, "Threads (0 = all)")->check(thread_count())->default_str("0");
   app->add_flag("--quiet", a->quiet, "No progress output");
   app->add_option("--trace", a->trace,
                   "Write an HDF5 trace of the first --trace-steps steps (weights, batches, noise, losses) for "
                   "tests/reference/check_official.py");
-  app->add_option("--trace-steps", a->trace_steps, "Training (and pre-training) steps the trace records [20]")
-      ->check(integer_in(1LL));
+  app->add_option("--trace-steps", a->trace_steps, "Training (and pre-training) steps the trace records")
+      ->check(integer_in(1LL))
+      ->default_str("20");
   return {app, [a] { return run_train(*a); }};
 }
 

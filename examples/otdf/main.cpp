@@ -4,6 +4,7 @@
 #include <exception>
 #include <vector>
 
+#include "command_help.hpp"
 #include "commands.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/core/parallel.hpp"
@@ -35,6 +36,7 @@ int main(int argc, char** argv) {
 #endif
   commands.push_back(otdf::cli::add_plot_command(app));
 
+  if (const auto code = otdf::cli::help_or_suggest(app, argc, argv)) return *code;
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -211,7 +211,7 @@ inline Evaluation evaluate_policy(const EvalPolicy& policy, const io::TrainConfi
                                   bool show_progress) {
   const auto robot = env::robot_from_name(c.robot);
   const Rng eval_rng(c.seed + 100);
-  Progress progress("eval", 2, show_progress, 0.0);
+  Progress progress("eval episodes", 2 * episodes, show_progress, 0.0);  // target, then source
   auto run = [&](const std::string& shift, env::Domain domain) {
     const env::GymEnv prototype(robot, env::EnvOptions{{env::named_shift(robot, shift)}, env::Inertia::legacy,
                                                        static_cast<int>(c.eval_horizon)});
@@ -221,9 +221,9 @@ inline Evaluation evaluate_policy(const EvalPolicy& policy, const io::TrainConfi
   };
   Evaluation e;
   e.target = run(c.shift, env::domain_from_name(c.shift));
-  progress.update(1);
+  progress.update(episodes);
   e.source = run("none", env::Domain::source);
-  progress.update(2);
+  progress.update(2 * episodes);
   progress.finish();
   return e;
 }

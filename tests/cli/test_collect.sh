@@ -15,10 +15,37 @@ for r in random medium medium-replay expert medium-expert; do
     --work "$work/w" "${small[@]}"
 done
 check "one SAC run serves all recipes" test "$(ls "$work/w" | wc -l)" = 1
+check "the SAC learning curve: a labelled reference line, nothing clipped when rendered" \
+  env PYTHONPATH="$(dirname "${BASH_SOURCE[0]}")" $py - "$work"/w/*/curve.svg <<'PY'
+import sys, svg_png
+root = svg_png.parse(sys.argv[1])
+ref = [t.text for t in root.iter(svg_png.NS + "text") if t.get("class") == "reference"]
+assert len(ref) == 1 and ref[0].startswith("D4RL medium level"), ref
+svg_png.check_nothing_clipped(sys.argv[1])
+PY
 check "the run has checkpoints, a learning curve (csv + svg) and replay segments" \
   bash -c "ls '$work'/w/*/policies/*.ckpt >/dev/null && test -s '$work'/w/*/curve.csv && grep -q '<svg' '$work'/w/*/curve.svg && ls '$work'/w/*/replay/*.ckpt >/dev/null"
 # halfcheetah random: 1000-step episodes end in timeouts
 expect_exit 0 "halfcheetah random" "$bin" collect --env halfcheetah --recipe random --size 2500 --out "$work/hc-random.hdf5" --seed 1 --quiet
+# SAC progress to a log file, the run shorter than one 1000-step episode: no "nan" return
+# before an episode has ended, one line at the end (not one per step after it)
+expect_exit 0 "SAC shorter than an episode, progress to a log file" "$bin" collect --env halfcheetah --recipe medium \
+  --size 100 --sac-steps 300 --sac-hidden 16 --threads 1 --seed 2 --out "$work/short.hdf5" --work "$work/ws"
+check "SAC progress: no 'nan', at most 3 lines" bash -c \
+  "! grep -qi nan '$work/err.txt' && test \$(grep -c '^sac: ' '$work/err.txt') -le 3"
+official=${OTDF_SHARED:-${OTDF_SHARED_DEFAULT:-}}/data/otdf-target/halfcheetah_gravity_0.5_medium.hdf5
+if [ -f "$official" ]; then
+  check "metadata/ keys and types as in the official target file" $py - "$official" "$work/hopper-medium.hdf5" <<'PY'
+import sys, h5py
+ref, ours = h5py.File(sys.argv[1], "r")["metadata"], h5py.File(sys.argv[2], "r")["metadata"]
+for k, v in ref.items():
+    assert k in ours, k
+    assert ours[k].dtype.kind == v.dtype.kind or {ours[k].dtype.kind, v.dtype.kind} <= {"S", "O"}, (k, ours[k].dtype, v.dtype)
+    assert ours[k].shape == v.shape, (k, ours[k].shape, v.shape)
+PY
+else
+  echo "SKIP: official target files (../shared/data/otdf-target) not found; metadata compared with D4RL's layout only"
+fi
 
 check "layout, metadata, exact sizes, episodes, timeouts and terminals" $py - "$work" <<'PY'
 import sys, h5py, numpy as np
@@ -43,6 +70,14 @@ for name, env, n in [(f"hopper-{r}", "hopper", 1500) for r in
     at = f.attrs
     assert at["env"] == env and at["shift"] == "none" and at["recipe"] == recipe, (name, dict(at))
     assert at["library_version"].startswith("otdf ") and "seed" in at
+    # D4RL's metadata/ group (as the official target files have it), integers as int64
+    assert f["metadata/algorithm"][()].decode() == at["algorithm"], name
+    assert f["metadata/seed"].dtype == np.int64 and f["metadata/seed"].shape == (), name
+    assert f["metadata/seed"][()] == at["seed"] == (1 if name == "hc-random" else 3), name
+    for k in ["seed", "sac_steps", "policy_step", "episodes"]:
+        assert np.asarray(at[k]).dtype == np.int64, (name, k, np.asarray(at[k]).dtype)
+    for k in ["policy_return", "data_return", "medium_level"]:
+        assert np.asarray(at[k]).dtype == np.float64, (name, k)
     assert all(k in at for k in ["build_isa", "build_eigen_simd", "build_arithmetic", "build_compiler", "host_cpu", "host_cpu_features"]), (name, dict(at))
     for k in ["policy_return", "policy_return_normalized", "policy_step", "data_return", "data_return_normalized"]:
         assert k in at, (name, k)
@@ -137,7 +172,7 @@ import sys, h5py, numpy as np
 a, b = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
 keys = []
 a.visititems(lambda k, v: keys.append(k) if isinstance(v, h5py.Dataset) else None)
-assert len(keys) == 9, keys
+assert len(keys) == 11, keys
 for k in keys:
     assert np.array_equal(a[k][()], b[k][()]), k
 assert dict(a.attrs).keys() == dict(b.attrs).keys()

@@ -78,6 +78,9 @@ assert any(x.startswith("target dynamics (300 rows)") for x in texts), texts
 assert any(x.startswith("other dynamics (600 rows)") for x in texts), texts
 E.parse(sys.argv[1] + "/curves.svg")
 PY
+check "histogram and curves rendered to PNG: nothing clipped at the canvas edge" \
+  env PYTHONPATH="$(dirname "${BASH_SOURCE[0]}")" $py -c \
+  "import sys, svg_png; [svg_png.check_nothing_clipped(sys.argv[1] + f) for f in ('/score_histogram.svg', '/curves.svg')]" "$demo"
 (cd "$work/cwd" && OTDF_SHARED= "$bin" demo "${tiny[@]}" > "$work/out2.txt" 2> "$work/err2.txt")
 check "a re-run succeeds and reuses the runs" grep -q "already finished" "$work/err2.txt"
 check "... collects and scores nothing again" bash -c "! grep -qE '^\\$ otdf (collect|score)' \"$work/err2.txt\""

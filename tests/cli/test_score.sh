@@ -39,6 +39,19 @@ check "uotdf scores average 1" $py -c "import h5py,numpy as np; c=h5py.File('$wo
 expect_exit 0 "--next-obs shifted drops the last row" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_shift.hdf5" --next-obs shifted --quiet
 check "shifted has N-1 rows" $py -c "import h5py; assert h5py.File('$work/s_shift.hdf5')['cost'].shape == (2299,)"
 
+# 2b. --scale median: stored chunk costs, epsilon and scores against numpy's median
+expect_exit 0 "--scale median" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_median.hdf5" --scale median --chunk 1000 --quiet
+$py "$src_dir/tests/cli/reference_scores.py" "$work/src.hdf5" "$work/tar.hdf5" 1000 "$work/ref_median.npy" median 2> /dev/null
+check "--scale median: epsilons and scores match numpy's median scaling" $py - "$work/s_median.hdf5" "$work/ref_median.npy" "$work/ref_median.eps.npy" <<'PY'
+import sys, h5py, numpy as np
+f = h5py.File(sys.argv[1], "r"); ref = np.load(sys.argv[2]); eps = np.load(sys.argv[3])
+assert f.attrs["scale"] == "median", f.attrs["scale"]
+e = f["chunks/epsilon"][()]
+assert e.shape == eps.shape and np.max(np.abs(e - eps) / eps) < 1e-12, (e, eps)
+c = f["cost"][()]
+assert np.max(np.abs(c - ref) / np.abs(ref)) < 1e-10, np.max(np.abs(c - ref) / np.abs(ref))
+PY
+
 # 3. usage errors exit 2, runtime errors exit 1, nothing written
 expect_exit 2 "unknown flag" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5" --bogus
 expect_exit 2 "bad --cost value" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5" --cost manhattan

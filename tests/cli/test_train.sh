@@ -55,6 +55,26 @@ check "config.yaml keeps the config file's values" grep -q "^hidden_sizes: 16$" 
 expect_exit 0 "re-running a finished run with --resume does nothing" "$bin" train "${common[@]}" --out "$work/a" --seed 3 --resume
 check "... and says so" grep -q "already finished" "$work/out.txt"
 
+# 1b. progress on a stderr that is not a terminal (a log file): labelled, rounded score; the
+# eval counter counts episodes; --resume of the finished run with other --threads: no warning
+# about an "interrupted run"
+noisy=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --config "$work/tiny.yaml" --seed 5)
+expect_exit 0 "train with progress to a log file" "$bin" train "${noisy[@]}" --threads 1 --out "$work/loud"
+check "progress lines: 'target score' with 2 decimals, eval episodes counted" $py - "$work/err.txt" "$work/loud/config.yaml" <<'PY'
+import re, sys
+err = open(sys.argv[1]).read().splitlines()
+episodes = int(re.search(r"^eval_episodes: (\d+)$", open(sys.argv[2]).read(), re.M).group(1))
+train = [l for l in err if l.startswith("train: ")]
+assert train and all(re.search(r" target score -?\d+\.\d\d$", l) for l in train if "score" in l), train
+assert any("target score" in l for l in train), train
+evals = [re.match(r"eval episodes: (\d+)/(\d+) ", l) for l in err if l.startswith("eval")]
+assert evals and all(m and int(m.group(2)) == 2 * episodes for m in evals), (episodes, [l for l in err if l.startswith("eval")])
+assert {int(m.group(1)) for m in evals} == {episodes, 2 * episodes}, evals
+PY
+expect_exit 0 "--resume of the finished run with other --threads" "$bin" train "${noisy[@]}" --threads 2 --out "$work/loud" --resume
+check "... reports it finished, no 'interrupted run' warning" bash -c \
+  "grep -q 'already finished' '$work/out.txt' && ! grep -q interrupted '$work/err.txt'"
+
 # 2. same seed, same threads: bit-identical; another seed differs
 expect_exit 0 "second identical run" "$bin" train "${common[@]}" --out "$work/b" --seed 3
 check "same seed -> identical checkpoint" cmp -s "$work/a/checkpoints/step-000000000060.ckpt" "$work/b/checkpoints/step-000000000060.ckpt"

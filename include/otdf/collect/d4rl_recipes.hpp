@@ -291,9 +291,20 @@ inline const EvalPoint& select_medium(const std::vector<EvalPoint>& evals, doubl
 inline void set_attr(TransitionDataset& d, const std::string& k, const std::string& v) {
   d.root_attributes[k] = {ExtraArray::Kind::string, {}, {}, v};
 }
-inline void set_numbers(TransitionDataset& d, const std::string& k, std::vector<double> v) {
+inline void set_numbers(TransitionDataset& d, const std::string& k, std::vector<double> v,
+                        ExtraArray::Kind kind = ExtraArray::Kind::float64) {
   const std::vector<std::size_t> shape = v.size() == 1 ? std::vector<std::size_t>{} : std::vector<std::size_t>{v.size()};
-  d.root_attributes[k] = {ExtraArray::Kind::float64, shape, std::move(v), {}};
+  d.root_attributes[k] = {kind, shape, std::move(v), {}};
+}
+// Integer attributes (seeds, counts) are written as int64, as D4RL and the official files do.
+inline void set_integers(TransitionDataset& d, const std::string& k, std::vector<double> v) {
+  set_numbers(d, k, std::move(v), ExtraArray::Kind::int64);
+}
+// D4RL's metadata/ group as the official OTDF target files carry it: metadata/algorithm
+// (string) and metadata/seed (int64 scalar).
+inline void set_metadata(TransitionDataset& d, const std::string& algorithm, std::uint64_t seed) {
+  d.extras["metadata/algorithm"] = {ExtraArray::Kind::string, {}, {}, algorithm};
+  d.extras["metadata/seed"] = {ExtraArray::Kind::int64, {}, {static_cast<double>(seed)}, {}};
 }
 
 // Evaluation return (and the medium level) against environment steps.
@@ -313,7 +324,9 @@ inline void write_learning_curve(const std::filesystem::path& path, const std::v
             std::to_string(cfg.seed) + ")";
   o.x_label = "environment steps";
   o.y_label = "return";
-  o.hlines = {ref.min + medium_level(cfg.robot) / 100.0 * (ref.max - ref.min)};
+  char level[80];
+  std::snprintf(level, sizeof level, "D4RL medium level (normalized score %.0f)", medium_level(cfg.robot));
+  o.hlines = {{ref.min + medium_level(cfg.robot) / 100.0 * (ref.max - ref.min), level}};
   io::write_svg({eval, train}, o, path);
 }
 
@@ -415,15 +428,16 @@ inline TransitionDataset collect_dataset(const CollectConfig& cfg) {
   set_attr(d, "algorithm", algorithm);
   set_attr(d, "library_version", std::string("otdf ") + version_string);
   for (const auto& [key, value] : build_info_fields()) set_attr(d, key, value);  // ISA, arithmetic, CPU
-  set_numbers(d, "seed", {static_cast<double>(cfg.seed)});
-  set_numbers(d, "sac_steps", {cfg.recipe == Recipe::random ? 0.0 : static_cast<double>(cfg.sac_steps)});
+  set_metadata(d, algorithm, cfg.seed);
+  set_integers(d, "seed", {static_cast<double>(cfg.seed)});
+  set_integers(d, "sac_steps", {cfg.recipe == Recipe::random ? 0.0 : static_cast<double>(cfg.sac_steps)});
   set_numbers(d, "medium_level", {level});
-  set_numbers(d, "policy_step", policy_step);
+  set_integers(d, "policy_step", policy_step);
   set_numbers(d, "policy_return", policy_return);
   set_numbers(d, "policy_return_normalized", normalized);
   set_numbers(d, "data_return", {data_ret});
   set_numbers(d, "data_return_normalized", {norm(data_ret)});
-  set_numbers(d, "episodes", {static_cast<double>(ep.size())});
+  set_integers(d, "episodes", {static_cast<double>(ep.size())});
   return d;
 }
 

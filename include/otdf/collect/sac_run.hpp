@@ -160,8 +160,13 @@ class SacRun {
   }
   std::string status() const {
     char s[160];
-    std::snprintf(s, sizeof s, "episode return %.1f | eval %.1f (%.1f) at %lld", last_return_,
-                  evals_.back().eval_return, evals_.back().eval_normalized, evals_.back().step);
+    const auto& e = evals_.back();
+    if (std::isnan(last_return_))  // no training episode has ended yet
+      std::snprintf(s, sizeof s, "eval return %.1f (normalized %.1f) at step %lld", e.eval_return, e.eval_normalized,
+                    e.step);
+    else
+      std::snprintf(s, sizeof s, "last episode return %.1f | eval return %.1f (normalized %.1f) at step %lld",
+                    last_return_, e.eval_return, e.eval_normalized, e.step);
     return s;
   }
 

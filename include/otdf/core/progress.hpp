@@ -20,13 +20,14 @@ class Progress {
     if (!enabled_) return;
     const auto now = Clock::now();
     if (done < total_ && seconds(last_, now) < interval_) return;
+    if (!tty_ && done >= total_ && last_printed_ >= total_) return;  // one line for "done", not one per call
     last_ = now;
     print(done, extra, now);
   }
 
   void finish(const std::string& extra = {}) {
     if (!enabled_) return;
-    if (tty_ || last_printed_ != total_) print(total_, extra, Clock::now());
+    if (tty_ || last_printed_ < total_) print(total_, extra, Clock::now());
     if (tty_) std::fputc('\n', stderr);
   }
 

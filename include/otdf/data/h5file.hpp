@@ -258,6 +258,11 @@ class File {
   [[nodiscard]] bool has_attribute(const std::string& object, const std::string& key) const {
     return H5Aexists_by_name(file_.get(), object.c_str(), key.c_str(), H5P_DEFAULT) > 0;
   }
+  [[nodiscard]] bool attribute_is_integer(const std::string& object, const std::string& key) const {
+    Handle attr = open_attribute(object, key);
+    Handle type(H5Aget_type(attr.get()), H5Tclose);
+    return H5Tget_class(type.get()) == H5T_INTEGER;
+  }
   [[nodiscard]] std::string attribute_string(const std::string& object, const std::string& key) const {
     Handle attr = open_attribute(object, key);
     Handle type(H5Aget_type(attr.get()), H5Tclose);

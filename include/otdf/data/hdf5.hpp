@@ -119,7 +119,7 @@ inline ExtraArray read_root_attribute(const h5::File& f, const std::string& key)
     e.kind = ExtraArray::Kind::string;
     e.text = f.attribute_string("/", key);
   } catch (const DataError&) {
-    e.kind = ExtraArray::Kind::float64;
+    e.kind = f.attribute_is_integer("/", key) ? ExtraArray::Kind::int64 : ExtraArray::Kind::float64;
     e.numbers = f.attribute_numbers<double>("/", key);
     e.shape = {e.numbers.size()};
   }
@@ -259,9 +259,17 @@ inline void save_d4rl(const TransitionDataset& d, const std::filesystem::path& p
       }
     }
     for (const auto& [key, e] : d.root_attributes) {
-      if (e.kind == ExtraArray::Kind::string) f.set_attribute("/", key, e.text);
-      else if (e.numbers.size() == 1) f.set_attribute("/", key, e.numbers[0]);
-      else f.set_attribute_array("/", key, e.numbers);
+      if (e.kind == ExtraArray::Kind::string) {
+        f.set_attribute("/", key, e.text);
+      } else if (e.kind == ExtraArray::Kind::int64) {  // integers stay integers (seeds, counts)
+        const std::vector<std::int64_t> v(e.numbers.begin(), e.numbers.end());
+        if (v.size() == 1) f.set_attribute("/", key, v[0]);
+        else f.set_attribute_array("/", key, v);
+      } else if (e.numbers.size() == 1) {
+        f.set_attribute("/", key, e.numbers[0]);
+      } else {
+        f.set_attribute_array("/", key, e.numbers);
+      }
     }
   });
 }

@@ -1,13 +1,18 @@
 #pragma once
 // Learning curves as a standalone SVG (no GUI or plotting library): one line per series
-// with an optional shaded band (min-max or +-std over seeds), axes with "nice" ticks, grid,
-// and a legend. Also histograms of several groups on shared bins (render_histogram_svg).
+// with markers at its points and an optional shaded band, axes with "nice" ticks labelled in
+// one style (tick_label), grid, labelled reference lines, and a legend. Also histograms of
+// several groups on shared bins (render_histogram_svg). The canvas grows to fit the legend
+// and tick labels: text widths are measured with DejaVu Sans metrics (the widest common
+// sans-serif font, what most Linux renderers pick for "sans-serif"), so no label is clipped.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,12 +27,20 @@ struct Series {
   std::vector<double> lo, hi;  // band around y (both empty = no band)
 };
 
+// A dashed horizontal reference line, labelled on the plot (e.g. "D4RL medium level").
+struct RefLine {
+  double y = 0;
+  std::string label;
+};
+
 struct PlotOptions {
   std::string title = "Learning curves";
   std::string x_label = "gradient step";
   std::string y_label = "normalized target score";
-  int width = 860, height = 520;
-  std::vector<double> hlines;  // dashed horizontal reference lines (e.g. a target return)
+  int width = 860, height = 520;  // at least; grown to fit the legend and labels
+  std::vector<RefLine> hlines;
+  std::optional<double> y_min, y_max;  // fixed y range (--ylim); unset: the data's, padded by 5 %
+  bool markers = true;                 // a dot at every point of a series (its evaluations)
 };
 
 namespace detail {
@@ -53,6 +66,24 @@ inline std::string fmt(double v, int digits = 6) {
   return buf;
 }
 
+// Width of `s` in pixels at `font_size`: DejaVu Sans advance widths (1/1000 em) for printable
+// ASCII, a full em for anything else (each UTF-8 sequence counted once).
+inline double text_width(const std::string& s, double font_size) {
+  static constexpr std::array<short, 95> ascii{
+      317, 400, 459, 837, 636, 950, 779, 274, 390, 390, 500, 837, 317, 360, 317, 336, 636, 636, 636, 636,
+      636, 636, 636, 636, 636, 636, 336, 336, 837, 837, 837, 530, 1000, 684, 686, 698, 770, 631, 575, 774,
+      751, 294, 294, 655, 557, 862, 748, 787, 603, 787, 694, 634, 610, 731, 684, 988, 685, 610, 685, 390,
+      336, 390, 837, 500, 500, 612, 634, 549, 634, 615, 352, 634, 633, 277, 277, 579, 277, 974, 633, 611,
+      634, 634, 411, 520, 392, 633, 591, 817, 591, 591, 524, 636, 336, 636, 837};
+  double units = 0;
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c >= 32 && c < 127) units += ascii[c - 32];
+    else if ((c & 0xC0) != 0x80) units += 1000;  // not a UTF-8 continuation byte
+  }
+  return units * font_size / 1000.0;
+}
+
 // Tick positions at 1, 2 or 5 x 10^k covering [lo, hi] with about `target` intervals.
 inline std::vector<double> nice_ticks(double lo, double hi, int target = 6) {
   if (!(hi > lo)) {
@@ -73,19 +104,66 @@ inline std::vector<double> nice_ticks(double lo, double hi, int target = 6) {
   return t;
 }
 
+// The one tick-label style of every plot: fixed-point with as many decimals as the tick step
+// needs, and a k / M suffix once the ticks reach 10^4 / 10^7 ("0, 20k, 40k", "0.5, 1, 1.5").
+inline std::string tick_label(double v, const std::vector<double>& ticks) {
+  if (v == 0) return "0";
+  double top = 0;
+  for (double t : ticks) top = std::max(top, std::fabs(t));
+  const double step = ticks.size() > 1 ? std::fabs(ticks[1] - ticks[0]) : std::max(std::fabs(v), 1.0);
+  const double unit = top >= 1e7 ? 1e6 : top >= 1e4 ? 1e3 : 1.0;
+  const char* suffix = unit == 1e6 ? "M" : unit == 1e3 ? "k" : "";
+  const double s = step / unit;
+  const int decimals = s >= 1 ? 0 : std::min(12, static_cast<int>(std::ceil(-std::log10(s) - 1e-9)));
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f%s", decimals, v / unit, suffix);
+  std::string out = buf;
+  return out;
+}
+
 inline const char* palette(std::size_t i) {
   static const char* colors[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd",
                                  "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
   return colors[i % 10];
 }
 
-// The XML declaration, the <svg> element, a white background and the title centred at title_x.
-inline std::string svg_open(double W, double H, double title_x, const std::string& title) {
+constexpr double title_size = 15, text_size = 12;
+
+// Canvas and plot area, grown from the requested size so that the title, the y tick labels
+// and the legend (one row per label, right of the plot) fit inside the canvas.
+struct Layout {
+  double W, H, left, top, right, bottom, pw, ph, title_x;
+};
+
+inline Layout layout(double width, double height, const std::string& title, const std::vector<std::string>& y_ticks,
+                     const std::vector<std::string>& legend) {
+  Layout l{};
+  l.top = 44;
+  l.bottom = 60;
+  double tick_w = 0, legend_w = 0;
+  for (const auto& t : y_ticks) tick_w = std::max(tick_w, text_width(t, text_size));
+  for (const auto& s : legend) legend_w = std::max(legend_w, text_width(s, text_size));
+  l.left = std::max(78.0, 30 + tick_w + 12);
+  const double legend_margin = legend.empty() ? 40.0 : 14 + 28 + legend_w + 14;
+  l.pw = std::max(200.0, width - 78 - 220);
+  l.right = std::max(40.0, legend_margin);
+  l.W = l.left + l.pw + l.right;
+  const double title_w = text_width(title, title_size) + 20;
+  l.W = std::max(l.W, title_w);
+  l.ph = std::max(150.0, height - l.top - l.bottom);
+  l.H = std::max(l.top + l.ph + l.bottom, l.top + 10 + 20.0 * static_cast<double>(legend.size()) + 10);
+  l.ph = l.H - l.top - l.bottom;
+  l.title_x = std::clamp(l.left + l.pw / 2, title_w / 2, l.W - title_w / 2);
+  return l;
+}
+
+// The XML declaration, the <svg> element, a white background and the title.
+inline std::string svg_open(const Layout& l, const std::string& title) {
   std::string o = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  o += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" viewBox=\"0 0 " +
-       fmt(W) + " " + fmt(H) + "\" font-family=\"sans-serif\" font-size=\"12\">\n";
-  o += "<rect x=\"0\" y=\"0\" width=\"" + fmt(W) + "\" height=\"" + fmt(H) + "\" fill=\"white\"/>\n";
-  o += "<text x=\"" + fmt(title_x) + "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" + xml_escape(title) +
+  o += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + fmt(l.W) + "\" height=\"" + fmt(l.H) +
+       "\" viewBox=\"0 0 " + fmt(l.W) + " " + fmt(l.H) + "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  o += "<rect x=\"0\" y=\"0\" width=\"" + fmt(l.W) + "\" height=\"" + fmt(l.H) + "\" fill=\"white\"/>\n";
+  o += "<text x=\"" + fmt(l.title_x) + "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" + xml_escape(title) +
        "</text>\n";
   return o;
 }
@@ -103,11 +181,11 @@ void axes(std::string& o, const Frame& f, const std::vector<double>& xt, const s
   o += "<g fill=\"#333\">\n";
   for (double t : xt)
     o += "<text x=\"" + fmt(px(t)) + "\" y=\"" + fmt(f.top + f.height + 18) + "\" text-anchor=\"middle\">" +
-         fmt(t, 4) + "</text>\n";
+         xml_escape(tick_label(t, xt)) + "</text>\n";
   for (double t : yt)
     if (t >= f.y_lo && t <= f.y_hi)
-      o += "<text x=\"" + fmt(f.left - 8) + "\" y=\"" + fmt(py(t) + 4) + "\" text-anchor=\"end\">" + fmt(t, 4) +
-           "</text>\n";
+      o += "<text x=\"" + fmt(f.left - 8) + "\" y=\"" + fmt(py(t) + 4) + "\" text-anchor=\"end\">" +
+           xml_escape(tick_label(t, yt)) + "</text>\n";
   o += "</g>\n";
   o += "<rect x=\"" + fmt(f.left) + "\" y=\"" + fmt(f.top) + "\" width=\"" + fmt(f.width) + "\" height=\"" +
        fmt(f.height) + "\" fill=\"none\" stroke=\"#333\"/>\n";
@@ -115,6 +193,26 @@ void axes(std::string& o, const Frame& f, const std::vector<double>& xt, const s
        xml_escape(x_label) + "</text>\n";
   o += "<text x=\"18\" y=\"" + fmt(f.top + f.height / 2) + "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " +
        fmt(f.top + f.height / 2) + ")\">" + xml_escape(y_label) + "</text>\n";
+}
+
+// The y tick labels drawn for ticks `yt` on the range [lo, hi] (for the layout's left margin).
+inline std::vector<std::string> y_tick_labels(const std::vector<double>& yt, double lo, double hi) {
+  std::vector<std::string> out;
+  for (double t : yt)
+    if (t >= lo && t <= hi) out.push_back(tick_label(t, yt));
+  return out;
+}
+
+// The legend right of the plot: per entry a swatch drawn by `swatch(k, x, y)` and its label.
+template <class Swatch>
+void legend(std::string& o, const Layout& l, const std::vector<std::string>& labels, Swatch swatch) {
+  o += "<g font-size=\"12\">\n";
+  for (std::size_t k = 0; k < labels.size(); ++k) {
+    const double ly = l.top + 10 + 20.0 * static_cast<double>(k), lx = l.left + l.pw + 14;
+    o += swatch(k, lx, ly);
+    o += "<text x=\"" + fmt(lx + 28) + "\" y=\"" + fmt(ly + 4) + "\">" + xml_escape(labels[k]) + "</text>\n";
+  }
+  o += "</g>\n";
 }
 
 }  // namespace detail
@@ -141,29 +239,47 @@ inline std::string render_svg(const std::vector<Series>& series, const PlotOptio
       }
     }
   }
-  for (double h : opt.hlines) widen(h, y0, y1);
+  for (const auto& h : opt.hlines) widen(h.y, y0, y1);
   if (!std::isfinite(x0)) x0 = 0, x1 = 1, y0 = 0, y1 = 1;
-  const auto xt = detail::nice_ticks(x0, x1), yt = detail::nice_ticks(y0, y1);
+  if (opt.y_min && opt.y_max && !(*opt.y_max > *opt.y_min && std::isfinite(*opt.y_min) && std::isfinite(*opt.y_max)))
+    throw InvalidArgument("plot y range: the lower limit " + fmt(*opt.y_min) + " must be below the upper " +
+                          fmt(*opt.y_max) + " and both finite");
+  // 5 % padding so no curve runs along the frame; a fixed limit is taken as given.
+  const double pad = y1 > y0 ? 0.05 * (y1 - y0) : std::max(1.0, 0.05 * std::fabs(y0));
+  const double ya = opt.y_min.value_or(y0 - pad), yb = opt.y_max.value_or(std::max(y1 + pad, ya + pad));
+  const auto xt = detail::nice_ticks(x0, x1), yt = detail::nice_ticks(ya, yb);
   const double xa = std::min(x0, xt.front()), xb = std::max(x1, xt.back());
-  const double ya = std::min(y0, yt.front()), yb = std::max(y1, yt.back());
 
-  const double W = opt.width, H = opt.height, left = 78, right = 220, top = 44, bottom = 60;
-  const double pw = W - left - right, ph = H - top - bottom;
+  std::vector<std::string> labels;
+  for (const auto& s : series) labels.push_back(s.label);
+  const auto l = detail::layout(opt.width, opt.height, opt.title, detail::y_tick_labels(yt, ya, yb), labels);
+  const double left = l.left, top = l.top, pw = l.pw, ph = l.ph;
   auto px = [&](double x) { return left + (xb > xa ? (x - xa) / (xb - xa) : 0.5) * pw; };
-  auto py = [&](double y) { return top + ph - (yb > ya ? (y - ya) / (yb - ya) : 0.5) * ph; };
+  auto py = [&](double y) { return top + ph - (y - ya) / (yb - ya) * ph; };
 
-  std::string o = detail::svg_open(W, H, left + pw / 2, opt.title);
+  std::string o = detail::svg_open(l, opt.title);
+  // Curves are clipped to the plot area (a --ylim narrower than the data), with room for a
+  // whole marker at the frame.
+  o += "<defs><clipPath id=\"plot-area\"><rect x=\"" + fmt(left - 4) + "\" y=\"" + fmt(top - 4) + "\" width=\"" +
+       fmt(pw + 8) + "\" height=\"" + fmt(ph + 8) + "\"/></clipPath></defs>\n";
   // grid and ticks
   o += "<g stroke=\"#e0e0e0\" stroke-width=\"1\">\n";
   for (double t : xt) o += "<line x1=\"" + fmt(px(t)) + "\" y1=\"" + fmt(top) + "\" x2=\"" + fmt(px(t)) + "\" y2=\"" + fmt(top + ph) + "\"/>\n";
-  for (double t : yt) o += "<line x1=\"" + fmt(left) + "\" y1=\"" + fmt(py(t)) + "\" x2=\"" + fmt(left + pw) + "\" y2=\"" + fmt(py(t)) + "\"/>\n";
+  for (double t : yt)
+    if (t >= ya && t <= yb)
+      o += "<line x1=\"" + fmt(left) + "\" y1=\"" + fmt(py(t)) + "\" x2=\"" + fmt(left + pw) + "\" y2=\"" + fmt(py(t)) + "\"/>\n";
   o += "</g>\n";
-  detail::axes(o, {left, top, pw, ph, H, ya, yb}, xt, yt, px, py, opt.x_label, opt.y_label);
-  for (double h : opt.hlines)
-    if (std::isfinite(h))
-      o += "<line x1=\"" + fmt(left) + "\" y1=\"" + fmt(py(h)) + "\" x2=\"" + fmt(left + pw) + "\" y2=\"" + fmt(py(h)) +
-           "\" stroke=\"#777\" stroke-dasharray=\"6,4\"/>\n";
-  // bands first, then lines on top
+  detail::axes(o, {left, top, pw, ph, l.H, ya, yb}, xt, yt, px, py, opt.x_label, opt.y_label);
+  o += "<g clip-path=\"url(#plot-area)\">\n";
+  for (const auto& h : opt.hlines) {
+    if (!std::isfinite(h.y)) continue;
+    o += "<line x1=\"" + fmt(left) + "\" y1=\"" + fmt(py(h.y)) + "\" x2=\"" + fmt(left + pw) + "\" y2=\"" +
+         fmt(py(h.y)) + "\" stroke=\"#777\" stroke-dasharray=\"6,4\"/>\n";
+    if (!h.label.empty())
+      o += "<text class=\"reference\" x=\"" + fmt(left + pw - 6) + "\" y=\"" + fmt(py(h.y) - 5) +
+           "\" text-anchor=\"end\" fill=\"#555\">" + detail::xml_escape(h.label) + "</text>\n";
+  }
+  // bands first, then lines and markers on top
   for (std::size_t k = 0; k < series.size(); ++k) {
     const auto& s = series[k];
     if (s.lo.empty() || s.x.size() < 2) continue;
@@ -174,22 +290,22 @@ inline std::string render_svg(const std::vector<Series>& series, const PlotOptio
   }
   for (std::size_t k = 0; k < series.size(); ++k) {
     const auto& s = series[k];
-    std::string pts;
-    for (std::size_t i = 0; i < s.x.size(); ++i)
-      if (std::isfinite(s.y[i])) pts += fmt(px(s.x[i])) + "," + fmt(py(s.y[i])) + " ";
+    std::string pts, dots;
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+      if (!std::isfinite(s.y[i])) continue;
+      pts += fmt(px(s.x[i])) + "," + fmt(py(s.y[i])) + " ";
+      if (opt.markers || s.x.size() == 1)
+        dots += "<circle cx=\"" + fmt(px(s.x[i])) + "\" cy=\"" + fmt(py(s.y[i])) + "\" r=\"2.5\"/>\n";
+    }
     o += "<polyline points=\"" + pts + "\" fill=\"none\" stroke=\"" + detail::palette(k) + "\" stroke-width=\"2\"/>\n";
-    if (s.x.size() == 1 && std::isfinite(s.y[0]))
-      o += "<circle cx=\"" + fmt(px(s.x[0])) + "\" cy=\"" + fmt(py(s.y[0])) + "\" r=\"3\" fill=\"" + detail::palette(k) + "\"/>\n";
+    if (!dots.empty()) o += "<g class=\"markers\" fill=\"" + std::string(detail::palette(k)) + "\">\n" + dots + "</g>\n";
   }
-  // legend
-  o += "<g font-size=\"12\">\n";
-  for (std::size_t k = 0; k < series.size(); ++k) {
-    const double ly = top + 10 + 20.0 * static_cast<double>(k), lx = left + pw + 14;
-    o += "<line x1=\"" + fmt(lx) + "\" y1=\"" + fmt(ly) + "\" x2=\"" + fmt(lx + 22) + "\" y2=\"" + fmt(ly) +
-         "\" stroke=\"" + detail::palette(k) + "\" stroke-width=\"3\"/>\n";
-    o += "<text x=\"" + fmt(lx + 28) + "\" y=\"" + fmt(ly + 4) + "\">" + detail::xml_escape(series[k].label) + "</text>\n";
-  }
-  o += "</g>\n</svg>\n";
+  o += "</g>\n";
+  detail::legend(o, l, labels, [](std::size_t k, double lx, double ly) {
+    return "<line x1=\"" + fmt(lx) + "\" y1=\"" + fmt(ly) + "\" x2=\"" + fmt(lx + 22) + "\" y2=\"" + fmt(ly) +
+           "\" stroke=\"" + detail::palette(k) + "\" stroke-width=\"3\"/>\n";
+  });
+  o += "</svg>\n";
   return o;
 }
 
@@ -209,7 +325,7 @@ struct HistogramOptions {
   std::string y_label = "fraction of the group's values";
   int bins = 40;
   bool normalize = true;  // bar height = fraction of the group's values (else counts)
-  int width = 860, height = 520;
+  int width = 860, height = 520;  // at least; grown to fit the legend and labels
 };
 
 // One translucent bar set per group on bins shared by all groups (equal widths over the
@@ -254,12 +370,14 @@ inline std::string render_histogram_svg(const std::vector<HistogramGroup>& group
   const double xa = std::min(lo, xt.front()), xb = std::max(hi, xt.back());
   const double ya = 0, yb = std::max(top_value, yt.back());
 
-  const double W = opt.width, H = opt.height, left = 78, right = 220, top = 44, bottom = 60;
-  const double pw = W - left - right, ph = H - top - bottom;
+  std::vector<std::string> labels;
+  for (const auto& g : groups) labels.push_back(g.label);
+  const auto l = detail::layout(opt.width, opt.height, opt.title, detail::y_tick_labels(yt, ya, yb), labels);
+  const double left = l.left, top = l.top, pw = l.pw, ph = l.ph;
   auto px = [&](double x) { return left + (x - xa) / (xb - xa) * pw; };
   auto py = [&](double y) { return top + ph - (y - ya) / (yb - ya) * ph; };
 
-  std::string o = detail::svg_open(W, H, left + pw / 2, opt.title);
+  std::string o = detail::svg_open(l, opt.title);
   o += "<g stroke=\"#e0e0e0\" stroke-width=\"1\">\n";
   for (double t : yt)
     if (t >= ya && t <= yb)
@@ -276,15 +394,12 @@ inline std::string render_histogram_svg(const std::vector<HistogramGroup>& group
     }
     o += "</g>\n";
   }
-  detail::axes(o, {left, top, pw, ph, H, ya, yb}, xt, yt, px, py, opt.x_label, opt.y_label);
-  o += "<g font-size=\"12\">\n";
-  for (std::size_t k = 0; k < groups.size(); ++k) {
-    const double ly = top + 10 + 20.0 * static_cast<double>(k), lx = left + pw + 14;
-    o += "<rect x=\"" + fmt(lx) + "\" y=\"" + fmt(ly - 6) + "\" width=\"22\" height=\"12\" fill=\"" + detail::palette(k) +
-         "\" fill-opacity=\"0.45\" stroke=\"" + detail::palette(k) + "\"/>\n";
-    o += "<text x=\"" + fmt(lx + 28) + "\" y=\"" + fmt(ly + 4) + "\">" + detail::xml_escape(groups[k].label) + "</text>\n";
-  }
-  o += "</g>\n</svg>\n";
+  detail::axes(o, {left, top, pw, ph, l.H, ya, yb}, xt, yt, px, py, opt.x_label, opt.y_label);
+  detail::legend(o, l, labels, [](std::size_t k, double lx, double ly) {
+    return "<rect x=\"" + fmt(lx) + "\" y=\"" + fmt(ly - 6) + "\" width=\"22\" height=\"12\" fill=\"" +
+           detail::palette(k) + "\" fill-opacity=\"0.45\" stroke=\"" + detail::palette(k) + "\"/>\n";
+  });
+  o += "</svg>\n";
   return o;
 }
 

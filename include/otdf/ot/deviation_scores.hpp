@@ -176,11 +176,20 @@ ChunkReport solve_chunk(const G& geom, Index r0, Solver& solver, const ScoreOpti
 // One chunk against the whole target: fills score[r0 .. r0+rows) and returns its report. A
 // solver that prefers an online geometry for this chunk (Sinkhorn on its kernel path: the
 // solver keeps K = exp(-C~/eps), so no cost matrix is stored) gets one; every other solve gets
-// automatic storage (the cost stored when it fits).
+// automatic storage (the cost stored when it fits). Median scaling selects over all rows x m
+// costs of the chunk, so it always gets the stored (dense) cost.
 template <class Cost, class Solver>
 ChunkReport score_chunk(const RowMatrix<double>& xs, Index r0, Index rows, const RowMatrix<double>& xt,
                         const Cost& cost, Solver& solver, const ScoreOptions& opt, Eigen::VectorXd& score) {
   using G = PointCloud<Cost, double>;
+  if (opt.scale.kind == CostScale::Kind::median) {
+    const double bytes = static_cast<double>(rows) * static_cast<double>(xt.rows()) * sizeof(double);
+    if (bytes > static_cast<double>(GeometryOptions{}.memory_budget_bytes))
+      throw InvalidArgument("scale median stores each chunk's cost (" + std::to_string(rows) + " x " +
+                            std::to_string(xt.rows()) + " doubles, " + std::to_string(bytes / (1 << 30)) +
+                            " GiB, over the 2 GiB budget); use smaller chunks or another scaling");
+    return solve_chunk(chunk_geometry(xs, r0, rows, xt, cost, opt, Storage::dense), r0, solver, opt, score);
+  }
   if constexpr (ChoosesGeometryStorage<Solver, G>) {
     const G online = chunk_geometry(xs, r0, rows, xt, cost, opt, Storage::online);
     if (solver.prefers_online(online)) return solve_chunk(online, r0, solver, opt, score);
