@@ -14,6 +14,9 @@ if(TARGET otdf_hdf5)
   endif()
   # `cmake --install` puts the program in PREFIX/bin next to the headers and package files
   # (OPTIONAL: a build that skipped the program still installs the library).
+  # Linked with its install RPATH (the system library directories it links from, e.g. Debian's
+  # hdf5/serial): nothing to rewrite at install, and the installed copy finds the same libraries.
+  set_target_properties(otdf_cli PROPERTIES BUILD_WITH_INSTALL_RPATH ON INSTALL_RPATH_USE_LINK_PATH ON)
   install(TARGETS otdf_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} OPTIONAL)
 endif()
 

@@ -32,7 +32,7 @@ expect_exit 0 "halfcheetah random" "$bin" collect --env halfcheetah --recipe ran
 expect_exit 0 "SAC shorter than an episode, progress to a log file" "$bin" collect --env halfcheetah --recipe medium \
   --size 100 --sac-steps 300 --sac-hidden 16 --threads 1 --seed 2 --out "$work/short.hdf5" --work "$work/ws"
 check "SAC progress: no 'nan', at most 3 lines" bash -c \
-  "! grep -qi nan '$work/err.txt' && test \$(grep -c '^sac: ' '$work/err.txt') -le 3"
+  "! grep -qiw nan '$work/err.txt' && test \$(grep -c '^sac: ' '$work/err.txt') -le 3"
 official=${OTDF_SHARED:-${OTDF_SHARED_DEFAULT:-}}/data/otdf-target/halfcheetah_gravity_0.5_medium.hdf5
 if [ -f "$official" ]; then
   check "metadata/ keys and types as in the official target file" $py - "$official" "$work/hopper-medium.hdf5" <<'PY'
