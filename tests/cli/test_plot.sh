@@ -84,11 +84,15 @@ check "the table is also printed" grep -q "OTDF (proportion=0.8) | 3 (1,2,3)" "$
 expect_exit 0 "--band std" "$bin" plot "${r[@]:0:3}" --out "$work/std.svg" --band std
 check "curves.svg: nothing clipped, one tick style" svg_ok "$work/curves.svg"
 check "std.svg: nothing clipped" svg_ok "$work/std.svg"
-check "band widths are the stated statistic (sample std / min-max), centred on the mean, markers" \
-  $py - "$work/std.svg" "$work/curves.svg" <<'PY'
+expect_exit 0 "--band std, two seeds (sample std != half the range)" "$bin" plot "$work"/long-0-s* --out "$work/std2.svg" --band std
+check "band widths are the stated statistic (sample std / min-max), centred on the mean; markers; y padding" \
+  $py - "$work/std.svg" std "$work/curves.svg" minmax "$work/std2.svg" std2 <<'PY'
 import sys, statistics, svg_png
-seeds = [[1.0, 10.0, 20.0], [2.0, 14.0, 30.0], [3.0, 12.0, 40.0]]
-for path, kind in zip(sys.argv[1:], ["std", "minmax"]):
+runs = {"std": [[1.0, 10.0, 20.0], [2.0, 14.0, 30.0], [3.0, 12.0, 40.0]],
+        "std2": [[1.0, 6.0, 9.0], [2.0, 7.0, 9.0]]}
+runs["minmax"] = runs["std"]
+for path, kind in zip(sys.argv[1::2], sys.argv[2::2]):
+    seeds = runs[kind]
     root = svg_png.parse(path)
     line = svg_png.points(root.find(".//" + svg_png.NS + "polyline"))
     band = svg_png.points(root.find(".//" + svg_png.NS + "polygon"))
@@ -97,12 +101,12 @@ for path, kind in zip(sys.argv[1:], ["std", "minmax"]):
     hi, lo = band[:3], band[3:][::-1]
     for i, v in enumerate(zip(*seeds)):
         width = (lo[i][1] - hi[i][1]) / scale
-        want = 2 * statistics.stdev(v) if kind == "std" else max(v) - min(v)
+        want = max(v) - min(v) if kind == "minmax" else 2 * statistics.stdev(v)
         assert abs(width - want) < 1e-3 * max(1.0, want), (path, i, width, want)
-        if kind == "std":
+        if kind != "minmax":
             assert abs((lo[i][1] + hi[i][1]) / 2 - line[i][1]) < 1e-3, (path, i)
     title = svg_png.texts(root)[0]
-    assert ("band: +-1 sample std" if kind == "std" else "band: min-max") in title, title
+    assert ("band: min-max" if kind == "minmax" else "band: +-1 sample std") in title, title
     markers = root.find(".//" + svg_png.NS + "g[@class='markers']")
     assert [(float(c.get("cx")), float(c.get("cy"))) for c in markers] == line, "a marker at every evaluation"
     # y padding: the band does not touch the frame
@@ -111,6 +115,7 @@ for path, kind in zip(sys.argv[1:], ["std", "minmax"]):
     ys = [y for _, y in band]
     assert min(ys) > top + 0.03 * h and max(ys) < top + h - 0.03 * h, (ys, top, h)
 PY
+check "std2.svg: nothing clipped" svg_ok "$work/std2.svg"
 expect_exit 0 "one seed" "$bin" plot "$work/star-s1" --out "$work/one.svg"
 check "one seed: the title says no band, nothing clipped" $py - "$work/one.svg" <<'PY'
 import sys, svg_png
