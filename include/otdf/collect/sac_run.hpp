@@ -229,9 +229,12 @@ class SacRun {
     evals_.push_back(p);
     return_sum_ = 0;
     episodes_since_eval_ = 0;
-    if (cfg_.progress)
-      std::fprintf(stderr, "sac: step %lld eval return %.1f (normalized %.1f) train return %.1f wall %.0fs\n", p.step,
-                   p.eval_return, p.eval_normalized, p.train_return, p.wall_seconds);
+    if (cfg_.progress) {
+      char train[48] = "n/a (no episode ended yet)";
+      if (!std::isnan(p.train_return)) std::snprintf(train, sizeof train, "%.1f", p.train_return);
+      std::fprintf(stderr, "sac: step %lld eval return %.1f (normalized %.1f) train return %s wall %.0fs\n", p.step,
+                   p.eval_return, p.eval_normalized, train, p.wall_seconds);
+    }
     if (cfg_.dir.empty()) return;
     std::filesystem::create_directories(cfg_.dir / "policies");
     std::filesystem::create_directories(cfg_.dir / "replay");
