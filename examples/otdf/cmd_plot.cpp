@@ -105,19 +105,22 @@ std::vector<Group> make_groups(const std::vector<Run>& runs) {
     }
     it->runs.push_back(&r);
   }
-  // Tell apart configurations that share a label by the keys where they differ.
-  for (std::size_t i = 0; i < groups.size(); ++i)
+  // Tell apart configurations that share a label by the keys where they differ from any of
+  // the others with that label: one parenthesis, each key once.
+  for (std::size_t i = 0; i < groups.size(); ++i) {
+    std::vector<std::string> keys;
     for (std::size_t j = 0; j < groups.size(); ++j) {
       if (i == j || base_label(groups[i].config) != base_label(groups[j].config)) continue;
-      std::string extra;
       for (const auto& k : io::differing_keys(groups[i].config, groups[j].config))
-        if (k != "seed" && k != "threads") {
-          if (!extra.empty()) extra += ", ";
-          extra.append(k).append("=").append(yaml_value(groups[i].config, k));
-        }
-      if (!extra.empty() && groups[i].label.find('(' + extra) == std::string::npos)
-        groups[i].label += " (" + extra + ")";
+        if (k != "seed" && k != "threads" && std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
     }
+    std::string extra;
+    for (const auto& k : keys) {
+      if (!extra.empty()) extra += ", ";
+      extra.append(k).append("=").append(yaml_value(groups[i].config, k));
+    }
+    if (!extra.empty()) groups[i].label += " (" + extra + ")";
+  }
   return groups;
 }
 

@@ -141,6 +141,17 @@ t = svg_png.texts(svg_png.parse(sys.argv[1]))
 assert any("batch_size=256" in x and "temp=10" in x and "(2 seeds)" in x for x in t), t
 assert "20k" in t and "10k" in t, t
 PY
+expect_exit 0 "three configurations with one label" "$bin" plot "$work"/long-* "$work/otdf-s1" --out "$work/three.svg"
+check "... each legend label names each differing key once, in one parenthesis" $py - "$work/three.svg" <<'PY'
+import re, sys, svg_png
+legend = [t for t in svg_png.texts(svg_png.parse(sys.argv[1])) if t.startswith("OTDF")]
+assert len(legend) == 3, legend
+for t in legend:
+    assert t.count("(") == (2 if "seeds)" in t else 1), t
+    keys = re.findall(r"(\w+)=", t)
+    assert len(keys) == len(set(keys)) and {"proportion", "lam", "temp", "batch_size"} <= set(keys), t
+PY
+check "three.svg: nothing clipped" svg_ok "$work/three.svg"
 expect_exit 0 "--ylim" "$bin" plot "${r[@]:0:3}" --out "$work/ylim.svg" --ylim 0 50
 check "--ylim: the axis spans exactly 0..50" $py - "$work/ylim.svg" <<'PY'
 import sys, statistics, svg_png
