@@ -39,9 +39,11 @@ check "uotdf scores average 1" $py -c "import h5py,numpy as np; c=h5py.File('$wo
 expect_exit 0 "--next-obs shifted drops the last row" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_shift.hdf5" --next-obs shifted --quiet
 check "shifted has N-1 rows" $py -c "import h5py; assert h5py.File('$work/s_shift.hdf5')['cost'].shape == (2299,)"
 
-# 2b. --scale median: stored chunk costs, epsilon and scores against numpy's median
-expect_exit 0 "--scale median" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_median.hdf5" --scale median --chunk 1000 --quiet
-$py "$src_dir/tests/cli/reference_scores.py" "$work/src.hdf5" "$work/tar.hdf5" 1000 "$work/ref_median.npy" median 2> /dev/null
+# 2b. --scale median: stored chunk costs, epsilon and scores against numpy's median (a smaller
+# source, two chunks: the POT reference is the slow part)
+$py "$src_dir/tests/cli/make_toy_data.py" "$work/src600.hdf5" 600 4
+expect_exit 0 "--scale median" "$bin" score --source "$work/src600.hdf5" --target "$work/tar.hdf5" --out "$work/s_median.hdf5" --scale median --chunk 300 --quiet
+$py "$src_dir/tests/cli/reference_scores.py" "$work/src600.hdf5" "$work/tar.hdf5" 300 "$work/ref_median.npy" median 2> /dev/null
 check "--scale median: epsilons and scores match numpy's median scaling" $py - "$work/s_median.hdf5" "$work/ref_median.npy" "$work/ref_median.eps.npy" <<'PY'
 import sys, h5py, numpy as np
 f = h5py.File(sys.argv[1], "r"); ref = np.load(sys.argv[2]); eps = np.load(sys.argv[3])
