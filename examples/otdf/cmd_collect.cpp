@@ -114,8 +114,8 @@ Command add_collect_command(CLI::App& parent) {
   app->add_option("--sac-steps", args->sac_steps, "SAC training budget in environment steps")->check(integer_in(1LL))->capture_default_str();
   app->add_option("--work", args->work,
                   "Directory caching SAC runs and checkpoints (created if missing; shared by the recipes of one env "
-                  "and shift; an interrupted run resumes from it). Default: a temporary directory")
-      ->capture_default_str();
+                  "and shift; an interrupted run resumes from it)")
+      ->default_str("a temporary directory");
   app->add_option("--threads", args->threads, "Threads (0 = all)")->check(thread_count())->capture_default_str();
   app->add_option("--sac-hidden", args->hidden, "Width of SAC's two hidden layers")->check(integer_in(1LL, 65536LL))->capture_default_str();
   app->add_flag("--force", args->force, "Replace an existing --out file even if it is not a D4RL dataset");

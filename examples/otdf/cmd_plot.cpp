@@ -256,9 +256,9 @@ Command add_plot_command(CLI::App& parent) {
       ->check(CLI::IsMember({"minmax", "std"}))
       ->capture_default_str();
   app->add_option("--column", a->column, "progress.csv column to plot")->capture_default_str();
-  app->add_option("--title", a->title, "Plot title (default: the task and the statistic drawn)");
+  app->add_option("--title", a->title, "Plot title")->default_str("the task and the statistic drawn");
   app->add_flag("--quiet", a->quiet, "No summary line on stderr (warnings still go there)");
-  app->add_option("--ylim", a->ylim, "Fixed y range LO HI (default: the data's range, padded by 5 %)")->expected(2);
+  app->add_option("--ylim", a->ylim, "Fixed y range LO HI")->expected(2)->default_str("the data's range, padded by 5 %");
   return {app, [a] { return run_plot(*a); }};
 }
 

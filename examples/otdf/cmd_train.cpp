@@ -466,7 +466,7 @@ Command add_train_command(CLI::App& parent) {
   app->add_option("--backbone", a->backbone, "Offline RL backbone")
       ->check(CLI::IsMember({"iql", "td3bc", "cql"}))
       ->default_str("iql");
-  app->add_option("--scores", a->scores, "OT score file from `otdf score` (default: computed into RUN_DIR/scores.hdf5)");
+  app->add_option("--scores", a->scores, "OT score file from `otdf score`")->default_str("computed into RUN_DIR/scores.hdf5");
   app->add_option("--proportion", a->proportion, "Kept fraction xi of each source batch")->default_str("0.8");
   app->add_flag("--no-weight", a->no_weight, "No exp(score) weights on the kept source samples");
   app->add_option("--reg-weight", a->reg_weight, "Dataset-constraint weight")
