@@ -103,17 +103,19 @@ Command add_collect_command(CLI::App& parent) {
   auto args = std::make_shared<CollectArgs>();
   auto* app = parent.add_subcommand(
       "collect", "Make a D4RL-style dataset (random, medium, medium-replay, expert, medium-expert) with online SAC");
-  app->add_option("--env", args->env, "Robot: halfcheetah, hopper, walker2d, ant")->required();
-  app->add_option("--shift", args->shift, "Domain: none, kinematic, morph, gravity")->capture_default_str();
-  app->add_option("--recipe", args->recipe, enum_choice_list<collect::Recipe>())->required();
+  app->add_option("--env", args->env, "Robot")->required()->check(CLI::IsMember(enum_choices<env::Robot>()));
+  app->add_option("--shift", args->shift, "Domain")->check(CLI::IsMember(choices(env::shift_names)))->capture_default_str();
+  app->add_option("--recipe", args->recipe, "Dataset recipe (D4RL's)")
+      ->required()
+      ->check(CLI::IsMember(enum_choices<collect::Recipe>()));
   app->add_option("--size", args->size, "Rows of the output (exactly)")->required()->check(integer_in(1LL));
   app->add_option("--out", args->out, "Output D4RL-format HDF5 file")->required();
   app->add_option("--seed", args->seed, "Seed of the SAC run and of the logging")->check(seed_value())->capture_default_str();
   app->add_option("--sac-steps", args->sac_steps, "SAC training budget in environment steps")->check(integer_in(1LL))->capture_default_str();
   app->add_option("--work", args->work,
                   "Directory caching SAC runs and checkpoints (created if missing; shared by the recipes of one env "
-                  "and shift; an interrupted run resumes from it). Default: a temporary directory")
-      ->capture_default_str();
+                  "and shift; an interrupted run resumes from it)")
+      ->default_str("a temporary directory");
   app->add_option("--threads", args->threads, "Threads (0 = all)")->check(thread_count())->capture_default_str();
   app->add_option("--sac-hidden", args->hidden, "Width of SAC's two hidden layers")->check(integer_in(1LL, 65536LL))->capture_default_str();
   app->add_flag("--force", args->force, "Replace an existing --out file even if it is not a D4RL dataset");

@@ -160,8 +160,13 @@ class SacRun {
   }
   std::string status() const {
     char s[160];
-    std::snprintf(s, sizeof s, "episode return %.1f | eval %.1f (%.1f) at %lld", last_return_,
-                  evals_.back().eval_return, evals_.back().eval_normalized, evals_.back().step);
+    const auto& e = evals_.back();
+    if (std::isnan(last_return_))  // no training episode has ended yet
+      std::snprintf(s, sizeof s, "eval return %.1f (normalized %.1f) at step %lld", e.eval_return, e.eval_normalized,
+                    e.step);
+    else
+      std::snprintf(s, sizeof s, "last episode return %.1f | eval return %.1f (normalized %.1f) at step %lld",
+                    last_return_, e.eval_return, e.eval_normalized, e.step);
     return s;
   }
 
@@ -224,9 +229,12 @@ class SacRun {
     evals_.push_back(p);
     return_sum_ = 0;
     episodes_since_eval_ = 0;
-    if (cfg_.progress)
-      std::fprintf(stderr, "sac: step %lld eval return %.1f (normalized %.1f) train return %.1f wall %.0fs\n", p.step,
-                   p.eval_return, p.eval_normalized, p.train_return, p.wall_seconds);
+    if (cfg_.progress) {
+      char train[48] = "n/a (no episode ended yet)";
+      if (!std::isnan(p.train_return)) std::snprintf(train, sizeof train, "%.1f", p.train_return);
+      std::fprintf(stderr, "sac: step %lld eval return %.1f (normalized %.1f) train return %s wall %.0fs\n", p.step,
+                   p.eval_return, p.eval_normalized, train, p.wall_seconds);
+    }
     if (cfg_.dir.empty()) return;
     std::filesystem::create_directories(cfg_.dir / "policies");
     std::filesystem::create_directories(cfg_.dir / "replay");
