@@ -8,6 +8,6 @@ $SUDO apt-get install -y -qq --no-install-recommends \
   build-essential cmake pkg-config \
   libeigen3-dev xtensor-dev libxtensor-dev xtl-dev doctest-dev libcli11-dev libyaml-cpp-dev nlohmann-json3-dev \
   libhdf5-dev hdf5-tools libmujoco-dev libbenchmark-dev liblemon-dev \
-  zlib1g-dev libopenmpi-dev openmpi-bin slurm-wlm munge librsvg2-bin \
+  zlib1g-dev libopenmpi-dev openmpi-bin slurm-wlm munge librsvg2-bin fonts-dejavu-core \
   pybind11-dev python3-pybind11 python3-pytest \
   python3 python3-numpy python3-h5py python3-pot python3-yaml python3-torch > /dev/null
