@@ -49,9 +49,11 @@ set_target_properties(otdf PROPERTIES EXPORT_NAME otdf)
 # ---- component: HDF5 (D4RL datasets) ---------------------------------------------------
 find_package(HDF5 COMPONENTS C)
 if(HDF5_FOUND)
+  # zlib inflates/deflates .npz archives (data/array_file.hpp); Debian's libhdf5-dev pulls it in.
+  find_package(ZLIB REQUIRED)
   add_library(otdf_hdf5 INTERFACE)
   add_library(otdf::hdf5 ALIAS otdf_hdf5)
-  target_link_libraries(otdf_hdf5 INTERFACE otdf hdf5::hdf5)
+  target_link_libraries(otdf_hdf5 INTERFACE otdf hdf5::hdf5 ZLIB::ZLIB)
   set_target_properties(otdf_hdf5 PROPERTIES EXPORT_NAME hdf5)
   list(APPEND OTDF_COMPONENT_TARGETS otdf_hdf5)
 endif()

@@ -8,7 +8,7 @@
 #include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/core/parallel.hpp"
-#include "training.hpp"
+#include "run_agent.hpp"
 
 namespace otdf::cli {
 
@@ -21,28 +21,20 @@ struct EvalArgs {
 };
 
 int run_eval(const EvalArgs& a) {
-  const fs::path run = fs::absolute(a.run).lexically_normal();
-  if (!fs::is_regular_file(run / run_files::config))
-    throw InvalidArgument("--run: '" + run.string() + "' is not a run directory (no " + run_files::config + ")");
-  io::TrainConfig c = io::load_run_config(run / run_files::config, nullptr);
-  io::validate(c);
+  RunCheckpoint r = open_run(a.run, "--run");
+  const fs::path& run = r.run;
+  io::TrainConfig& c = r.config;
   if (a.threads) c.threads = *a.threads;
   const long long episodes = a.episodes.value_or(c.eval_episodes);
   if (episodes < 1) throw InvalidArgument("--episodes must be >= 1, got " + std::to_string(episodes));
-  const auto checkpoints = list_checkpoints(run);
-  if (checkpoints.empty()) throw DataError("'" + run.string() + "' has no checkpoint yet");
+  const long long step = r.step;
   const ThreadScope threads(static_cast<int>(c.threads));
   const RunData d = load_run_data(c);
 
   return with_agent_type(c, [&](auto type) {
     using Agent = typename decltype(type)::type;
-    const auto cfg = agent_config<Agent>(c);
-    // The scores only steer sampling during training; evaluation needs none of their values.
-    std::vector<double> scores(
-        ot::rule_needs_scores(cfg.rule) ? data::feature_rows(d.source, parse_enum<data::NextObs>(c.next_obs)) : 0, 0.0);
-    Agent agent(d.source, d.target, std::move(scores), cfg, c.seed);  // the rule says whether source is read
-    const auto& [step, path] = checkpoints.front();
-    agent.load(path);
+    const auto loaded = load_run_agent<Agent>(r, d);
+    auto& agent = *loaded;
     const Evaluation e = evaluate_agent(agent, c, episodes, !a.quiet);
     if (a.json) {
       io::json j;
@@ -88,7 +80,7 @@ Command add_eval_command(CLI::App& parent) {
   app->add_option("--episodes", a->episodes, "Episodes per domain [the run's eval_episodes]")
       ->check(integer_in(1LL, 100000LL));
   app->add_option("--threads", a->threads, "Threads (0 = all) [the run's]")->check(thread_count());
-  app->add_flag("--json", a->json, "Print the result as JSON");
+  app->add_flag("--json", a->json, "Print the result as one JSON document on stdout (progress and warnings on stderr)");
   app->add_flag("--quiet", a->quiet, "No progress output");
   return {app, [a] { return run_eval(*a); }};
 }

@@ -27,6 +27,7 @@ namespace fs = std::filesystem;
 struct PlotArgs {
   std::vector<std::string> runs;
   std::string out, table, band = "minmax", title, column = "target_score";
+  bool json = false;
 };
 
 struct Run {
@@ -178,6 +179,41 @@ std::string markdown_table(const std::vector<Group>& groups, const std::string& 
   return t;
 }
 
+// --json: per curve its runs, the final and best values over seeds and the plotted series.
+io::json plot_json(const PlotArgs& a, const std::vector<Group>& groups, const std::vector<io::Series>& series) {
+  auto numbers = [](const std::vector<double>& v) {
+    io::json arr = io::json::array();
+    for (double x : v) arr.push_back(io::detail::number_or_null(x));
+    return arr;
+  };
+  io::json curves = io::json::array();
+  for (std::size_t i = 0; i < groups.size(); ++i) {
+    const Group& g = groups[i];
+    std::vector<double> finals, bests;
+    io::json runs = io::json::array();
+    for (const Run* r : g.runs) {
+      runs.push_back({{"run_dir", r->dir.string()}, {"seed", r->config.seed}, {"final_step", r->final_step},
+                      {"final", io::detail::number_or_null(r->final_score)},
+                      {"best", io::detail::number_or_null(r->best_score)}});
+      if (std::isfinite(r->final_score)) finals.push_back(r->final_score);
+      if (std::isfinite(r->best_score)) bests.push_back(r->best_score);
+    }
+    io::json c;
+    c["label"] = g.label;
+    c["runs"] = runs;
+    const auto [fm, fsd] = finals.empty() ? std::pair<double, double>{NAN, NAN} : mean_std(finals);
+    c["final_mean"] = io::detail::number_or_null(fm);
+    c["final_std"] = finals.size() > 1 ? io::detail::number_or_null(fsd) : io::json(nullptr);  // sample std
+    c["best_mean"] = io::detail::number_or_null(bests.empty() ? NAN : mean_std(bests).first);
+    c["x"] = numbers(series[i].x);
+    c["y"] = numbers(series[i].y);
+    c["lo"] = numbers(series[i].lo);
+    c["hi"] = numbers(series[i].hi);
+    curves.push_back(c);
+  }
+  return {{"out", a.out}, {"column", a.column}, {"band", a.band}, {"curves", curves}};
+}
+
 int run_plot(const PlotArgs& a) {
   if (a.band != "minmax" && a.band != "std") throw InvalidArgument("--band must be minmax or std, got '" + a.band + "'");
   std::vector<Run> runs;
@@ -204,7 +240,8 @@ int run_plot(const PlotArgs& a) {
   io::write_svg(series, opt, a.out);
   const std::string table = markdown_table(groups, a.column);
   if (!a.table.empty()) write_file_atomically(a.table, table);
-  std::printf("%s", table.c_str());
+  if (a.json) std::printf("%s\n", plot_json(a, groups, series).dump(2).c_str());
+  else std::printf("%s", table.c_str());
   std::fprintf(stderr, "otdf plot: %zu runs in %zu curves -> %s\n", runs.size(), groups.size(), a.out.c_str());
   return 0;
 }
@@ -220,6 +257,7 @@ Command add_plot_command(CLI::App& parent) {
   app->add_option("--band", a->band, "Spread over seeds: minmax or std")->check(CLI::IsMember({"minmax", "std"}))->capture_default_str();
   app->add_option("--column", a->column, "progress.csv column to plot")->capture_default_str();
   app->add_option("--title", a->title, "Plot title");
+  app->add_flag("--json", a->json, "Print the curves and final values as one JSON document on stdout instead of the table");
   return {app, [a] { return run_plot(*a); }};
 }
 

@@ -7,9 +7,11 @@
 #include <string>
 
 #include "cli_checks.hpp"
+#include "otdf/algo/checked_scores.hpp"
 #include "commands.hpp"
 #include "otdf/data/features.hpp"
-#include "otdf/data/hdf5.hpp"
+#include "otdf/io/json.hpp"
+#include "otdf/data/dataset_file.hpp"
 #include "score_dispatch.hpp"
 
 namespace otdf::cli {
@@ -27,10 +29,39 @@ struct ScoreArgs {
   double tau_a = 1.0, tau_b = 1.0;
   long long chunk = 10000;
   int threads = 0;
-  bool quiet = false, force = false;
+  bool quiet = false, force = false, json = false;
   CLI::App* app = nullptr;  // to tell flags given on the command line from defaults
   [[nodiscard]] bool given(const char* flag) const { return app->count(flag) > 0; }
 };
+
+// The --json document: where the scores went, their summary and every solve's report.
+io::json score_json(const ScoreArgs& a, const ScoreSettings& s, const ot::ScoreResult& r, bool replaced) {
+  io::json j;
+  j["out"] = a.out;
+  j["format"] = data::npy::is_npz(a.out) ? "npz" : data::npy::is_npy(a.out) ? "npy" : "hdf5";
+  j["replaced"] = replaced;
+  j["source"] = a.source;
+  j["target"] = a.target;
+  j["rows"] = r.score.size();
+  j["score_min"] = r.score.size() ? r.score.minCoeff() : 0.0;
+  j["score_max"] = r.score.size() ? r.score.maxCoeff() : 0.0;
+  j["score_mean"] = r.score.size() ? r.score.mean() : 0.0;
+  bool converged = true;
+  for (const auto& c : r.chunks) converged &= c.converged;
+  j["converged"] = converged;
+  io::json chunks = io::json::array();
+  for (const auto& c : r.chunks)
+    chunks.push_back({{"begin", c.begin}, {"rows", c.rows}, {"iterations", c.iterations}, {"error", c.error},
+                      {"converged", c.converged}, {"epsilon", c.epsilon}});
+  j["chunks"] = chunks;
+  io::json settings;
+  for (const auto& [k, v] : s.describe()) {
+    if (const auto* str = std::get_if<std::string>(&v)) settings[k] = *str;
+    else settings[k] = std::get<double>(v);
+  }
+  j["settings"] = settings;
+  return j;
+}
 
 int run_score(const ScoreArgs& a) {
   // --rule picks the defaults (otdf: the official make_otdf_cost.py; uotdf: UOTDF's);
@@ -57,8 +88,8 @@ int run_score(const ScoreArgs& a) {
   const bool replaces = check_output_file(
       a.out, {"--out", {{"--source", a.source}, {"--target", a.target}}, data::is_score_file, "score file", a.force});
 
-  const auto source = data::load_d4rl(a.source);
-  const auto target = data::load_d4rl(a.target);
+  const auto source = data::load_dataset(a.source);  // D4RL HDF5 or .npz by extension
+  const auto target = data::load_dataset(a.target);
   if (source.obs_dim() != target.obs_dim() || source.act_dim() != target.act_dim())
     throw DataError("source '" + a.source + "' has (obs " + std::to_string(source.obs_dim()) + ", act " +
                     std::to_string(source.act_dim()) + ") dims but target '" + a.target + "' has (obs " +
@@ -67,6 +98,10 @@ int run_score(const ScoreArgs& a) {
   if (replaces) std::fprintf(stderr, "otdf score: replaced the existing score file %s\n", a.out.c_str());
   std::fprintf(stderr, "otdf score: wrote %lld scores (%zu chunks) to %s\n", static_cast<long long>(result.score.size()),
                result.chunks.size(), a.out.c_str());
+  if (data::npy::is_npy(a.out))
+    std::fprintf(stderr, "otdf score: note: a .npy holds the scores alone (no content hash of the source); `otdf train "
+                 "--scores` then needs %s (an .npz keeps the provenance)\n", algo::accept_foreign_flag);
+  if (a.json) std::printf("%s\n", score_json(a, s, result, replaces).dump(2).c_str());
   return 0;
 }
 
@@ -77,9 +112,14 @@ Command add_score_command(CLI::App& parent) {
   auto* app = parent.add_subcommand(
       "score", "Score every source transition by its optimal-transport deviation to the target data");
   args->app = app;
-  app->add_option("--source", args->source, "Source-domain dataset (D4RL HDF5)")->required()->check(CLI::ExistingFile);
-  app->add_option("--target", args->target, "Target-domain dataset (D4RL HDF5)")->required()->check(CLI::ExistingFile);
-  app->add_option("--out", args->out, "Output score file (HDF5, dataset 'cost')")->required();
+  app->add_option("--source", args->source, "Source-domain dataset (D4RL HDF5, or .npz with D4RL keys)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app->add_option("--target", args->target, "Target-domain dataset (D4RL HDF5, or .npz with D4RL keys)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app->add_option("--out", args->out, "Output score file: HDF5 (dataset 'cost'), .npz (array 'cost' + provenance) or .npy")
+      ->required();
   app->add_option("--cost", args->cost, "Ground cost between [s, a, s'] features")
       ->check(CLI::IsMember(enum_choices<CostKind>()))
       ->capture_default_str();
@@ -118,6 +158,7 @@ Command add_score_command(CLI::App& parent) {
   app->add_option("--threads", args->threads, "Threads (0 = all)")->check(thread_count())->capture_default_str();
   app->add_flag("--force", args->force, "Replace an existing --out file even if it is not a score file");
   app->add_flag("--quiet", args->quiet, "No progress output");
+  app->add_flag("--json", args->json, "Print the result as one JSON document on stdout (progress stays on stderr)");
   return {app, [args] { return run_score(*args); }};
 }
 

@@ -30,6 +30,7 @@ struct TrainArgs {
   std::optional<long long> steps, eval_every, eval_episodes, threads, vae_steps, trace_steps;
   std::optional<std::uint64_t> seed;
   bool no_weight = false, resume = false, quiet = false;
+  bool accept_foreign_scores = false, json = false;
 };
 
 std::string absolute(const std::string& p) { return p.empty() ? p : fs::absolute(p).lexically_normal().string(); }
@@ -74,6 +75,7 @@ void refuse_ignored_flags(const TrainArgs& a, const std::string& algo) {
   add(a.no_weight, "--no-weight");
   add(a.reg_weight.has_value(), "--reg-weight");
   add(!a.scores.empty(), "--scores");
+  add(a.accept_foreign_scores, algo::accept_foreign_flag);
   if (!ignored.empty())
     throw InvalidArgument("--algo " + algo + " trains without scores, filter, weights or dataset constraint; " +
                           ignored + " would be ignored (remove them, or use --algo otdf)");
@@ -143,11 +145,11 @@ std::unique_ptr<RunLock> create_run_dir(const fs::path& run, const io::TrainConf
 // RUN_DIR/scores.hdf5, computed with the official defaults (UOTDF's for algo uotdf) and reused
 // on resume.
 std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const fs::path& run, bool quiet,
-                               std::string& file) {
+                               bool accept_foreign, std::string& file) {
   const auto mode = data::parse_next_obs(c.next_obs);
   if (!c.scores.empty()) {
     file = c.scores;
-    return algo::load_checked_scores(c.scores, d.source, mode);
+    return algo::load_training_scores(c.scores, d.source, mode, accept_foreign, nullptr);  // warned at the pre-check
   }
   file = (run / run_files::scores).string();
   if (fs::exists(file)) {
@@ -207,9 +209,16 @@ struct LossMeans {
   [[nodiscard]] double kept() const { return n ? sum_kept / static_cast<double>(n) : io::RunSummary::nan; }
 };
 
+// --json: the run's summary.json content on stdout, plus whether this call trained.
+void print_json_result(const io::RunSummary& s, bool already_finished) {
+  io::json j = io::to_json(s);
+  j["already_finished"] = already_finished;
+  std::printf("%s\n", j.dump(2).c_str());
+}
+
 template <class Agent>
 int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> scores, const fs::path& run,
-                io::RunSummary summary, bool quiet, TrainTrace* trace) {
+                io::RunSummary summary, bool quiet, TrainTrace* trace, bool json) {
   using Clock = std::chrono::steady_clock;
   const auto t_start = Clock::now();
   auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
@@ -357,10 +366,12 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   summary.finished = true;
   summary.steps = c.steps;
   io::write_summary(summary, run / run_files::summary);
-  std::printf("%s: %s seed %llu, %lld steps, final normalized target score %.2f (best %.2f at step %lld), "
-              "%.1f steps/s\n",
-              run.c_str(), c.algo.c_str(), static_cast<unsigned long long>(c.seed), c.steps,
-              summary.final_target_score, summary.best_target_score, summary.best_step, summary.steps_per_second);
+  if (json) print_json_result(summary, false);
+  else
+    std::printf("%s: %s seed %llu, %lld steps, final normalized target score %.2f (best %.2f at step %lld), "
+                "%.1f steps/s\n",
+                run.c_str(), c.algo.c_str(), static_cast<unsigned long long>(c.seed), c.steps,
+                summary.final_target_score, summary.best_target_score, summary.best_step, summary.steps_per_second);
   return 0;
 }
 
@@ -393,6 +404,10 @@ int run_train(const TrainArgs& a) {
   if (resuming && fs::exists(run / run_files::summary)) {
     const auto s = io::read_summary(run / run_files::summary);
     if (s.finished && s.steps >= c.steps) {
+      if (a.json) {
+        print_json_result(s, true);
+        return 0;
+      }
       std::printf("%s: already finished (%s seed %llu, %lld steps, final normalized target score %.2f)\n", run.c_str(),
                   s.algo.c_str(), static_cast<unsigned long long>(s.seed), s.steps, s.final_target_score);
       return 0;
@@ -401,7 +416,9 @@ int run_train(const TrainArgs& a) {
   const ThreadScope threads(static_cast<int>(c.threads));
   const RunData d = load_run_data(c);
   // Refuse a score file from other data before anything is created.
-  if (!c.scores.empty()) (void)algo::load_checked_scores(c.scores, d.source, data::parse_next_obs(c.next_obs));
+  if (!c.scores.empty())
+    (void)algo::load_training_scores(c.scores, d.source, data::parse_next_obs(c.next_obs), a.accept_foreign_scores,
+                                     [](const std::string& m) { std::fprintf(stderr, "otdf train: warning: %s\n", m.c_str()); });
   // One process per run for its whole lifetime; a new run is published with its lock held.
   const std::unique_ptr<RunLock> lock = resuming ? std::make_unique<RunLock>(run) : create_run_dir(run, c);
 
@@ -423,10 +440,11 @@ int run_train(const TrainArgs& a) {
 
   try {
     std::vector<double> scores;
-    if (c.algo == "otdf" || c.algo == "uotdf") scores = run_scores(c, d, run, a.quiet, summary.scores_file);
+    if (c.algo == "otdf" || c.algo == "uotdf")
+      scores = run_scores(c, d, run, a.quiet, a.accept_foreign_scores, summary.scores_file);
     return with_agent_type(c, [&](auto type) {
       using Agent = typename decltype(type)::type;
-      return train_agent<Agent>(c, d, std::move(scores), run, summary, a.quiet, trace.get());
+      return train_agent<Agent>(c, d, std::move(scores), run, summary, a.quiet, trace.get(), a.json);
     });
   } catch (...) {
     // A new run that failed before its first checkpoint (bad scores, disk full, zero-norm
@@ -453,7 +471,11 @@ Command add_train_command(CLI::App& parent) {
   app->add_option("--out", a->out, "Run directory (created; must not exist unless --resume)")->required();
   app->add_option("--algo", a->algo, "Algorithm [otdf]")->check(CLI::IsMember(enum_choices<algo::Algo>()));
   app->add_option("--backbone", a->backbone, "Offline RL backbone [iql]")->check(CLI::IsMember({"iql", "td3bc", "cql"}));
-  app->add_option("--scores", a->scores, "OT score file from `otdf score` (default: computed into RUN_DIR/scores.hdf5)");
+  app->add_option("--scores", a->scores,
+                  "OT score file from `otdf score`: HDF5, .npz or .npy (default: computed into RUN_DIR/scores.hdf5)");
+  app->add_flag(algo::accept_foreign_flag, a->accept_foreign_scores,
+                "Accept a --scores file without otdf's provenance (official make_otdf_cost.py output, a .npy): only its "
+                "row count is checked");
   app->add_option("--proportion", a->proportion, "Kept fraction xi of each source batch [0.8]");
   app->add_flag("--no-weight", a->no_weight, "No exp(score) weights on the kept source samples");
   app->add_option("--reg-weight", a->reg_weight, "Dataset-constraint weight [0.1 HalfCheetah kinematic, else 0.5]");
@@ -470,6 +492,7 @@ Command add_train_command(CLI::App& parent) {
   app->add_flag("--resume", a->resume, "Continue RUN_DIR from its last checkpoint (or start it)");
   app->add_option("--threads", a->threads, "Threads (0 = all) [0]")->check(thread_count());
   app->add_flag("--quiet", a->quiet, "No progress output");
+  app->add_flag("--json", a->json, "Print the final summary (summary.json) as one JSON document on stdout");
   app->add_option("--trace", a->trace,
                   "Write an HDF5 trace of the first --trace-steps steps (weights, batches, noise, losses) for "
                   "tests/reference/check_official.py");

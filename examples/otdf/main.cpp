@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   commands.push_back(otdf::cli::add_train_command(app));
   commands.push_back(otdf::cli::add_eval_command(app));
   commands.push_back(otdf::cli::add_demo_command(app));
+  commands.push_back(otdf::cli::add_export_command(app));
 #endif
   commands.push_back(otdf::cli::add_plot_command(app));
 

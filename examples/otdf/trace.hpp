@@ -25,6 +25,7 @@
 #include "otdf/io/config.hpp"
 #include "otdf/ot/filtering.hpp"
 #include "otdf/rl/iql.hpp"
+#include "official_names.hpp"
 
 namespace otdf::cli {
 
@@ -82,28 +83,13 @@ class TrainTrace {
     next_actor_lr_ = agent.backbone().actor_lr();
   }
 
-  // Parameters of the given networks under group/<official name>.
+  // Parameters of the given networks under group/<official name> (official_names.hpp).
   template <class Agent>
   void snapshot(Agent& agent, const std::string& group, bool backbone, bool behavior) {
-    if (backbone) {
-      auto& bb = agent.backbone();
-      put_mlp(group + "/policy/network.network", bb.actor().net());
-      put_mlp(group + "/q_funcs/network1.network", bb.q().q1.net());
-      put_mlp(group + "/q_funcs/network2.network", bb.q().q2.net());
-      put_mlp(group + "/target_q_funcs/network1.network", bb.q_target().q1.net());
-      put_mlp(group + "/target_q_funcs/network2.network", bb.q_target().q2.net());
-      put_mlp(group + "/v_func/network.network", bb.v().net());
-    }
-    if (behavior) {
-      auto& m = agent.behavior_model();
-      const auto& enc = m.encoder();
-      const Eigen::Index L = m.latent_dim();
-      put_layer(group + "/vae_policy/encoder_shared.0", enc.layer(0), 0, enc.layer(0).out_features());
-      put_layer(group + "/vae_policy/encoder_shared.2", enc.layer(1), 0, enc.layer(1).out_features());
-      put_layer(group + "/vae_policy/mean", enc.layer(2), 0, L);  // our one head = [mean | log_std]
-      put_layer(group + "/vae_policy/log_std", enc.layer(2), L, L);
-      put_mlp(group + "/vae_policy/decoder", m.decoder());
-    }
+    for_each_official_parameter(agent, backbone, behavior,
+                                [&](const std::string& name, const std::vector<std::size_t>& shape, std::vector<float> v) {
+                                  arrays_[group + "/" + name] = TraceArray{shape, std::move(v)};
+                                });
   }
 
   // After pre-training step t (from 0): its batch, noise and loss; the CVAE after step P.
@@ -206,26 +192,6 @@ class TrainTrace {
     take("_next_state", b.next_states(), false);
     take("_reward", b.rewards(), true);
     take("_not_done", b.not_done(), true);
-  }
-
-  // Rows [r0, r0 + n) of a layer under prefix.weight / prefix.bias.
-  template <class Layer>
-  void put_layer(const std::string& prefix, const Layer& l, Eigen::Index r0, Eigen::Index n) {
-    TraceArray& w = arrays_[prefix + ".weight"];
-    w.shape = {static_cast<std::size_t>(n), static_cast<std::size_t>(l.in_features())};
-    w.values.clear();
-    for (Eigen::Index i = r0; i < r0 + n; ++i)
-      for (Eigen::Index j = 0; j < l.in_features(); ++j) w.values.push_back(l.weight()(i, j));
-    TraceArray& b = arrays_[prefix + ".bias"];
-    b.shape = {static_cast<std::size_t>(n)};
-    b.values.clear();
-    for (Eigen::Index i = r0; i < r0 + n; ++i) b.values.push_back(l.bias()[i]);
-  }
-  // An MLP as PyTorch's nn.Sequential(Linear, ReLU, Linear, ...): layer l is entry 2 l.
-  template <class Mlp>
-  void put_mlp(const std::string& prefix, const Mlp& m) {
-    for (std::size_t l = 0; l < m.num_layers(); ++l)
-      put_layer(prefix + "." + std::to_string(2 * l), m.layer(l), 0, m.layer(l).out_features());
   }
 
   std::filesystem::path path_;

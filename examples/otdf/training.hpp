@@ -34,6 +34,7 @@
 #include "otdf/core/error.hpp"
 #include "otdf/core/progress.hpp"
 #include "otdf/data/dataset.hpp"
+#include "otdf/data/dataset_file.hpp"
 #include "otdf/data/features.hpp"
 #include "otdf/data/hdf5.hpp"
 #include "otdf/env/gym_env.hpp"
@@ -282,11 +283,11 @@ inline void check_env_dims(const data::TransitionDataset& d, const std::string& 
 inline RunData load_run_data(const io::TrainConfig& c) {
   RunData d;
   const auto mode = data::parse_next_obs(c.next_obs);
-  d.target = data::load_d4rl(c.target);
+  d.target = data::load_dataset(c.target);  // D4RL HDF5 or .npz by extension
   check_env_dims(d.target, "target", c.target, c);
   d.target_hash = data::feature_hash(data::transition_features(d.target, mode));
   if (!c.source.empty()) {
-    d.source = data::load_d4rl(c.source);
+    d.source = data::load_dataset(c.source);
     check_env_dims(d.source, "source", c.source, c);
     d.source_hash = data::feature_hash(data::transition_features(d.source, mode));
   }

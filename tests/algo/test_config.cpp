@@ -78,14 +78,43 @@ TEST_CASE("official OTDF config files load; their unused keys only warn") {
   std::vector<std::string> warnings;
   const auto c = parse_config(official_style_yaml, "official.yaml", {},
                               [&](const std::string& w) { warnings.push_back(w); });
-  CHECK(warnings.size() == 16);
-  bool named_alpha = false;
-  for (const auto& w : warnings) named_alpha |= w.find("'alpha'") != std::string::npos;
+  CHECK(warnings.size() == 16);  // 15 unused keys ('env' is read) + the proportion override
+  bool named_alpha = false, named_proportion = false;
+  for (const auto& w : warnings) {
+    named_alpha |= w.find("'alpha'") != std::string::npos;
+    named_proportion |= w.find("'proportion: 0.25'") != std::string::npos && w.find("using 0.8") != std::string::npos;
+  }
   CHECK(named_alpha);
+  CHECK(named_proportion);
   CHECK(c.batch_size == 128);
   CHECK(c.max_step == 1000000);  // "1e6" read as an integer
   CHECK(c.actor_lr == doctest::Approx(3e-4));
-  CHECK(c.proportion == 0.25);   // what the file says; the shipped configs state 0.8
+  CHECK(c.proportion == 0.8);    // train_otdf.py overwrites the file's 0.25 with --proportion (default 0.8)
+  CHECK(c.robot == "halfcheetah");
+  CHECK(c.shift == "kinematic");  // env without a suffix: the kinematic task
+}
+
+TEST_CASE("official env names give robot and shift; the file name must agree") {
+  using otdf::io::detail::official_task;
+  CHECK(official_task("HalfCheetah-morph-2", '-') == std::pair<std::string, std::string>{"halfcheetah", "morph"});
+  CHECK(official_task("Walker-gravity", '-') == std::pair<std::string, std::string>{"walker2d", "gravity"});
+  CHECK(official_task("Ant", '-') == std::pair<std::string, std::string>{"ant", "kinematic"});
+  CHECK(official_task("walker2d_morph", '_') == std::pair<std::string, std::string>{"walker2d", "morph"});
+  CHECK(official_task("Humanoid", '-').first.empty());
+  CHECK(official_task("hopper-wind", '-').first.empty());
+  const std::string text = "env: Hopper-morph\nproportion: 0.8\n";
+  std::vector<std::string> w;
+  const auto c = parse_config(text, "x", {}, [&](const std::string& m) { w.push_back(m); }, "hopper_morph");
+  CHECK(c.robot == "hopper");
+  CHECK(c.shift == "morph");
+  CHECK(w.empty());  // 0.8 is what runs: nothing to warn about
+  std::string e;
+  try {
+    (void)parse_config(text, "x", {}, nullptr, "hopper_gravity");
+  } catch (const otdf::InvalidArgument& ex) {
+    e = ex.what();
+  }
+  CHECK(e.find("means hopper morph but the file name says hopper gravity") != std::string::npos);
 }
 
 TEST_CASE("unknown keys, wrong types and out-of-range values name the key") {
@@ -341,4 +370,35 @@ TEST_CASE("svg: nice ticks cover the range; labels are escaped; bad series refus
   CHECK(svg.rfind("</svg>") != std::string::npos);
   Series bad{"bad", {0, 1}, {1}, {}, {}};
   CHECK_THROWS_AS((void)render_svg({bad}), otdf::InvalidArgument);
+}
+
+TEST_CASE("the 12 official config/otdf/*.yaml files load with robot, shift and the proportion that runs") {
+  const std::filesystem::path dir =
+      std::filesystem::path(OTDF_SHARED_DEFAULT) / "reference" / "official-otdf" / "config" / "otdf";
+  if (!std::filesystem::is_directory(dir)) {
+    MESSAGE("skipped: " << dir.string() << " is absent");
+    return;
+  }
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    const std::string stem = entry.path().stem().string();  // robot[_shift]
+    const auto cut = stem.find('_');
+    const std::string robot = stem.substr(0, cut), shift = cut == std::string::npos ? "kinematic" : stem.substr(cut + 1);
+    std::vector<std::string> warnings;
+    TrainConfig c = load_config(entry.path(), {}, [&](const std::string& w) { warnings.push_back(w); });
+    INFO(entry.path().string());
+    CHECK(c.robot == robot);
+    CHECK(c.shift == shift);
+    CHECK(c.proportion == 0.8);
+    bool warned = false;
+    for (const auto& w : warnings) warned |= w.find("'proportion: 0.25'") != std::string::npos;
+    CHECK(warned);
+    CHECK(c.max_step == 1000000);
+    CHECK(c.lam == 0.7);
+    CHECK(c.temp == 3.0);
+    validate(c);
+    ++files;
+  }
+  CHECK(files == 12);
 }

@@ -3,6 +3,7 @@
 // row count and content hash must match the source transitions as the agent builds them.
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,18 +15,52 @@ namespace otdf::algo {
 // The score of every source transition (features [s, a, s'] under `mode`), after checking
 // that the file was computed for exactly this data and every score is finite. Throws
 // DataError otherwise.
+namespace detail {
+// The hash covers the source features, not the scores: a NaN written into 'cost' afterwards
+// would otherwise reach the sampling weights and make every loss NaN.
+inline std::vector<double> finite_scores(const Eigen::VectorXd& cost, const std::filesystem::path& path) {
+  for (Eigen::Index i = 0; i < cost.size(); ++i)
+    if (!std::isfinite(cost[i]))
+      throw DataError("score file '" + path.string() + "': 'cost' row " + std::to_string(i) + " is " +
+                      (std::isnan(cost[i]) ? "NaN" : "infinite") + " (scores must be finite)");
+  return {cost.data(), cost.data() + cost.size()};
+}
+}  // namespace detail
+
 inline std::vector<double> load_checked_scores(const std::filesystem::path& path, const data::TransitionView& source,
                                                data::NextObs mode = data::NextObs::stored) {
   const data::ScoreFile s = data::read_score_file(path);
   const auto features = data::transition_features(source, mode);
   data::check_scores_match(s, features.rows(), data::feature_hash(features), path.string());
-  // The hash covers the source features, not the scores: a NaN written into 'cost' afterwards
-  // would otherwise reach the sampling weights and make every loss NaN.
-  for (Eigen::Index i = 0; i < s.cost.size(); ++i)
-    if (!std::isfinite(s.cost[i]))
-      throw DataError("score file '" + path.string() + "': 'cost' row " + std::to_string(i) + " is " +
-                      (std::isnan(s.cost[i]) ? "NaN" : "infinite") + " (scores must be finite)");
-  return {s.cost.data(), s.cost.data() + s.cost.size()};
+  return detail::finite_scores(s.cost, path);
+}
+
+// The flag that lets training use a score file without otdf's provenance (an official
+// make_otdf_cost.py file, a .npy, an .npz without source_hash).
+inline constexpr const char* accept_foreign_flag = "--accept-foreign-scores";
+
+// Scores for training from any score file. A file with otdf's provenance is checked fully
+// (load_checked_scores). A foreign one is refused unless `accept_foreign`; then only its row
+// count (and finiteness) can be checked, and `warn` says so.
+inline std::vector<double> load_training_scores(const std::filesystem::path& path, const data::TransitionView& source,
+                                                data::NextObs mode, bool accept_foreign,
+                                                const std::function<void(const std::string&)>& warn) {
+  if (data::has_score_provenance(path)) return load_checked_scores(path, source, mode);
+  const std::string file = "score file '" + path.string() + "'";
+  if (!accept_foreign)
+    throw InvalidArgument(file + " has no source_rows/source_hash of otdf score (an official make_otdf_cost.py file, "
+                          "a .npy, or an .npz without them), so it cannot be checked against the source data; pass " +
+                          std::string(accept_foreign_flag) + " to use it anyway (only its row count is checked)");
+  const Eigen::VectorXd cost = data::read_foreign_cost(path);
+  const auto rows = static_cast<Eigen::Index>(data::feature_rows(source, mode));
+  if (cost.size() != rows)
+    throw DataError(file + " has " + std::to_string(cost.size()) + " scores but the source dataset has " +
+                    std::to_string(rows) + " transitions");
+  if (warn)
+    warn(file + " is a foreign score file: only its row count (" + std::to_string(rows) +
+         ") could be checked; its rows must be in the order of d4rl.qlearning_dataset of this source file and "
+         "computed from the same data (" + std::string(accept_foreign_flag) + ")");
+  return detail::finite_scores(cost, path);
 }
 
 }  // namespace otdf::algo

@@ -169,6 +169,34 @@ inline void convert_qlearning(TransitionDataset& d, std::size_t max_episode_step
   d = std::move(out);
 }
 
+// The checks every loaded dataset passes, whatever its file format: not empty, consistent
+// shapes, finite values, 0/1 flags; warnings for suspicious magnitudes.
+inline void check_loaded(TransitionDataset& d, bool has_next, const std::string& file, const LoadOptions& options) {
+  if (d.size() == 0) throw DataError("'" + file + "': dataset 'observations' is empty");
+  if (!has_next) d.next_observations = d.observations;  // placeholder for the shape check
+  d.check_shapes("'" + file + "'");
+
+  if (options.require_finite) {
+    detail::require_finite(d.observations, d.obs_dim(), file, "observations");
+    detail::require_finite(d.actions, d.act_dim(), file, "actions");
+    detail::require_finite(d.rewards, 1, file, "rewards");
+    if (has_next) detail::require_finite(d.next_observations, d.obs_dim(), file, "next_observations");
+  }
+  detail::warn_magnitude(d.observations, d.obs_dim(), file, "observations", options);
+  detail::warn_magnitude(d.actions, d.act_dim(), file, "actions", options);
+  detail::warn_magnitude(d.rewards, 1, file, "rewards", options);
+  if (has_next) detail::warn_magnitude(d.next_observations, d.obs_dim(), file, "next_observations", options);
+  detail::require_flags(d.terminals, file, "terminals");
+  if (d.timeouts) detail::require_flags(*d.timeouts, file, "timeouts");
+}
+
+// A file without next_observations becomes transitions like d4rl.qlearning_dataset.
+inline void convert_loaded(TransitionDataset& d, const std::string& file, const LoadOptions& options) {
+  if (d.size() < 2) throw DataError("'" + file + "': a file without 'next_observations' needs at least 2 rows");
+  convert_qlearning(d, options.max_episode_steps);
+  if (d.size() == 0) throw DataError("'" + file + "': no transitions left after the qlearning conversion");
+}
+
 }  // namespace detail
 
 // Loads a D4RL-layout HDF5 file. Required: observations, actions, rewards, terminals;
@@ -189,34 +217,14 @@ inline TransitionDataset load_d4rl(const std::filesystem::path& path, const Load
   const bool has_next = f.has("next_observations");
   if (has_next) d.next_observations = detail::read_matrix(f, "next_observations");
 
-  if (d.size() == 0) throw DataError("'" + file + "': dataset 'observations' is empty");
-  if (!has_next) d.next_observations = d.observations;  // placeholder for the shape check
-  d.check_shapes("'" + file + "'");
-
-  if (options.require_finite) {
-    detail::require_finite(d.observations, d.obs_dim(), file, "observations");
-    detail::require_finite(d.actions, d.act_dim(), file, "actions");
-    detail::require_finite(d.rewards, 1, file, "rewards");
-    if (has_next) detail::require_finite(d.next_observations, d.obs_dim(), file, "next_observations");
-  }
-  detail::warn_magnitude(d.observations, d.obs_dim(), file, "observations", options);
-  detail::warn_magnitude(d.actions, d.act_dim(), file, "actions", options);
-  detail::warn_magnitude(d.rewards, 1, file, "rewards", options);
-  if (has_next) detail::warn_magnitude(d.next_observations, d.obs_dim(), file, "next_observations", options);
-  detail::require_flags(d.terminals, file, "terminals");
-  if (d.timeouts) detail::require_flags(*d.timeouts, file, "timeouts");
-
+  detail::check_loaded(d, has_next, file, options);
   static const std::set<std::string> core = {"observations", "actions", "rewards", "terminals", "timeouts",
                                              "next_observations"};
   for (const auto& key : f.dataset_paths())
     if (!core.count(key)) d.extras[key] = detail::read_extra(f, key);
   for (const auto& key : f.attribute_names("/")) d.root_attributes[key] = detail::read_root_attribute(f, key);
 
-  if (!has_next) {
-    if (d.size() < 2) throw DataError("'" + file + "': a file without 'next_observations' needs at least 2 rows");
-    detail::convert_qlearning(d, options.max_episode_steps);
-    if (d.size() == 0) throw DataError("'" + file + "': no transitions left after the qlearning conversion");
-  }
+  if (!has_next) detail::convert_loaded(d, file, options);
   return d;
 }
 

@@ -7,9 +7,17 @@
 // uses (alpha, update_interval, start_steps, ...) is accepted with a warning so those files
 // load unchanged; any other unknown key, a value of the wrong type and a value out of range
 // are InvalidArgument errors naming the key (and the file).
+//
+// An official file (one with an `env:` key) also gives the robot and the shift: `env:`
+// names the robot and, after a '-', the shift (HalfCheetah, Hopper-morph, Walker-gravity,
+// HalfCheetah-morph-2; no suffix = kinematic, as the official target-dataset loader reads it),
+// and a file name robot[_shift].yaml must agree with it. Its `proportion: 0.25` is never used
+// by the official code: train_otdf.py overwrites config['proportion'] with its --proportion
+// argument (default 0.8), so the loaded value is 0.8, with a warning saying so.
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <utility>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -279,6 +287,7 @@ inline void apply_yaml(TrainConfig& cfg, const YAML::Node& root, const std::stri
       }
     if (done) continue;
     if (std::find(unused.begin(), unused.end(), key) != unused.end()) {
+      if (key == "env") continue;  // read by apply_official (robot and shift)
       if (warn) warn(where + ": key '" + key + "' is in the official OTDF config files but unused by the official code; ignored");
       continue;
     }
@@ -286,8 +295,65 @@ inline void apply_yaml(TrainConfig& cfg, const YAML::Node& root, const std::stri
   }
 }
 
+namespace detail {
+
+inline std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+// (robot, shift) of an official name: "HalfCheetah-morph-2" -> (halfcheetah, morph), a file
+// stem "walker2d_gravity" -> (walker2d, gravity), "hopper" -> (hopper, kinematic). Empty
+// robot when the name is not one.
+inline std::pair<std::string, std::string> official_task(const std::string& name, char sep) {
+  const std::string n = lower(name);
+  const auto cut = n.find(sep);
+  const std::string head = n.substr(0, cut), tail = cut == std::string::npos ? "" : n.substr(cut + 1);
+  static const std::vector<std::pair<std::string, std::string>> robots = {
+      {"halfcheetah", "halfcheetah"}, {"hopper", "hopper"}, {"walker", "walker2d"}, {"walker2d", "walker2d"}, {"ant", "ant"}};
+  std::string robot;
+  for (const auto& [official, ours] : robots)
+    if (head == official) robot = ours;
+  const std::string shift_word = tail.substr(0, tail.find(sep));
+  std::string shift;
+  if (shift_word.empty() || shift_word == "kinematic") shift = "kinematic";
+  else if (shift_word == "morph" || shift_word == "gravity") shift = shift_word;
+  if (robot.empty() || shift.empty()) return {};
+  return {robot, shift};
+}
+
+// The official rules above; `stem` is the file name without .yaml ("" = no file).
+inline void apply_official(TrainConfig& cfg, const YAML::Node& root, const std::string& where, const std::string& stem,
+                           const WarningSink& warn) {
+  if (!root.IsMap() || !root["env"]) return;
+  const std::string env = as_string(root["env"], where, "env");
+  const auto [robot, shift] = official_task(env, '-');
+  if (robot.empty())
+    throw InvalidArgument(where + ": key 'env' is '" + env + "', not an official OTDF task (HalfCheetah, Hopper, "
+                          "Walker, Ant, optionally followed by -morph or -gravity)");
+  if (!stem.empty()) {
+    const auto [file_robot, file_shift] = official_task(stem, '_');
+    if (!file_robot.empty() && (file_robot != robot || file_shift != shift))
+      throw InvalidArgument(where + ": key 'env: " + env + "' means " + robot + " " + shift + " but the file name says " +
+                            file_robot + " " + file_shift);
+  }
+  if (!root["robot"]) cfg.robot = robot;
+  if (!root["shift"]) cfg.shift = shift;
+  if (root["proportion"]) {
+    const TrainConfig defaults;
+    if (warn && cfg.proportion != defaults.proportion)
+      warn(where + ": key 'proportion: " + root["proportion"].Scalar() + "' is not what the official code runs: "
+           "train_otdf.py replaces it by its --proportion argument (default " + shortest(defaults.proportion) +
+           "); using " + shortest(defaults.proportion) + " (pass --proportion to change it)");
+    cfg.proportion = defaults.proportion;
+  }
+}
+
+}  // namespace detail
+
 inline TrainConfig parse_config(const std::string& text, const std::string& where = "config",
-                                TrainConfig base = {}, const WarningSink& warn = warn_stderr) {
+                                TrainConfig base = {}, const WarningSink& warn = warn_stderr,
+                                const std::string& stem = "") {
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -295,6 +361,7 @@ inline TrainConfig parse_config(const std::string& text, const std::string& wher
     throw InvalidArgument(where + ": not valid YAML: " + e.what());
   }
   apply_yaml(base, root, where, warn);
+  detail::apply_official(base, root, where, stem, warn);
   return base;
 }
 
@@ -309,7 +376,8 @@ inline std::string read_config_text(const std::filesystem::path& path) {
 
 inline TrainConfig load_config(const std::filesystem::path& path, TrainConfig base = {},
                                const WarningSink& warn = warn_stderr) {
-  return parse_config(read_config_text(path), "config '" + path.string() + "'", std::move(base), warn);
+  return parse_config(read_config_text(path), "config '" + path.string() + "'", std::move(base), warn,
+                      path.stem().string());
 }
 
 // The config.yaml of an existing run directory. Runs written before `steps` and
