@@ -150,9 +150,9 @@ TEST_CASE("D4RL datasets as .npz: round trip, the same load as HDF5, keys named 
   otdf::Rng rng(5);
   otdf::data::TransitionDataset d;
   const std::size_t n = 50;
-  d.observations = xt::empty<float>({n, 3});
-  d.next_observations = xt::empty<float>({n, 3});
-  d.actions = xt::empty<float>({n, 2});
+  d.observations = xt::empty<float>({n, std::size_t{3}});
+  d.next_observations = xt::empty<float>({n, std::size_t{3}});
+  d.actions = xt::empty<float>({n, std::size_t{2}});
   d.rewards = xt::empty<float>({n});
   d.terminals = xt::zeros<float>({n});
   for (auto& x : d.observations) x = static_cast<float>(rng.normal());

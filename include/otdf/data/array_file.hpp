@@ -7,6 +7,7 @@
 // through AtomicFile. Every error names the file and the array key.
 #include <zlib.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "otdf/core/atomic_file.hpp"
@@ -200,10 +202,15 @@ inline Array parse(std::string_view b, const std::string& where) {
   a.item_size = a.kind == 'U' ? 4 * count : count;
   const bool ok_size = (a.kind == 'f' && (count == 4 || count == 8)) || (a.kind == 'b' && count == 1) ||
                        ((a.kind == 'i' || a.kind == 'u') && (count == 1 || count == 2 || count == 4 || count == 8)) ||
-                       (a.kind == 'U' && count >= 1);
+                       (a.kind == 'U' && count >= 1 && count <= (std::size_t{1} << 20));
   if (!ok_size) throw DataError(where + ": unsupported dtype '" + descr + "'");
-  const std::size_t n = a.size(), data_bytes = n * a.item_size;
-  if (a.item_size && n && data_bytes / a.item_size != n) throw DataError(where + ": .npy shape is too large");
+  std::size_t n = 1;
+  for (auto d : a.shape) {
+    if (d != 0 && n > SIZE_MAX / d) throw DataError(where + ": .npy shape is too large");
+    n *= d;
+  }
+  if (n > SIZE_MAX / a.item_size) throw DataError(where + ": .npy shape is too large");
+  const std::size_t data_bytes = n * a.item_size;
   const std::size_t avail = b.size() - start - header_len;
   if (avail < data_bytes)
     throw DataError(where + ": truncated .npy data (" + std::to_string(avail) + " bytes, shape needs " +
@@ -273,9 +280,9 @@ inline std::string inflate_raw(std::string_view in, std::size_t out_size, const 
   z.avail_in = static_cast<uInt>(in.size());
   z.next_out = reinterpret_cast<Bytef*>(out.data());
   z.avail_out = static_cast<uInt>(out.size());
-  const int rc = inflate(&z, Z_FINISH);
+  const int rc = ::inflate(&z, Z_FINISH);
   const std::size_t produced = z.total_out;
-  inflateEnd(&z);
+  ::inflateEnd(&z);
   if (rc != Z_STREAM_END || produced != out_size)
     throw DataError(where + ": corrupt deflate data (zlib status " + std::to_string(rc) + ")");
   return out;
@@ -285,20 +292,20 @@ inline std::string deflate_raw(const std::string& in, const std::string& where) 
   z_stream z{};
   if (deflateInit2(&z, Z_DEFAULT_COMPRESSION, Z_DEFLATED, -MAX_WBITS, 8, Z_DEFAULT_STRATEGY) != Z_OK)
     throw Error(where + ": zlib deflateInit2 failed");
-  std::string out(deflateBound(&z, static_cast<uLong>(in.size())), '\0');
+  std::string out(::deflateBound(&z, static_cast<uLong>(in.size())), '\0');
   z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
   z.avail_in = static_cast<uInt>(in.size());
   z.next_out = reinterpret_cast<Bytef*>(out.data());
   z.avail_out = static_cast<uInt>(out.size());
-  const int rc = deflate(&z, Z_FINISH);
+  const int rc = ::deflate(&z, Z_FINISH);
   out.resize(z.total_out);
-  deflateEnd(&z);
+  ::deflateEnd(&z);
   if (rc != Z_STREAM_END) throw Error(where + ": zlib deflate failed (status " + std::to_string(rc) + ")");
   return out;
 }
 
 inline std::uint32_t crc(std::string_view s) {
-  return static_cast<std::uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(s.data()), static_cast<uInt>(s.size())));
+  return static_cast<std::uint32_t>(::crc32(0L, reinterpret_cast<const Bytef*>(s.data()), static_cast<uInt>(s.size())));
 }
 
 }  // namespace detail
@@ -346,11 +353,14 @@ inline Archive load_npz(const std::filesystem::path& path) {
       x += 4 + len;
     }
     p += 46 + name_len + extra_len + comment_len;
-    const std::string key = name.size() > 4 && name.ends_with(".npy") ? name.substr(0, name.size() - 4) : name;
+    const std::string key = name.ends_with(".npy") ? name.substr(0, name.size() - 4) : name;
     const std::string where = file + ": array '" + key + "'";
     if (local + 30 > b.size() || u32(b, local) != 0x04034b50) throw DataError(where + ": corrupt zip local header");
     const std::size_t data = local + 30 + u16(b, local + 26) + u16(b, local + 28);
     if (data + csize > b.size()) throw DataError(where + ": truncated member");
+    // Deflate expands at most ~1032:1: a larger stated size is corrupt, not a reason to allocate it.
+    if ((method == 0 && usize != csize) || usize > 1032 * csize + 1024)
+      throw DataError(where + ": member sizes do not match (corrupt archive)");
     std::string raw;
     if (method == 0) raw.assign(b.substr(data, csize));
     else if (method == 8) raw = inflate_raw(b.substr(data, csize), usize, where);
