@@ -17,7 +17,7 @@ namespace otdf::cli {
 // float32 in row-major order.
 using OfficialPut = std::function<void(const std::string&, const std::vector<std::size_t>&, std::vector<float>)>;
 
-namespace detail {
+namespace official {
 
 // Rows [r0, r0 + n) of a layer under prefix.weight / prefix.bias.
 template <class Layer>
@@ -38,7 +38,7 @@ void put_official_mlp(const OfficialPut& put, const std::string& prefix, const M
     put_official_layer(put, prefix + "." + std::to_string(2 * l), m.layer(l), 0, m.layer(l).out_features());
 }
 
-}  // namespace detail
+}  // namespace official
 
 // The backbone's networks (policy, q_funcs, target_q_funcs, v_func) and/or the behavior
 // model (vae_policy) of an agent with the IQL backbone and the CVAE.
@@ -46,22 +46,22 @@ template <class Agent>
 void for_each_official_parameter(Agent& agent, bool backbone, bool behavior, const OfficialPut& put) {
   if (backbone) {
     auto& bb = agent.backbone();
-    detail::put_official_mlp(put, "policy/network.network", bb.actor().net());
-    detail::put_official_mlp(put, "q_funcs/network1.network", bb.q().q1.net());
-    detail::put_official_mlp(put, "q_funcs/network2.network", bb.q().q2.net());
-    detail::put_official_mlp(put, "target_q_funcs/network1.network", bb.q_target().q1.net());
-    detail::put_official_mlp(put, "target_q_funcs/network2.network", bb.q_target().q2.net());
-    detail::put_official_mlp(put, "v_func/network.network", bb.v().net());
+    official::put_official_mlp(put, "policy/network.network", bb.actor().net());
+    official::put_official_mlp(put, "q_funcs/network1.network", bb.q().q1.net());
+    official::put_official_mlp(put, "q_funcs/network2.network", bb.q().q2.net());
+    official::put_official_mlp(put, "target_q_funcs/network1.network", bb.q_target().q1.net());
+    official::put_official_mlp(put, "target_q_funcs/network2.network", bb.q_target().q2.net());
+    official::put_official_mlp(put, "v_func/network.network", bb.v().net());
   }
   if (behavior) {
     auto& m = agent.behavior_model();
     const auto& enc = m.encoder();
     const Eigen::Index L = m.latent_dim();
-    detail::put_official_layer(put, "vae_policy/encoder_shared.0", enc.layer(0), 0, enc.layer(0).out_features());
-    detail::put_official_layer(put, "vae_policy/encoder_shared.2", enc.layer(1), 0, enc.layer(1).out_features());
-    detail::put_official_layer(put, "vae_policy/mean", enc.layer(2), 0, L);  // our one head = [mean | log_std]
-    detail::put_official_layer(put, "vae_policy/log_std", enc.layer(2), L, L);
-    detail::put_official_mlp(put, "vae_policy/decoder", m.decoder());
+    official::put_official_layer(put, "vae_policy/encoder_shared.0", enc.layer(0), 0, enc.layer(0).out_features());
+    official::put_official_layer(put, "vae_policy/encoder_shared.2", enc.layer(1), 0, enc.layer(1).out_features());
+    official::put_official_layer(put, "vae_policy/mean", enc.layer(2), 0, L);  // our one head = [mean | log_std]
+    official::put_official_layer(put, "vae_policy/log_std", enc.layer(2), L, L);
+    official::put_official_mlp(put, "vae_policy/decoder", m.decoder());
   }
 }
 

@@ -15,7 +15,6 @@ namespace otdf::algo {
 // The score of every source transition (features [s, a, s'] under `mode`), after checking
 // that the file was computed for exactly this data and every score is finite. Throws
 // DataError otherwise.
-namespace detail {
 // The hash covers the source features, not the scores: a NaN written into 'cost' afterwards
 // would otherwise reach the sampling weights and make every loss NaN.
 inline std::vector<double> finite_scores(const Eigen::VectorXd& cost, const std::filesystem::path& path) {
@@ -25,14 +24,13 @@ inline std::vector<double> finite_scores(const Eigen::VectorXd& cost, const std:
                       (std::isnan(cost[i]) ? "NaN" : "infinite") + " (scores must be finite)");
   return {cost.data(), cost.data() + cost.size()};
 }
-}  // namespace detail
 
 inline std::vector<double> load_checked_scores(const std::filesystem::path& path, const data::TransitionView& source,
                                                data::NextObs mode = data::NextObs::stored) {
   const data::ScoreFile s = data::read_score_file(path);
   const auto features = data::transition_features(source, mode);
   data::check_scores_match(s, features.rows(), data::feature_hash(features), path.string());
-  return detail::finite_scores(s.cost, path);
+  return finite_scores(s.cost, path);
 }
 
 // The flag that lets training use a score file without otdf's provenance (an official
@@ -60,7 +58,7 @@ inline std::vector<double> load_training_scores(const std::filesystem::path& pat
     warn(file + " is a foreign score file: only its row count (" + std::to_string(rows) +
          ") could be checked; its rows must be in the order of d4rl.qlearning_dataset of this source file and "
          "computed from the same data (" + std::string(accept_foreign_flag) + ")");
-  return detail::finite_scores(cost, path);
+  return finite_scores(cost, path);
 }
 
 }  // namespace otdf::algo
