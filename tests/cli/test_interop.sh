@@ -16,7 +16,7 @@ official=$shared/reference/official-otdf
 tiny="$src_dir/tests/cli/tiny_runs.py"
 $py "$tiny" dataset "$work/src.hdf5" halfcheetah 400 1
 $py "$tiny" dataset "$work/tar.hdf5" halfcheetah 200 2
-$py "$tiny" dataset "$work/other.hdf5" halfcheetah 300 3
+$py "$tiny" dataset "$work/other.hdf5" halfcheetah 400 3
 $py "$tiny" config "$work/tiny.yaml"
 $py - "$work" <<'PY'
 import sys, h5py, numpy as np
@@ -58,8 +58,8 @@ np.save(f"{w}/nan.npy", np.where(np.arange(400) == 7, np.nan, ref))
 PY
 
 # 2. foreign score files: refused without the flag, accepted with a warning with it
-train=("$bin" train --source "$work/src.hdf5" --target "$work/tar.hdf5" --env halfcheetah --shift kinematic
-       --config "$work/tiny.yaml" --steps 20 --threads 1 --quiet)
+run=("$bin" train --env halfcheetah --shift kinematic --config "$work/tiny.yaml" --steps 20 --threads 1 --quiet)
+train=("${run[@]}" --source "$work/src.hdf5" --target "$work/tar.hdf5")
 for f in official_cost.hdf5 s.npy; do
   expect_exit 2 "train --scores $f without the flag is refused" "${train[@]}" --scores "$work/$f" --out "$work/r_$f"
   check "... naming --accept-foreign-scores" grep -q "pass --accept-foreign-scores to use it anyway" "$work/err.txt"
@@ -85,10 +85,10 @@ assert j.pop("already_finished") is False
 assert j == s, (j, s)
 assert s["finished"] and s["steps"] == 20
 PY
-expect_exit 1 "an .npz score file of other source data is refused" "${train[@]}" --source "$work/other.hdf5" \
+expect_exit 1 "an .npz score file of other source data is refused" "${run[@]}" --source "$work/other.hdf5" --target "$work/tar.hdf5" \
   --scores "$work/s.npz" --out "$work/other_run"
-check "... by its content hash" grep -q "was computed for" "$work/err.txt"
-expect_exit 0 "train from .npz datasets (the .npz scores match their content hash)" "${train[@]}" --source "$work/src.npz" \
+check "... by its content hash" grep -q "was computed for other source data (content hash" "$work/err.txt"
+expect_exit 0 "train from .npz datasets (the .npz scores match their content hash)" "${run[@]}" --source "$work/src.npz" \
   --target "$work/tar.npz" --scores "$work/s.npz" --out "$work/npz_data"
 check "... identical to the same run from HDF5" cmp -s "$work/npz_data/checkpoints/step-000000000020.ckpt" \
   "$work/npz_run/checkpoints/step-000000000020.ckpt"
