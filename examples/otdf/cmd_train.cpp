@@ -462,8 +462,8 @@ int run_train(const TrainArgs& a) {
 Command add_train_command(CLI::App& parent) {
   auto a = std::make_shared<TrainArgs>();
   auto* app = parent.add_subcommand("train", "Train an offline cross-domain agent (OTDF, UOTDF, IQL, IQL*)");
-  app->add_option("--source", a->source, "Source-domain dataset (D4RL HDF5)");
-  app->add_option("--target", a->target, "Target-domain dataset (D4RL HDF5)");
+  app->add_option("--source", a->source, "Source-domain dataset (D4RL HDF5, or .npz with D4RL keys)");
+  app->add_option("--target", a->target, "Target-domain dataset (D4RL HDF5, or .npz with D4RL keys)");
   app->add_option("--env", a->robot, "Robot (config key robot)")
       ->check(CLI::IsMember({"halfcheetah", "hopper", "walker2d", "ant"}));
   app->add_option("--shift", a->shift, "Target-domain shift (config key shift)")
@@ -488,7 +488,9 @@ Command add_train_command(CLI::App& parent) {
   app->add_option("--vae-steps", a->vae_steps, "Behavior-model pre-training steps (vae_steps) [10000]")
       ->check(integer_in(0LL));
   app->add_option("--seed", a->seed, "Seed [0]")->check(seed_value());
-  app->add_option("--config", a->config, "YAML config (official OTDF key names); flags override it");
+  app->add_option("--config", a->config,
+                  "YAML config (official OTDF key names; an official config/otdf/*.yaml gives robot and shift from "
+                  "env:); flags override it");
   app->add_flag("--resume", a->resume, "Continue RUN_DIR from its last checkpoint (or start it)");
   app->add_option("--threads", a->threads, "Threads (0 = all) [0]")->check(thread_count());
   app->add_flag("--quiet", a->quiet, "No progress output");

@@ -61,7 +61,7 @@ PY
 run=("$bin" train --env halfcheetah --shift kinematic --config "$work/tiny.yaml" --steps 20 --threads 1 --quiet)
 train=("${run[@]}" --source "$work/src.hdf5" --target "$work/tar.hdf5")
 for f in official_cost.hdf5 s.npy; do
-  expect_exit 2 "train --scores $f without the flag is refused" "${train[@]}" --scores "$work/$f" --out "$work/r_$f"
+  expect_exit 1 "train --scores $f without the flag is refused" "${train[@]}" --scores "$work/$f" --out "$work/r_$f"
   check "... naming --accept-foreign-scores" grep -q "pass --accept-foreign-scores to use it anyway" "$work/err.txt"
   check "... and leaving no run directory" test ! -e "$work/r_$f"
 done

@@ -38,17 +38,34 @@ inline std::vector<double> load_checked_scores(const std::filesystem::path& path
 inline constexpr const char* accept_foreign_flag = "--accept-foreign-scores";
 
 // Scores for training from any score file. A file with otdf's provenance is checked fully
-// (load_checked_scores). A foreign one is refused unless `accept_foreign`; then only its row
-// count (and finiteness) can be checked, and `warn` says so.
+// (load_checked_scores). Without `accept_foreign` any other file is refused as before (a
+// damaged file with its own error; one that holds scores but no provenance with DataError
+// naming the flag). With it, only the row count (and finiteness) of its 'cost' can be
+// checked, and `warn` says so.
 inline std::vector<double> load_training_scores(const std::filesystem::path& path, const data::TransitionView& source,
                                                 data::NextObs mode, bool accept_foreign,
                                                 const std::function<void(const std::string&)>& warn) {
-  if (data::has_score_provenance(path)) return load_checked_scores(path, source, mode);
   const std::string file = "score file '" + path.string() + "'";
-  if (!accept_foreign)
-    throw InvalidArgument(file + " has no source_rows/source_hash of otdf score (an official make_otdf_cost.py file, "
-                          "a .npy, or an .npz without them), so it cannot be checked against the source data; pass " +
-                          std::string(accept_foreign_flag) + " to use it anyway (only its row count is checked)");
+  const std::string hint = std::string("; a score file without otdf's provenance (the official make_otdf_cost.py "
+                                       "output, a .npy, an .npz without source_hash) cannot be checked against the "
+                                       "source data: pass ") + accept_foreign_flag +
+                           " to use it anyway (only its row count is checked)";
+  if (!accept_foreign) {
+    if (data::npy::is_npy(path)) throw DataError(file + " is a .npy: it holds the scores alone" + hint);
+    try {
+      return load_checked_scores(path, source, mode);
+    } catch (const DataError& e) {
+      bool has_cost = false;
+      try {
+        (void)data::read_foreign_cost(path);
+        has_cost = true;
+      } catch (const Error&) {
+      }
+      if (has_cost && !data::has_score_provenance(path)) throw DataError(std::string(e.what()) + hint);
+      throw;
+    }
+  }
+  if (data::has_score_provenance(path)) return load_checked_scores(path, source, mode);
   const Eigen::VectorXd cost = data::read_foreign_cost(path);
   const auto rows = static_cast<Eigen::Index>(data::feature_rows(source, mode));
   if (cost.size() != rows)
