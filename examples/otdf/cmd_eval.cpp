@@ -8,7 +8,7 @@
 #include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/core/parallel.hpp"
-#include "training.hpp"
+#include "run_agent.hpp"
 
 namespace otdf::cli {
 
@@ -21,21 +21,21 @@ struct EvalArgs {
 };
 
 int run_eval(const EvalArgs& a) {
-  const fs::path run = fs::absolute(a.run).lexically_normal();
-  io::TrainConfig c = load_existing_run_config(run, "--run");
+  RunCheckpoint r = open_run(a.run, "--run");
+  const fs::path& run = r.run;
+  io::TrainConfig& c = r.config;
   if (a.threads) c.threads = *a.threads;
   const long long episodes = a.episodes.value_or(c.eval_episodes);
   if (episodes < 1) throw InvalidArgument("--episodes must be >= 1, got " + std::to_string(episodes));
-  const auto newest = newest_checkpoint(run);
-  const long long step = newest.first;
-  const fs::path& path = newest.second;
+  const long long step = r.step;
   const ThreadScope threads(static_cast<int>(c.threads));
   const RunData d = load_run_data(c);
 
   return with_agent_type(c, [&](auto type) {
     using Agent = typename decltype(type)::type;
-    const auto agent = load_agent<Agent>(c, d, path);
-    const Evaluation e = evaluate_agent(*agent, c, episodes, !a.quiet);
+    const auto loaded = load_run_agent<Agent>(r, d);
+    auto& agent = *loaded;
+    const Evaluation e = evaluate_agent(agent, c, episodes, !a.quiet);
     if (a.json) {
       io::json j;
       j["run_dir"] = run.string();
@@ -81,7 +81,7 @@ Command add_eval_command(CLI::App& parent) {
       ->check(integer_in(1LL, 100000LL))
       ->default_str("the run's eval_episodes");
   app->add_option("--threads", a->threads, "Threads (0 = all)")->check(thread_count())->default_str("the run's");
-  app->add_flag("--json", a->json, "Print the result as JSON");
+  app->add_flag("--json", a->json, "Print the result as one JSON document on stdout (progress and warnings on stderr)");
   app->add_flag("--quiet", a->quiet, "No progress output");
   return {app, [a] { return run_eval(*a); }};
 }

@@ -70,6 +70,7 @@ void refuse_ignored_flags(const TrainArgs& a, const std::string& algo) {
   add(a.no_weight, "--no-weight");
   add(a.reg_weight.has_value(), "--reg-weight");
   add(!a.scores.empty(), "--scores");
+  add(a.accept_foreign_scores, algo::accept_foreign_flag);
   if (!ignored.empty())
     throw InvalidArgument("--algo " + algo + " trains without scores, filter, weights or dataset constraint; " +
                           ignored + " would be ignored (remove them, or use --algo otdf)");
@@ -153,11 +154,11 @@ std::unique_ptr<RunLock> create_run_dir(const fs::path& run, const io::TrainConf
 // RUN_DIR/scores.hdf5, computed with the official defaults (UOTDF's for algo uotdf) and reused
 // on resume.
 std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const fs::path& run, bool quiet,
-                               std::string& file) {
+                               bool accept_foreign, std::string& file) {
   const auto mode = data::parse_next_obs(c.next_obs);
   if (!c.scores.empty()) {
     file = c.scores;
-    return algo::load_checked_scores(c.scores, d.source, mode);
+    return algo::load_training_scores(c.scores, d.source, mode, accept_foreign, nullptr);  // warned at the pre-check
   }
   file = (run / run_files::scores).string();
   if (fs::exists(file)) {
@@ -234,6 +235,13 @@ struct LossMeans {
     n = ck.get_scalar<std::int64_t>("train.loss_count");
   }
 };
+
+// --json: the run's summary.json content on stdout, plus whether this call trained.
+void print_json_result(const io::RunSummary& s, bool already_finished) {
+  io::json j = io::to_json(s);
+  j["already_finished"] = already_finished;
+  std::printf("%s\n", j.dump(2).c_str());
+}
 
 template <class Agent>
 int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> scores, const fs::path& run,
@@ -408,7 +416,8 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   summary.finished = true;
   summary.steps = c.steps;
   io::write_summary(summary, run / run_files::summary);
-  if (a.print_result)
+  if (a.json) print_json_result(summary, false);
+  else if (a.print_result)
     std::printf("%s: %s seed %llu, %lld steps, final normalized target score %.2f (best %.2f at step %lld), "
                 "%.1f steps/s\n",
                 run.c_str(), c.algo.c_str(), static_cast<unsigned long long>(c.seed), c.steps,
@@ -447,6 +456,10 @@ int run_train(const TrainArgs& a) {
   if (resuming && fs::exists(run / run_files::summary)) {
     const auto s = io::read_summary(run / run_files::summary);
     if (s.finished && s.steps >= c.steps) {
+      if (a.json) {
+        print_json_result(s, true);
+        return 0;
+      }
       if (a.print_result)
         std::printf("%s: already finished (%s seed %llu, %lld steps, final normalized target score %.2f)\n",
                     run.c_str(), s.algo.c_str(), static_cast<unsigned long long>(s.seed), s.steps, s.final_target_score);
@@ -456,7 +469,9 @@ int run_train(const TrainArgs& a) {
   const ThreadScope threads(static_cast<int>(c.threads));
   const RunData d = load_run_data(c);
   // Refuse a score file from other data before anything is created.
-  if (!c.scores.empty()) (void)algo::load_checked_scores(c.scores, d.source, data::parse_next_obs(c.next_obs));
+  if (!c.scores.empty())
+    (void)algo::load_training_scores(c.scores, d.source, data::parse_next_obs(c.next_obs), a.accept_foreign_scores,
+                                     [](const std::string& m) { std::fprintf(stderr, "otdf train: warning: %s\n", m.c_str()); });
   // One process per run for its whole lifetime; a new run is published with its lock held.
   const std::unique_ptr<RunLock> lock = resuming ? std::make_unique<RunLock>(run) : create_run_dir(run, c);
 
@@ -478,7 +493,8 @@ int run_train(const TrainArgs& a) {
 
   try {
     std::vector<double> scores;
-    if (c.algo == "otdf" || c.algo == "uotdf") scores = run_scores(c, d, run, a.quiet, summary.scores_file);
+    if (c.algo == "otdf" || c.algo == "uotdf")
+      scores = run_scores(c, d, run, a.quiet, a.accept_foreign_scores, summary.scores_file);
     return with_agent_type(c, [&](auto type) {
       using Agent = typename decltype(type)::type;
       return train_agent<Agent>(c, d, std::move(scores), run, summary, a, trace.get());
@@ -497,16 +513,20 @@ int run_train(const TrainArgs& a) {
 Command add_train_command(CLI::App& parent) {
   auto a = std::make_shared<TrainArgs>();
   auto* app = parent.add_subcommand("train", "Train an offline cross-domain agent (OTDF, UOTDF, IQL, IQL*)");
-  app->add_option("--source", a->source, "Source-domain dataset (D4RL HDF5)");
-  app->add_option("--target", a->target, "Target-domain dataset (D4RL HDF5)");
+  app->add_option("--source", a->source, "Source-domain dataset (D4RL HDF5, or .npz with D4RL keys)");
+  app->add_option("--target", a->target, "Target-domain dataset (D4RL HDF5, or .npz with D4RL keys)");
   app->add_option("--env", a->robot, "Robot (config key robot)")->check(CLI::IsMember(enum_choices<env::Robot>()));
   app->add_option("--shift", a->shift, "Target-domain shift (config key shift)")->check(CLI::IsMember(choices(env::shift_names)));
   app->add_option("--out", a->out, "Run directory (created; must not exist unless --resume)")->required();
   app->add_option("--algo", a->algo, "Algorithm")->check(CLI::IsMember(enum_choices<algo::Algo>()))->default_str("otdf");
   app->add_option("--backbone", a->backbone, "Offline RL backbone")
-      ->check(CLI::IsMember({"iql", "td3bc", "cql"}))
+      ->check(CLI::IsMember(enum_choices<algo::Backbone>()))
       ->default_str("iql");
-  app->add_option("--scores", a->scores, "OT score file from `otdf score`")->default_str("computed into RUN_DIR/scores.hdf5");
+  app->add_option("--scores", a->scores, "OT score file from `otdf score`: HDF5, .npz or .npy")
+      ->default_str("computed into RUN_DIR/scores.hdf5");
+  app->add_flag(algo::accept_foreign_flag, a->accept_foreign_scores,
+                "Accept a --scores file without otdf's provenance (official make_otdf_cost.py output, a .npy): only its "
+                "row count is checked");
   app->add_option("--proportion", a->proportion, "Kept fraction xi of each source batch")->default_str("0.8");
   app->add_flag("--no-weight", a->no_weight, "No exp(score) weights on the kept source samples");
   app->add_option("--reg-weight", a->reg_weight, "Dataset-constraint weight")
@@ -524,10 +544,13 @@ Command add_train_command(CLI::App& parent) {
       ->check(integer_in(0LL))
       ->default_str("10000");
   app->add_option("--seed", a->seed, "Seed")->check(seed_value())->default_str("0");
-  app->add_option("--config", a->config, "YAML config (official OTDF key names); flags override it");
+  app->add_option("--config", a->config,
+                  "YAML config (official OTDF key names; an official config/otdf/*.yaml gives robot and shift from "
+                  "env:); flags override it");
   app->add_flag("--resume", a->resume, "Continue RUN_DIR from its last checkpoint (or start it)");
   app->add_option("--threads", a->threads, "Threads (0 = all)")->check(thread_count())->default_str("0");
   app->add_flag("--quiet", a->quiet, "No progress output");
+  app->add_flag("--json", a->json, "Print the final summary (summary.json) as one JSON document on stdout");
   app->add_option("--trace", a->trace,
                   "Write an HDF5 trace of the first --trace-steps steps (weights, batches, noise, losses) for "
                   "tests/reference/check_official.py");

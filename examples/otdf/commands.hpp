@@ -21,6 +21,7 @@ Command add_train_command(CLI::App& parent);
 Command add_eval_command(CLI::App& parent);
 Command add_demo_command(CLI::App& parent);
 Command add_sweep_command(CLI::App& parent);
+Command add_export_command(CLI::App& parent);
 #endif
 Command add_plot_command(CLI::App& parent);
 

@@ -15,6 +15,7 @@ struct TrainArgs {
   std::optional<long long> steps, eval_every, eval_episodes, threads, vae_steps, trace_steps;
   std::optional<std::uint64_t> seed;
   bool no_weight = false, resume = false, quiet = false;
+  bool accept_foreign_scores = false, json = false;  // --accept-foreign-scores, --json
   // A YAML mapping applied like a --config file, after it ("config_name" names it in
   // messages): the Python module's config dict.
   std::string config_text, config_name = "config";
