@@ -25,7 +25,7 @@ namespace {
 
 struct ExportArgs {
   std::string run, format = "npz", out;
-  bool json = false, force = false;
+  bool json = false, force = false, quiet = false;
 };
 
 constexpr Eigen::Index check_rows = 64;  // target observations in check/states
@@ -111,7 +111,8 @@ int run_export(const ExportArgs& a) {
   if (npz) write_npz(tensors, meta, text, out);
   else write_hdf5(tensors, meta, text, out);
   if (replaces) std::fprintf(stderr, "otdf export: replaced the existing export %s\n", out.c_str());
-  std::fprintf(stderr, "otdf export: wrote %zu tensors of step %lld to %s\n", tensors.size(), r.step, out.c_str());
+  if (!a.quiet)
+    std::fprintf(stderr, "otdf export: wrote %zu tensors of step %lld to %s\n", tensors.size(), r.step, out.c_str());
   if (a.json) {
     io::json j;
     j["out"] = out;
@@ -134,9 +135,10 @@ Command add_export_command(CLI::App& parent) {
       "export", "Export a run's actor and critics with the official OTDF PyTorch state_dict names (npz or HDF5)");
   app->add_option("run", a->run, "Run directory written by `otdf train` (its newest checkpoint)")->required();
   app->add_option("--format", a->format, "File format")->check(CLI::IsMember({"npz", "hdf5"}))->capture_default_str();
-  app->add_option("--out", a->out, "Output file [RUN_DIR/export.<format>]");
+  app->add_option("--out", a->out, "Output file")->default_str("RUN_DIR/export.<format>");
   app->add_flag("--force", a->force, "Replace an existing --out file even if it is not an otdf export");
   app->add_flag("--json", a->json, "Print the tensor names and shapes as one JSON document on stdout");
+  app->add_flag("--quiet", a->quiet, "No summary line on stderr (warnings still go there)");
   return {app, [a] { return run_export(*a); }};
 }
 

@@ -40,7 +40,7 @@ namespace {
 
 struct SweepArgs {
   std::string plan;
-  bool local = false, slurm = false, dry_run = false, status = false, finished = false;
+  bool local = false, slurm = false, dry_run = false, status = false, finished = false, quiet = false;
   long long jobs = 1;
 };
 
@@ -215,11 +215,12 @@ std::string exit_text(int status) {
 
 // Runs the unfinished cells, at most `jobs` at a time. SIGINT/SIGTERM stop new starts and are
 // passed on as SIGTERM to the running cells (which checkpoint and exit).
-int run_local(const SweepPlan& plan, long long jobs) {
+int run_local(const SweepPlan& plan, long long jobs, bool quiet) {
   const std::string exe = self_exe();
   const std::vector<std::size_t> todo = unfinished_cells(plan);
-  std::printf("otdf sweep: %zu of %zu cells to run (%zu finished), %lld at a time; logs in %s\n", todo.size(),
-              plan.cells.size(), plan.cells.size() - todo.size(), jobs, (sweep_dir(plan) / "logs").c_str());
+  if (!quiet)
+    std::printf("otdf sweep: %zu of %zu cells to run (%zu finished), %lld at a time; logs in %s\n", todo.size(),
+                plan.cells.size(), plan.cells.size() - todo.size(), jobs, (sweep_dir(plan) / "logs").c_str());
   std::fflush(stdout);
   const StopSignals stop({SIGINT, SIGTERM});
   std::map<pid_t, std::size_t> running;
@@ -256,7 +257,7 @@ int run_local(const SweepPlan& plan, long long jobs) {
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 &&
                     read_progress(run_dir(plan, cell), cell.config).state == CellState::finished;
     if (ok) {
-      std::printf("[%zu/%zu] %s: finished (%.1f s)\n", done, todo.size(), cell.name.c_str(), secs);
+      if (!quiet) std::printf("[%zu/%zu] %s: finished (%.1f s)\n", done, todo.size(), cell.name.c_str(), secs);
     } else {
       failed.push_back(cell.name);
       std::printf("[%zu/%zu] %s: FAILED (%s after %.1f s): %s\n", done, todo.size(), cell.name.c_str(),
@@ -419,7 +420,7 @@ int run_sweep(const SweepArgs& a) {
   check_inputs(plan);
   write_cell_configs(plan);
   if (a.slurm) return run_slurm(plan, a.dry_run);
-  return run_local(plan, a.jobs);
+  return run_local(plan, a.jobs, a.quiet);
 }
 
 }  // namespace
@@ -430,11 +431,14 @@ Command add_sweep_command(CLI::App& parent) {
       "sweep", "Run a sweep plan's grid of otdf train runs here (--local -j N) or as a Slurm job array (--slurm)");
   app->add_option("plan", a->plan, "Sweep plan (YAML: out, tasks, methods, seeds, steps, train, slurm)")->required();
   app->add_flag("--local", a->local, "Run the unfinished cells on this machine (the default)");
-  app->add_option("-j,--jobs", a->jobs, "Concurrent otdf train processes of --local [1]")->check(integer_in(1LL, 4096LL));
+  app->add_option("-j,--jobs", a->jobs, "Concurrent otdf train processes of --local")
+      ->check(integer_in(1LL, 4096LL))
+      ->capture_default_str();
   app->add_flag("--slurm", a->slurm, "Write OUT/.sweep/job.sh (sbatch --array, one task per unfinished cell) and submit it");
   app->add_flag("--dry-run", a->dry_run, "With --slurm: write the job script, do not submit it");
   app->add_flag("--status", a->status, "Show each cell's progress from its run directory");
   app->add_flag("--finished", a->finished, "Print the finished cells' run directories, one per line (for otdf plot)");
+  app->add_flag("--quiet", a->quiet, "--local: no per-cell progress lines (failures and the result are still printed)");
   return {app, [a] { return run_sweep(*a); }};
 }
 
