@@ -11,6 +11,7 @@
 #include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/collect/d4rl_recipes.hpp"
+#include "otdf/data/dataset_file.hpp"
 #include "otdf/data/hdf5.hpp"
 
 namespace otdf::cli {
@@ -33,9 +34,11 @@ struct TempDir {
   }
 };
 
-// An HDF5 file with D4RL's observations array (what --out may replace without --force).
+// A dataset file with D4RL's observations array, HDF5 or .npz (what --out may replace
+// without --force).
 bool is_d4rl_file(const std::filesystem::path& p) {
   try {
+    if (data::npy::is_npz(p)) return data::npy::load_npz(p).count("observations") > 0;
     return h5::File(p, h5::File::Mode::read).has("observations");
   } catch (const Error&) {
     return false;
@@ -82,7 +85,7 @@ int run_collect(const CollectArgs& a) {
 
   const auto t0 = std::chrono::steady_clock::now();
   const data::TransitionDataset d = collect::collect_dataset(cfg);
-  data::save_d4rl(d, out);
+  data::save_dataset(d, out);  // D4RL HDF5, or a NumPy .npz with the D4RL keys by extension
   if (replaces) std::fprintf(stderr, "otdf collect: replaced the existing dataset %s\n", a.out.c_str());
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto& at = d.root_attributes;
@@ -109,7 +112,7 @@ Command add_collect_command(CLI::App& parent) {
       ->required()
       ->check(CLI::IsMember(enum_choices<collect::Recipe>()));
   app->add_option("--size", args->size, "Rows of the output (exactly)")->required()->check(integer_in(1LL));
-  app->add_option("--out", args->out, "Output D4RL-format HDF5 file")->required();
+  app->add_option("--out", args->out, "Output dataset: D4RL-format HDF5, or .npz with the D4RL keys")->required();
   app->add_option("--seed", args->seed, "Seed of the SAC run and of the logging")->check(seed_value())->capture_default_str();
   app->add_option("--sac-steps", args->sac_steps, "SAC training budget in environment steps")->check(integer_in(1LL))->capture_default_str();
   app->add_option("--work", args->work,

@@ -27,6 +27,18 @@ check "the run has checkpoints, a learning curve (csv + svg) and replay segments
   bash -c "ls '$work'/w/*/policies/*.ckpt >/dev/null && test -s '$work'/w/*/curve.csv && grep -q '<svg' '$work'/w/*/curve.svg && ls '$work'/w/*/replay/*.ckpt >/dev/null"
 # halfcheetah random: 1000-step episodes end in timeouts
 expect_exit 0 "halfcheetah random" "$bin" collect --env halfcheetah --recipe random --size 2500 --out "$work/hc-random.hdf5" --seed 1 --quiet
+# the same collection as a NumPy archive: the extension picks the format, the arrays are the same
+expect_exit 0 "halfcheetah random as .npz" "$bin" collect --env halfcheetah --recipe random --size 2500 --out "$work/hc-random.npz" --seed 1 --quiet
+check "the .npz holds the HDF5 file's arrays (numpy.load)" $py - "$work/hc-random.hdf5" "$work/hc-random.npz" <<'PY'
+import sys, h5py, numpy as np
+h, z = h5py.File(sys.argv[1], "r"), np.load(sys.argv[2])
+for k in ("observations", "actions", "next_observations", "rewards", "terminals", "timeouts"):
+    assert z[k].dtype == np.asarray(h[k]).dtype and np.array_equal(np.asarray(h[k]), z[k]), k
+PY
+expect_exit 0 "collect replaces its own .npz" "$bin" collect --env halfcheetah --recipe random --size 50 --out "$work/hc-random.npz" --seed 1 --quiet
+echo "not a dataset" > "$work/foreign.npz"
+expect_exit 2 "collect refuses to replace a foreign .npz" "$bin" collect --env halfcheetah --recipe random --size 50 --out "$work/foreign.npz" --seed 1 --quiet
+check "... which is untouched" grep -q "not a dataset" "$work/foreign.npz"
 # SAC progress to a log file, the run shorter than one 1000-step episode: no "nan" return
 # before an episode has ended, one line at the end (not one per step after it)
 expect_exit 0 "SAC shorter than an episode, progress to a log file" "$bin" collect --env halfcheetah --recipe medium \
