@@ -116,11 +116,12 @@ TEST_CASE("otdf replay: JSON output and exit codes") {
   const Run bad_robot = run("replay --env cheetah --json" + d);
   CHECK(bad_robot.status == 2);
   CHECK(bad_robot.out.empty());
-  CHECK(bad_robot.err.find("unknown robot 'cheetah'") != std::string::npos);
+  // CLI11's choice check names the flag, the value and the choices.
+  CHECK(bad_robot.err.find("--env: cheetah not in {halfcheetah,hopper,walker2d,ant}") != std::string::npos);
 
   const Run bad_shift = run("replay --env halfcheetah --shift wind --json" + d);
   CHECK(bad_shift.status == 2);
-  CHECK(bad_shift.err.find("unknown shift 'wind'") != std::string::npos);
+  CHECK(bad_shift.err.find("--shift: wind not in {") != std::string::npos);
 
   const Run dims = run("replay --env hopper --json" + d);
   CHECK(dims.status == 1);

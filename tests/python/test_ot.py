@@ -139,12 +139,17 @@ def test_score_releases_the_gil():
     import time
     rng = np.random.default_rng(5)
     xs, xt = rng.normal(size=(1000, 8)), rng.normal(size=(800, 8))
-    t = threading.Thread(target=otdf.score, args=(xs, xt), kwargs=dict(max_iterations=300, threshold=0.0, threads=1))
-    stamps = [time.perf_counter()]
-    t.start()
-    while t.is_alive():
-        stamps.append(time.perf_counter())
-    t.join()
-    duration, stall = stamps[-1] - stamps[0], float(np.max(np.diff(stamps)))
-    assert duration > 0.1  # long enough to tell
+    # Iterations doubled until the solve takes long enough to tell (fast and slow machines).
+    for iterations in (300, 600, 1200, 2400, 4800, 9600):
+        t = threading.Thread(target=otdf.score, args=(xs, xt),
+                             kwargs=dict(max_iterations=iterations, threshold=0.0, threads=1))
+        stamps = [time.perf_counter()]
+        t.start()
+        while t.is_alive():
+            stamps.append(time.perf_counter())
+        t.join()
+        duration, stall = stamps[-1] - stamps[0], float(np.max(np.diff(stamps)))
+        if duration > 0.2:
+            break
+    assert duration > 0.2, duration
     assert stall < 0.5 * duration, (stall, duration)
