@@ -434,7 +434,7 @@ Command add_sweep_command(CLI::App& parent) {
   app->add_option("-j,--jobs", a->jobs, "Concurrent otdf train processes of --local")
       ->check(integer_in(1LL, 4096LL))
       ->capture_default_str();
-  app->add_flag("--slurm", a->slurm, "Write OUT/.sweep/job.sh (sbatch --array, one task per unfinished cell) and submit it");
+  app->add_flag("--slurm", a->slurm, "Write OUT/.sweep/job.sh (an sbatch job array, one task per unfinished cell) and submit it");
   app->add_flag("--dry-run", a->dry_run, "With --slurm: write the job script, do not submit it");
   app->add_flag("--status", a->status, "Show each cell's progress from its run directory");
   app->add_flag("--finished", a->finished, "Print the finished cells' run directories, one per line (for otdf plot)");
