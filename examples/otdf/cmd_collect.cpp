@@ -40,7 +40,7 @@ bool is_d4rl_file(const std::filesystem::path& p) {
   try {
     if (data::npy::is_npz(p)) return data::npy::load_npz(p).count("observations") > 0;
     return h5::File(p, h5::File::Mode::read).has("observations");
-  } catch (const Error&) {
+  } catch (const std::exception&) {  // unreadable: not a dataset
     return false;
   }
 }

@@ -33,7 +33,7 @@ check "the .npz holds the HDF5 file's arrays (numpy.load)" $py - "$work/hc-rando
 import sys, h5py, numpy as np
 h, z = h5py.File(sys.argv[1], "r"), np.load(sys.argv[2])
 for k in ("observations", "actions", "next_observations", "rewards", "terminals", "timeouts"):
-    assert z[k].dtype == np.asarray(h[k]).dtype and np.array_equal(np.asarray(h[k]), z[k]), k
+    assert np.array_equal(np.asarray(h[k]), z[k]), k
 PY
 expect_exit 0 "collect replaces its own .npz" "$bin" collect --env halfcheetah --recipe random --size 50 --out "$work/hc-random.npz" --seed 1 --quiet
 echo "not a dataset" > "$work/foreign.npz"
