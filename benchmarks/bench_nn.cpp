@@ -6,6 +6,7 @@
 
 #include "otdf/behavior/cvae.hpp"
 #include "otdf/core/random.hpp"
+#include "otdf/nn/gemm.hpp"
 #include "otdf/nn/mlp.hpp"
 #include "otdf/nn/optim.hpp"
 
@@ -25,14 +26,17 @@ void set_gflops(otdf::bench::WallRate& wall, benchmark::State& state, double flo
   state.counters["GFLOP"] = flop_per_iteration * 1e-9;
 }
 
-// C = A B^T with A 2300 x 750, B 750 x 750 (the layout of a Linear forward), all threads.
+// C = A B^T with A 2300 x 750, B 750 x 750 (the layout of a Linear forward), all threads,
+// through nn::gemm as the layers call it (the kernel path is the context's kernel_isa; compare
+// with core/fma_peak/fp32).
 void BM_gemm_probe(benchmark::State& state) {
   otdf::Rng rng(1);
   const RowMatrix<float> a = random_matrix(2300, 750, rng), b = random_matrix(750, 750, rng);
   RowMatrix<float> c(2300, 750);
+  otdf::nn::GemmContext<float> ctx;
   otdf::bench::WallRate wall(state);
   for (auto _ : state) {
-    c.noalias() = a * b.transpose();
+    otdf::nn::gemm(ctx, otdf::nn::operand<float>(a), otdf::nn::operand<float>(b).transposed(), c, false);
     benchmark::DoNotOptimize(c.data());
     benchmark::ClobberMemory();
   }

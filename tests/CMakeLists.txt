@@ -8,22 +8,33 @@ target_link_libraries(otdf_doctest_main PUBLIC doctest::doctest otdf otdf_build_
 set(OTDF_SOURCE_DIR ${PROJECT_SOURCE_DIR})
 get_filename_component(OTDF_SHARED_DEFAULT ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
 
+# One doctest executable <exe> from <src>, registered with CTest (extra libraries in ARGN).
+function(otdf_add_unit_test exe src)
+  add_executable(${exe} ${src} $<TARGET_OBJECTS:otdf_doctest_main>)
+  target_link_libraries(${exe} PRIVATE doctest::doctest otdf otdf_build_flags ${ARGN})
+  target_compile_definitions(${exe} PRIVATE
+    OTDF_SOURCE_DIR="${OTDF_SOURCE_DIR}" OTDF_SHARED_DEFAULT="${OTDF_SHARED_DEFAULT}"
+    OTDF_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME ${exe} COMMAND ${exe})
+  set_property(GLOBAL APPEND PROPERTY OTDF_UNIT_TESTS ${exe})
+  # ctest -j2 runs two multi-threaded tests on 2 cores: passive OpenMP waiting keeps
+  # oversubscribed threads from spinning away each other's time slices.
+  set_tests_properties(${exe} PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+endfunction()
+
 function(otdf_add_test_dir dir)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/test_*.cpp)
   foreach(src IN LISTS _srcs)
     get_filename_component(name ${src} NAME_WE)
-    set(exe ${dir}_${name})
-    add_executable(${exe} ${src} $<TARGET_OBJECTS:otdf_doctest_main>)
-    target_link_libraries(${exe} PRIVATE doctest::doctest otdf otdf_build_flags ${ARGN})
-    target_compile_definitions(${exe} PRIVATE
-      OTDF_SOURCE_DIR="${OTDF_SOURCE_DIR}" OTDF_SHARED_DEFAULT="${OTDF_SHARED_DEFAULT}"
-      OTDF_BINARY_DIR="${CMAKE_BINARY_DIR}")
-    set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-    add_test(NAME ${exe} COMMAND ${exe})
-    set_property(GLOBAL APPEND PROPERTY OTDF_UNIT_TESTS ${exe})
-    # ctest -j2 runs two multi-threaded tests on 2 cores: passive OpenMP waiting keeps
-    # oversubscribed threads from spinning away each other's time slices.
-    set_tests_properties(${exe} PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+    otdf_add_unit_test(${dir}_${name} ${src} ${ARGN})
+    # test_*_isa.cpp check the ISA path of the hand-written kernels (core/simd.hpp): built a
+    # second time without AVX-512, so an AVX-512 host checks its avx2-fma path as well.
+    if(name MATCHES "_isa$" AND OTDF_NATIVE AND NOT OTDF_PORTABLE)
+      otdf_add_unit_test(${dir}_${name}_avx2 ${src} ${ARGN})
+      target_compile_options(${dir}_${name}_avx2 PRIVATE -mno-avx512f)
+      target_compile_definitions(${dir}_${name}_avx2 PRIVATE OTDF_EXPECT_KERNEL_ISA="avx2-fma")
+    endif()
   endforeach()
 endfunction()
 

@@ -16,6 +16,7 @@
 #endif
 
 #include "otdf/core/eigen.hpp"
+#include "otdf/core/simd.hpp"
 
 namespace otdf {
 
@@ -105,6 +106,8 @@ namespace otdf {
 #ifdef __FAST_MATH__
   s += " fast-math";
 #endif
+  s += " kernels=";  // the hand-written GEMM / Sinkhorn sweep path (core/simd.hpp)
+  s += simd::name(simd::kernel_isa);
   return s;
 }
 

@@ -1,5 +1,7 @@
 #pragma once
-// Matrix products through Eigen's GEMM kernels with persistent packing buffers.
+// Matrix products with persistent packing buffers: the hand-written packed GEMM of the
+// avx512 / avx2-fma kernel paths (nn/packed_gemm.hpp, chosen by -march, core/simd.hpp), the
+// fixed-order gemm_portable of portable builds, or Eigen's GEMM kernels on other targets.
 //
 // A plain `c.noalias() = a * b` makes Eigen allocate its packing blocks (hundreds of KB) on
 // every call; glibc then grows and trims the heap each time and the page faults cost as much
@@ -15,6 +17,8 @@
 
 #include "otdf/core/eigen.hpp"
 #include "otdf/core/parallel.hpp"
+#include "otdf/core/simd.hpp"
+#include "otdf/nn/packed_gemm.hpp"
 
 namespace otdf::nn {
 
@@ -58,10 +62,15 @@ class PackingBuffers : public Eigen::internal::level3_blocking<T, T> {
     this->m_blockB = b_.data();
   }
   [[nodiscard]] const void* storage() const { return a_.data(); }
-  // Portable mode: room for B packed row-major (k x n).
+  // Room for n elements of packed B (portable mode: B row-major; the ISA paths: B panels).
   T* packed_b(Eigen::Index n) {
     grow(b_, n);
     return b_.data();
+  }
+  // Room for n elements of packed A (the ISA paths).
+  T* packed_a(Eigen::Index n) {
+    grow(a_, n);
+    return a_.data();
   }
 
  private:
@@ -157,6 +166,11 @@ void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eig
   if (a.rows == 0 || b.cols == 0 || a.cols == 0) return;
 #if defined(OTDF_PORTABLE) && OTDF_PORTABLE
   gemm_portable(a, b, c, ldc, alpha, buf);
+#elif defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
+  using G = IsaGemm<T>;
+  T* pb = buf.packed_b(G::b_size(b.cols, a.cols));
+  T* pa = buf.packed_a(G::a_size(a.rows, a.cols));
+  G::run(a, b, c, ldc, alpha, pa, pb);
 #else
   constexpr int R = Eigen::RowMajor, C = Eigen::ColMajor;
   if (a.row_major && b.row_major) gemm_kernel<T, R, R>(a, b, c, ldc, alpha, buf);

@@ -31,6 +31,7 @@
 #include "otdf/core/error.hpp"
 #include "otdf/core/memory.hpp"
 #include "otdf/core/parallel.hpp"
+#include "otdf/core/simd.hpp"
 #include "otdf/ot/detail/blocks.hpp"
 #include "otdf/ot/geometry.hpp"
 #include "otdf/ot/problem.hpp"
@@ -321,6 +322,54 @@ void dots_fixed_lanes(const KS* const (&k)[R], const S* v, Index m, S (&out)[R])
   }
 }
 
+// The avx512 / avx2-fma sweep (core/simd.hpp) for the double compute type, K stored in double
+// or float (widened in registers). Two accumulators per row for the dot products: 8
+// independent FMA chains cover FMA latency x 2 ports, where an `omp simd` reduction leaves
+// one chain per row. Summation order: fixed by the packet width (so by the ISA path) and m.
+template <int Bytes>
+struct SimdSweep {
+  using P = simd::Packet<double, Bytes>;
+  using V = typename P::type;
+  static constexpr Index W = P::size;
+
+  // out[r] = Σ_j k[r][j] v[j] for 4 rows.
+  template <class KS>
+  static void dots4(const KS* const (&k)[4], const double* v, Index m, double (&out)[4]) {
+    V s[4][2];
+    for (auto& row : s) row[0] = row[1] = P::zero();
+    Index j = 0;
+    for (; j + 2 * W <= m; j += 2 * W) {
+      const V v0 = P::load(v + j), v1 = P::load(v + j + W);
+#pragma GCC unroll 4
+      for (int r = 0; r < 4; ++r) {
+        s[r][0] = P::fmadd(P::load(k[r] + j), v0, s[r][0]);
+        s[r][1] = P::fmadd(P::load(k[r] + j + W), v1, s[r][1]);
+      }
+    }
+    for (int r = 0; r < 4; ++r) {
+      double t = P::sum(P::add(s[r][0], s[r][1]));
+      for (Index q = j; q < m; ++q) t += static_cast<double>(k[r][q]) * v[q];
+      out[r] = t;
+    }
+  }
+  // acc[j] = fma(u3, k3[j], fma(u2, k2[j], fma(u1, k1[j], fma(u0, k0[j], acc[j])))).
+  template <class KS>
+  static void axpy4(const KS* const (&k)[4], const double (&u)[4], double* acc, Index m) {
+    const V u0 = P::set1(u[0]), u1 = P::set1(u[1]), u2 = P::set1(u[2]), u3 = P::set1(u[3]);
+    Index j = 0;
+    for (; j + W <= m; j += W) {
+      V a = P::load(acc + j);
+      a = P::fmadd(u0, P::load(k[0] + j), a);
+      a = P::fmadd(u1, P::load(k[1] + j), a);
+      a = P::fmadd(u2, P::load(k[2] + j), a);
+      a = P::fmadd(u3, P::load(k[3] + j), a);
+      P::store(acc + j, a);
+    }
+    for (; j < m; ++j)
+      for (int r = 0; r < 4; ++r) acc[j] = std::fma(u[r], static_cast<double>(k[r][j]), acc[j]);
+  }
+};
+
 template <class G, class KS>
 struct KernelSweep : SweepBase<G> {
   using typename SweepBase<G>::S;
@@ -362,7 +411,15 @@ struct KernelSweep : SweepBase<G> {
     const S ui = prob.a()[i] / kv;
     return tau_a == S(1) ? ui : std::pow(ui, tau_a);
   }
+  // The ISA path of the sweep (simd::kernel_isa): the double compute type in avx512 / avx2-fma
+  // builds; the plain loops below otherwise.
+  static constexpr bool simd_sweep = std::is_same_v<S, double> && simd::packet_bytes > 0;
+
   void rows4(const KS* k0, Index i0, S* acc, bool update_rows) {
+    if constexpr (simd_sweep) {
+      rows4_simd(k0, i0, acc, update_rows);
+      return;
+    }
     const KS *k1 = k0 + m, *k2 = k1 + m, *k3 = k2 + m;
     if (update_rows) {
       const S* vp = v.data();
@@ -390,6 +447,22 @@ struct KernelSweep : SweepBase<G> {
     for (Index j = 0; j < m; ++j)
       acc[j] += u0 * static_cast<S>(k0[j]) + u1 * static_cast<S>(k1[j]) + u2 * static_cast<S>(k2[j]) +
                 u3 * static_cast<S>(k3[j]);
+  }
+  void rows4_simd(const KS* k0, Index i0, S* acc, bool update_rows) {
+    if constexpr (simd_sweep) {
+      using K = SimdSweep<simd::packet_bytes>;
+      const KS* const rows[4] = {k0, k0 + m, k0 + 2 * m, k0 + 3 * m};
+      if (update_rows) {
+        double d[4];
+        K::dots4(rows, v.data(), m, d);
+        for (Index q = 0; q < 4; ++q) {
+          s[i0 + q] = d[q];
+          u[i0 + q] = scaling(i0 + q, d[q]);
+        }
+      }
+      const double ur[4] = {u[i0], u[i0 + 1], u[i0 + 2], u[i0 + 3]};
+      K::axpy4(rows, ur, acc, m);
+    }
   }
   void row1(const KS* k, Index i, S* acc, bool update_rows) {
     if (update_rows) {

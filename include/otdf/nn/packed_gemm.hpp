@@ -1,0 +1,131 @@
+#pragma once
+// The hand-written packed GEMM of the avx512 and avx2-fma kernel paths (core/simd.hpp):
+// C (row-major) += A B, blocked like BLIS. A is packed into panels of MR rows and B into
+// panels of NR = NV packets of columns, both k-major and zero-padded, so the micro-kernel
+// reads both with unit stride; its MR x NR tile of C stays in registers over a k-block.
+//
+// Every C(i, j) is fma(A(i,k-1), B(k-1,j), ... fma(A(i,0), B(0,j), C(i,j))) in order of k:
+// blocking only splits the chain between loads and stores of C. So the result does not depend
+// on the tile shape, the vector width, the thread split or the cache sizes, and the avx512 and
+// avx2-fma paths give the same bits (tests/nn/test_gemm_isa.cpp checks both against a scalar
+// std::fma chain).
+#include <algorithm>
+
+#include "otdf/core/eigen.hpp"
+#include "otdf/core/simd.hpp"
+
+namespace otdf::nn::gemm_impl {
+
+// A strided matrix operand (see GemmOperand in gemm.hpp): element (i, j).
+template <class Op>
+auto element(const Op& x, Index i, Index j) {
+  return x.row_major ? x.data[i * x.stride + j] : x.data[i + j * x.stride];
+}
+
+template <class T, int Bytes, int MR, int NV, int KC = 256, int MC_PANELS = 10, int NC_PANELS = 96>
+struct PackedGemm {
+  using P = simd::Packet<T, Bytes>;
+  using V = typename P::type;
+  static constexpr Index mr = MR, nr = NV * P::size;
+  // kc x nr of B (one micro-panel) fits L1; mc x kc of A fits L2 next to it.
+  static constexpr Index kc = KC, mc = MR * MC_PANELS, nc = nr * NC_PANELS;
+
+  // c[0..MR) x [0..nr) += a_panel (kc x MR) * b_panel (kc x nr).
+  static void micro(Index k, const T* a, const T* b, T* c, Index ldc) {
+    V acc[MR][NV];
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; ++r)
+#pragma GCC unroll 4
+      for (int v = 0; v < NV; ++v) acc[r][v] = P::load(c + r * ldc + v * P::size);
+    for (Index q = 0; q < k; ++q, a += MR, b += nr) {
+      V bv[NV];
+#pragma GCC unroll 4
+      for (int v = 0; v < NV; ++v) bv[v] = P::load(b + v * P::size);
+#pragma GCC unroll 16
+      for (int r = 0; r < MR; ++r) {
+        const V ar = P::set1(a[r]);
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; ++v) acc[r][v] = P::fmadd(ar, bv[v], acc[r][v]);
+      }
+    }
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; ++r)
+#pragma GCC unroll 4
+      for (int v = 0; v < NV; ++v) P::store(c + r * ldc + v * P::size, acc[r][v]);
+  }
+
+  // A partial tile (rows < MR or cols < nr) goes through a full tile in a local buffer.
+  static void edge(Index k, const T* a, const T* b, T* c, Index ldc, Index rows, Index cols) {
+    alignas(64) T tile[MR * nr] = {};
+    for (Index r = 0; r < rows; ++r) std::copy_n(c + r * ldc, cols, tile + r * nr);
+    micro(k, a, b, tile, nr);
+    for (Index r = 0; r < rows; ++r) std::copy_n(tile + r * nr, cols, c + r * ldc);
+  }
+
+  // rows x depth of A from (i0, q0) into panels of MR rows, k-major (alpha applied).
+  template <class Op>
+  static void pack_a(const Op& a, Index i0, Index rows, Index q0, Index depth, T alpha, T* out) {
+    for (Index p = 0; p < rows; p += MR, out += MR * depth) {
+      const Index h = std::min<Index>(MR, rows - p);
+      for (Index r = 0; r < MR; ++r)
+        for (Index q = 0; q < depth; ++q) out[q * MR + r] = r < h ? alpha * element(a, i0 + p + r, q0 + q) : T(0);
+    }
+  }
+  // depth x cols of B from (q0, j0) into panels of nr columns, k-major.
+  template <class Op>
+  static void pack_b(const Op& b, Index q0, Index depth, Index j0, Index cols, T* out) {
+    for (Index p = 0; p < cols; p += nr, out += nr * depth) {
+      const Index w = std::min<Index>(nr, cols - p);
+      for (Index l = 0; l < nr; ++l)
+        for (Index q = 0; q < depth; ++q) out[q * nr + l] = l < w ? element(b, q0 + q, j0 + p + l) : T(0);
+    }
+  }
+
+  static constexpr Index round_up(Index x, Index unit) { return (x + unit - 1) / unit * unit; }
+  // Packing buffer sizes for an m x n x k product.
+  static Index a_size(Index m, Index k) { return round_up(std::min(m, mc), MR) * std::min(k, kc); }
+  static Index b_size(Index n, Index k) { return round_up(std::min(n, nc), nr) * std::min(k, kc); }
+
+  // C (m x n, leading dimension ldc) += alpha A B; pa / pb hold a_size / b_size elements.
+  template <class Op>
+  static void run(const Op& a, const Op& b, T* c, Index ldc, T alpha, T* pa, T* pb) {
+    const Index m = a.rows, n = b.cols, k = a.cols;
+    for (Index j0 = 0; j0 < n; j0 += nc) {
+      const Index ncur = std::min(nc, n - j0);
+      for (Index q0 = 0; q0 < k; q0 += kc) {
+        const Index kcur = std::min(kc, k - q0);
+        pack_b(b, q0, kcur, j0, ncur, pb);
+        for (Index i0 = 0; i0 < m; i0 += mc) {
+          const Index mcur = std::min(mc, m - i0);
+          pack_a(a, i0, mcur, q0, kcur, alpha, pa);
+          for (Index jr = 0; jr < ncur; jr += nr) {
+            const T* bp = pb + jr * kcur;
+            const Index cols = std::min(nr, ncur - jr);
+            for (Index ir = 0; ir < mcur; ir += MR) {
+              const T* ap = pa + ir * kcur;
+              T* cp = c + (i0 + ir) * ldc + j0 + jr;
+              const Index rows = std::min<Index>(MR, mcur - ir);
+              if (rows == MR && cols == nr)
+                micro(kcur, ap, bp, cp, ldc);
+              else
+                edge(kcur, ap, bp, cp, ldc, rows, cols);
+            }
+          }
+        }
+      }
+    }
+  }
+};
+
+// The tile of each path: 12 x 32 floats in 24 of the 32 zmm registers (AVX-512), 6 x 16 in
+// 12 of the 16 ymm registers (AVX2): enough independent FMA chains to cover latency x 2 ports,
+// with room for the B packets and the broadcast of A.
+#if defined(__AVX512F__)
+template <class T>
+using IsaGemm = PackedGemm<T, 64, 12, 2>;
+#elif defined(__AVX2__) && defined(__FMA__)
+template <class T>
+using IsaGemm = PackedGemm<T, 32, 6, 2>;
+#endif
+
+}  // namespace otdf::nn::gemm_impl

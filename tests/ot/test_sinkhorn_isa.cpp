@@ -1,0 +1,79 @@
+// The ISA path of the stored-kernel Sinkhorn sweep (core/simd.hpp, ot::ot::detail::SimdSweep)
+// against the portable fixed-lane dot products and plain loops, and the whole solve on that
+// path against the independent log-domain reference. Built twice (tests/CMakeLists.txt): with
+// the build's -march and with -mno-avx512f, so an AVX-512 host checks both vector paths.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "otdf/core/simd.hpp"
+#include "sinkhorn_test_util.hpp"
+
+using namespace sinkhorn_test;
+
+TEST_CASE("sinkhorn sweep: the kernel path of this build is the one its -march implies") {
+  std::printf("sinkhorn sweep path: %s\n", simd::name(simd::kernel_isa));
+  CHECK(ot::detail::KernelSweep<PointCloud<Cosine, double>, double>::simd_sweep ==
+        (simd::kernel_isa != simd::KernelIsa::portable));
+#if defined(OTDF_EXPECT_KERNEL_ISA) && defined(__AVX2__) && defined(__FMA__)
+  CHECK(std::string(simd::name(simd::kernel_isa)) == OTDF_EXPECT_KERNEL_ISA);
+#endif
+}
+
+#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
+TEST_CASE("sinkhorn sweep: the ISA dot products and column update agree with the portable loops") {
+  using K = ot::detail::SimdSweep<simd::packet_bytes>;
+  Rng rng(4);
+  for (Index m : {1, 3, 7, 8, 16, 17, 63, 64, 1001}) {
+    CAPTURE(m);
+    std::vector<double> kd(static_cast<std::size_t>(4 * m)), v(static_cast<std::size_t>(m));
+    std::vector<float> kf(kd.size());
+    for (std::size_t i = 0; i < kd.size(); ++i) {
+      kf[i] = static_cast<float>(rng.uniform(0.0, 1.0));
+      kd[i] = kf[i];  // the same values in both storage types
+    }
+    for (auto& x : v) x = rng.uniform(0.5, 2.0);
+    const double* const rd[4] = {kd.data(), kd.data() + m, kd.data() + 2 * m, kd.data() + 3 * m};
+    const float* const rf[4] = {kf.data(), kf.data() + m, kf.data() + 2 * m, kf.data() + 3 * m};
+
+    double isa[4], isa_f[4], portable[4];
+    K::dots4(rd, v.data(), m, isa);
+    K::dots4(rf, v.data(), m, isa_f);
+    ot::detail::dots_fixed_lanes<4>(rd, v.data(), m, portable);
+    for (int r = 0; r < 4; ++r) {
+      CAPTURE(r);
+      CHECK(isa_f[r] == isa[r]);  // float K is widened exactly: same sums
+      CHECK(std::abs(isa[r] - portable[r]) <= 4.0 * static_cast<double>(m) * 1.2e-16 * portable[r]);
+    }
+
+    const double u[4] = {0.3, 1.7, 0.01, 2.5};
+    std::vector<double> acc(static_cast<std::size_t>(m), 0.25), acc_f = acc, plain = acc;
+    K::axpy4(rd, u, acc.data(), m);
+    K::axpy4(rf, u, acc_f.data(), m);
+    for (Index j = 0; j < m; ++j)
+      plain[static_cast<std::size_t>(j)] += u[0] * rd[0][j] + u[1] * rd[1][j] + u[2] * rd[2][j] + u[3] * rd[3][j];
+    CHECK(acc_f == acc);
+    for (Index j = 0; j < m; ++j) CHECK(std::abs(acc[j] - plain[j]) <= 8 * 1.2e-16 * plain[j]);
+  }
+}
+#endif
+
+TEST_CASE("sinkhorn sweep: a solve on this build's path equals the log-domain reference") {
+  Rng rng(8);
+  const Mat x = gaussian(70, 5, rng), y = gaussian(45, 5, rng);  // 70 rows: 17 blocks of 4 + 2 rows
+  const Vec a = random_weights(70, rng), b = random_weights(45, rng);
+  for (const auto precision : {KernelPrecision::scalar, KernelPrecision::single}) {
+    CAPTURE(to_string(precision));
+    const PointCloud<SqEuclidean, double> geom(x, y, {.epsilon = Epsilon::absolute(0.5), .storage = Storage::dense});
+    const auto out = sinkhorn(LinearProblem(geom, a, b),
+                              {.threshold = 0, .max_iterations = 50, .path = SinkhornPath::kernel, .kernel_precision = precision});
+    const Mat c = *geom.stored_cost();
+    const double eps = geom.epsilon();
+    const auto ref = reference_sinkhorn(c, a, b, eps, 50);
+    const double tol = precision == KernelPrecision::scalar ? 1e-11 : 1e-6;
+    CHECK(rel_diff(out.plan(), reference_plan(c, ref, eps)) < tol);
+  }
+}
