@@ -87,6 +87,10 @@ void check_isa_path() {
         RowMatrix<T> split = c0;
         gemm(ctx, A, B, split, true, 3, 0.0);
         CHECK(split == c);
+        // C = A B overwrites whatever C held (the kernel starts from +0, no zeroing pass)
+        RowMatrix<T> over = RowMatrix<T>::Constant(sh.m, sh.n, std::numeric_limits<T>::quiet_NaN());
+        gemm(ctx, A, B, over, false, 1);
+        CHECK(over == fma_chain(A, B, RowMatrix<T>::Zero(sh.m, sh.n).eval()));
       }
     }
 }

@@ -159,10 +159,14 @@ void gemm_portable(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen
   }
 }
 
-// C (m x n, row-major, leading dimension ldc) += alpha * A B, one thread.
+// The ISA paths overwrite C themselves (no zeroing pass); the others accumulate onto zeros.
+inline constexpr bool kGemmOverwrites = simd::kernel_isa != simd::KernelIsa::portable;
+
+// C (m x n, row-major, leading dimension ldc) += alpha * A B (accumulate = false and
+// kGemmOverwrites: C = alpha * A B), one thread.
 template <class T>
 void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen::Index ldc, T alpha,
-                     PackingBuffers<T>& buf) {
+                     PackingBuffers<T>& buf, bool accumulate = true) {
   if (a.rows == 0 || b.cols == 0 || a.cols == 0) return;
 #if defined(OTDF_PORTABLE) && OTDF_PORTABLE
   gemm_portable(a, b, c, ldc, alpha, buf);
@@ -170,8 +174,9 @@ void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eig
   using G = IsaGemm<T>;
   T* pb = buf.packed_b(G::b_size(b.cols, a.cols));
   T* pa = buf.packed_a(G::a_size(a.rows, a.cols));
-  G::run(a, b, c, ldc, alpha, pa, pb);
+  G::run(a, b, c, ldc, alpha, pa, pb, accumulate);
 #else
+  (void)accumulate;
   constexpr int R = Eigen::RowMajor, C = Eigen::ColMajor;
   if (a.row_major && b.row_major) gemm_kernel<T, R, R>(a, b, c, ldc, alpha, buf);
   else if (a.row_major) gemm_kernel<T, R, C>(a, b, c, ldc, alpha, buf);
@@ -200,8 +205,8 @@ void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b,
           int threads = gemm_threads(), double min_work_per_thread = kGemmMinWorkPerThread) {
   static_assert(DC::IsRowMajor, "gemm: C must be row-major");
   eigen_assert(a.cols == b.rows && c.rows() == a.rows && c.cols() == b.cols);
-  if (!accumulate) c.setZero();
   const Eigen::Index m = a.rows, n = b.cols, k = a.cols;
+  if (!accumulate && (!gemm_impl::kGemmOverwrites || k == 0)) c.setZero();
   T* cdata = c.data();
   const Eigen::Index ldc = c.outerStride();
   // Small products are not worth a parallel region (its fork/join costs more than they do).
@@ -209,7 +214,7 @@ void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b,
   const int nt = threads_for_work(threads, work, min_work_per_thread);
   ctx.reserve_threads(nt);
   if (nt == 1) {
-    gemm_impl::gemm_sequential(a, b, cdata, ldc, T(1), ctx.thread(0));
+    gemm_impl::gemm_sequential(a, b, cdata, ldc, T(1), ctx.thread(0), accumulate);
     return;
   }
   const bool split_rows = m >= n;
@@ -225,9 +230,9 @@ void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b,
     const Eigen::Index lo = std::min(extent, u0 * unit), hi = std::min(extent, u1 * unit);
     if (hi > lo) {
       if (split_rows)
-        gemm_impl::gemm_sequential(a.row_block(lo, hi - lo), b, cdata + lo * ldc, ldc, T(1), ctx.thread(t));
+        gemm_impl::gemm_sequential(a.row_block(lo, hi - lo), b, cdata + lo * ldc, ldc, T(1), ctx.thread(t), accumulate);
       else
-        gemm_impl::gemm_sequential(a, b.col_block(lo, hi - lo), cdata + lo, ldc, T(1), ctx.thread(t));
+        gemm_impl::gemm_sequential(a, b.col_block(lo, hi - lo), cdata + lo, ldc, T(1), ctx.thread(t), accumulate);
     }
   }
 }

@@ -30,13 +30,13 @@ struct PackedGemm {
   // kc x nr of B (one micro-panel) fits L1; mc x kc of A fits L2 next to it.
   static constexpr Index kc = KC, mc = MR * MC_PANELS, nc = nr * NC_PANELS;
 
-  // c[0..MR) x [0..nr) += a_panel (kc x MR) * b_panel (kc x nr).
-  static void micro(Index k, const T* a, const T* b, T* c, Index ldc) {
+  // c[0..MR) x [0..nr) = (overwrite ? 0 : c) + a_panel (kc x MR) * b_panel (kc x nr).
+  static void micro(Index k, const T* a, const T* b, T* c, Index ldc, bool overwrite) {
     V acc[MR][NV];
 #pragma GCC unroll 16
     for (int r = 0; r < MR; ++r)
 #pragma GCC unroll 4
-      for (int v = 0; v < NV; ++v) acc[r][v] = P::load(c + r * ldc + v * P::size);
+      for (int v = 0; v < NV; ++v) acc[r][v] = overwrite ? P::zero() : P::load(c + r * ldc + v * P::size);
     for (Index q = 0; q < k; ++q, a += MR, b += nr) {
       V bv[NV];
 #pragma GCC unroll 4
@@ -55,29 +55,52 @@ struct PackedGemm {
   }
 
   // A partial tile (rows < MR or cols < nr) goes through a full tile in a local buffer.
-  static void edge(Index k, const T* a, const T* b, T* c, Index ldc, Index rows, Index cols) {
+  static void edge(Index k, const T* a, const T* b, T* c, Index ldc, Index rows, Index cols, bool overwrite) {
     alignas(64) T tile[MR * nr] = {};
     for (Index r = 0; r < rows; ++r) std::copy_n(c + r * ldc, cols, tile + r * nr);
-    micro(k, a, b, tile, nr);
+    micro(k, a, b, tile, nr, overwrite);
     for (Index r = 0; r < rows; ++r) std::copy_n(tile + r * nr, cols, c + r * ldc);
   }
 
+  // out[q * W + r] = at(r, q) for r < h, q < depth, zero for h <= r < W. Written in order of
+  // out (reads follow W or h sequential streams); a full panel has the width as a constant.
+  template <Index W, class F>
+  static void fill_panel(T* out, Index h, Index depth, F&& at) {
+    if (h == W) {
+      for (Index q = 0; q < depth; ++q, out += W)
+        for (Index r = 0; r < W; ++r) out[r] = at(r, q);
+      return;
+    }
+    std::fill_n(out, W * depth, T(0));
+    for (Index q = 0; q < depth; ++q, out += W)
+      for (Index r = 0; r < h; ++r) out[r] = at(r, q);
+  }
   // rows x depth of A from (i0, q0) into panels of MR rows, k-major (alpha applied).
   template <class Op>
   static void pack_a(const Op& a, Index i0, Index rows, Index q0, Index depth, T alpha, T* out) {
     for (Index p = 0; p < rows; p += MR, out += MR * depth) {
-      const Index h = std::min<Index>(MR, rows - p);
-      for (Index r = 0; r < MR; ++r)
-        for (Index q = 0; q < depth; ++q) out[q * MR + r] = r < h ? alpha * element(a, i0 + p + r, q0 + q) : T(0);
+      const Index h = std::min<Index>(MR, rows - p), s = a.stride;
+      if (a.row_major) {
+        const T* src = a.data + (i0 + p) * s + q0;
+        fill_panel<MR>(out, h, depth, [&](Index r, Index q) { return alpha * src[r * s + q]; });
+      } else {
+        const T* src = a.data + (i0 + p) + q0 * s;
+        fill_panel<MR>(out, h, depth, [&](Index r, Index q) { return alpha * src[r + q * s]; });
+      }
     }
   }
   // depth x cols of B from (q0, j0) into panels of nr columns, k-major.
   template <class Op>
   static void pack_b(const Op& b, Index q0, Index depth, Index j0, Index cols, T* out) {
     for (Index p = 0; p < cols; p += nr, out += nr * depth) {
-      const Index w = std::min<Index>(nr, cols - p);
-      for (Index l = 0; l < nr; ++l)
-        for (Index q = 0; q < depth; ++q) out[q * nr + l] = l < w ? element(b, q0 + q, j0 + p + l) : T(0);
+      const Index w = std::min<Index>(nr, cols - p), s = b.stride;
+      if (b.row_major) {
+        const T* src = b.data + q0 * s + j0 + p;
+        fill_panel<nr>(out, w, depth, [&](Index l, Index q) { return src[q * s + l]; });
+      } else {
+        const T* src = b.data + q0 + (j0 + p) * s;
+        fill_panel<nr>(out, w, depth, [&](Index l, Index q) { return src[q + l * s]; });
+      }
     }
   }
 
@@ -86,9 +109,11 @@ struct PackedGemm {
   static Index a_size(Index m, Index k) { return round_up(std::min(m, mc), MR) * std::min(k, kc); }
   static Index b_size(Index n, Index k) { return round_up(std::min(n, nc), nr) * std::min(k, kc); }
 
-  // C (m x n, leading dimension ldc) += alpha A B; pa / pb hold a_size / b_size elements.
+  // C (m x n, leading dimension ldc) = alpha A B (accumulate: +=); pa / pb hold a_size /
+  // b_size elements. Overwriting starts the first k-block's chains from +0 instead of loading
+  // a zeroed C: the same bits (fma(a, b, +0) = a b rounded, and -0 + +0 = +0), one pass less.
   template <class Op>
-  static void run(const Op& a, const Op& b, T* c, Index ldc, T alpha, T* pa, T* pb) {
+  static void run(const Op& a, const Op& b, T* c, Index ldc, T alpha, T* pa, T* pb, bool accumulate = true) {
     const Index m = a.rows, n = b.cols, k = a.cols;
     for (Index j0 = 0; j0 < n; j0 += nc) {
       const Index ncur = std::min(nc, n - j0);
@@ -105,10 +130,11 @@ struct PackedGemm {
               const T* ap = pa + ir * kcur;
               T* cp = c + (i0 + ir) * ldc + j0 + jr;
               const Index rows = std::min<Index>(MR, mcur - ir);
+              const bool overwrite = !accumulate && q0 == 0;
               if (rows == MR && cols == nr)
-                micro(kcur, ap, bp, cp, ldc);
+                micro(kcur, ap, bp, cp, ldc, overwrite);
               else
-                edge(kcur, ap, bp, cp, ldc, rows, cols);
+                edge(kcur, ap, bp, cp, ldc, rows, cols, overwrite);
             }
           }
         }
