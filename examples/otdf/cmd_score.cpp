@@ -1,6 +1,8 @@
 // otdf score: OT deviation scores of every source transition against the target data.
 // Defaults reproduce the official make_otdf_cost.py (cosine cost, max_cost scaling, ott's
-// default epsilon, 100 Sinkhorn iterations, threshold 1e-9, chunks of 10000 rows), in double.
+// default epsilon, 100 Sinkhorn iterations, threshold 1e-9, chunks of 10000 rows), in double
+// arithmetic with the Sinkhorn kernel stored in float (--kernel-precision double: exactly the
+// official double computation).
 #include <cstdio>
 #include <memory>
 #include <optional>
@@ -19,7 +21,9 @@ namespace {
 struct ScoreArgs {
   std::string source, target, out;
   std::string cost = "cosine", solver = "sinkhorn", scale = "max_cost", next_obs = "stored", rule = "otdf";
-  std::string kernel = "double";
+  // float: half the kernel memory and traffic; scores within 1.3e-8 relative of double on the
+  // real target datasets (docs/performance.md), far inside the 1e-6 the default must keep
+  std::string kernel = "float";
   std::optional<double> epsilon;
   bool relative_epsilon = false;
   int max_iterations = 100;

@@ -10,8 +10,10 @@ source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/src.hdf5" 2300 1
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/tar.hdf5" 400 2
 
-# 1. defaults == official semantics (chunks of 1000 -> 3 chunks, the last one smaller)
-expect_exit 0 "score runs" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/scores.hdf5" --chunk 1000
+# 1. defaults == official semantics (chunks of 1000 -> 3 chunks, the last one smaller); the
+# double kernel to 1e-10, the default float kernel to 1e-6
+expect_exit 0 "score runs" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/scores.hdf5" --chunk 1000 --kernel-precision double
+expect_exit 0 "score runs with the default float kernel" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/scores_f.hdf5" --chunk 1000 --quiet
 $py "$src_dir/tests/cli/reference_scores.py" "$work/src.hdf5" "$work/tar.hdf5" 1000 "$work/ref.npy" 2> /dev/null
 check "scores match the numpy+POT reference to 1e-10 relative" $py - "$work/scores.hdf5" "$work/ref.npy" <<'PY'
 import sys, h5py, numpy as np
@@ -25,6 +27,16 @@ for key in ["cost_fn", "solver", "scale", "epsilon", "max_iterations", "threshol
             "next_obs", "source_hash", "target_hash", "otdf_version", "build_info"]:
     assert key in f.attrs, key
 assert "build_isa=" in f.attrs["build_info"] and "host_cpu=" in f.attrs["build_info"], f.attrs["build_info"]
+text = lambda x: x.decode() if isinstance(x, bytes) else str(x)
+assert text(f.attrs["kernel_precision"]) == "double", f.attrs["kernel_precision"]
+PY
+check "default float kernel: scores within 1e-6 relative of the reference, recorded as float" $py - "$work/scores_f.hdf5" "$work/ref.npy" <<'PY'
+import sys, h5py, numpy as np
+f = h5py.File(sys.argv[1], "r"); ref = np.load(sys.argv[2]); c = f["cost"][()]
+text = lambda x: x.decode() if isinstance(x, bytes) else str(x)
+assert text(f.attrs["kernel_precision"]) == "float", f.attrs["kernel_precision"]
+d = np.max(np.abs(c - ref) / np.abs(ref))
+assert 0 < d < 1e-6, d  # > 0: the float kernel really ran
 PY
 
 # 2. every solver and cost runs; exact and unbalanced produce finite scores

@@ -262,10 +262,19 @@ class KernelBlocks {
     using A = Eigen::Array<S, Eigen::Dynamic, 1>;
     const Eigen::Map<const A> ca(c, count);
     Eigen::Map<Eigen::Array<KS, Eigen::Dynamic, 1>> ka(k, count);
-    if constexpr (std::is_same_v<KS, S>)
+    if constexpr (std::is_same_v<KS, S>) {
       ka = (ca * (-inv_eps_)).exp();
-    else
-      ka = (ca * (-inv_eps_)).exp().template cast<KS>();
+    } else {
+      // exp in S through a small buffer, then narrowed: Eigen evaluates exp().cast<float>()
+      // of doubles with scalar std::exp (no packet cast), 10% of a float-kernel solve.
+      constexpr Index step = 1024;
+      alignas(64) S buf[step];
+      for (Index i0 = 0; i0 < count; i0 += step) {
+        const Index len = std::min(step, count - i0);
+        Eigen::Map<A>(buf, len) = (ca.segment(i0, len) * (-inv_eps_)).exp();
+        for (Index i = 0; i < len; ++i) k[i0 + i] = static_cast<KS>(buf[i]);
+      }
+    }
   }
 
   CostBlocks<G> costs_;
@@ -488,9 +497,15 @@ struct KernelSweep : SweepBase<G> {
   void next_v(bool marginals) {
     const auto& bw = prob.b();
     for_each_column_chunk(m, threads, [&](Index c0, Index cols) {
+      // Σ_b parts(b, j) in block order, row by row (contiguous, vectorised across j)
+      S sums[kColumnChunk];
+      std::fill_n(sums, cols, S(0));
+      for (Index b = 0; b < nb; ++b) {
+        const S* row = parts.row(b).data() + c0;
+        for (Index j = 0; j < cols; ++j) sums[j] += row[j];
+      }
       for (Index j = c0; j < c0 + cols; ++j) {
-        S sum = 0;
-        for (Index b = 0; b < nb; ++b) sum += parts(b, j);
+        const S sum = sums[j - c0];
         if (marginals) colmarg[j] = v[j] * sum;
         const S vj = bw[j] / sum;
         v_next[j] = tau_b == S(1) ? vj : std::pow(vj, tau_b);

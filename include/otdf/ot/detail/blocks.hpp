@@ -52,9 +52,12 @@ class ThreadScratch {
   std::vector<M> bufs_;
 };
 
+// Columns per chunk of for_each_column_chunk (a per-chunk buffer of this many scalars fits L1).
+inline constexpr Index kColumnChunk = 512;
+
 // fn(first_col, col_count) over fixed column chunks, in parallel (for per-column reductions).
 template <class F>
-void for_each_column_chunk(Index m, int threads, F&& fn, Index chunk = 512) {
+void for_each_column_chunk(Index m, int threads, F&& fn, Index chunk = kColumnChunk) {
   const Index nc = block_count(m, chunk);
   const int t = static_cast<int>(std::min<Index>(resolve_threads(threads), std::max<Index>(nc, 1)));
   const ThreadScope nested(t == 1 ? 1 : omp_get_max_threads());
