@@ -31,7 +31,9 @@ struct PackedGemm {
   static constexpr Index kc = KC, mc = MR * MC_PANELS, nc = nr * NC_PANELS;
 
   // c[0..MR) x [0..nr) = (overwrite ? 0 : c) + a_panel (kc x MR) * b_panel (kc x nr).
-  static void micro(Index k, const T* a, const T* b, T* c, Index ldc, bool overwrite) {
+  // Not inlined: inside run() GCC spilled a B packet of the AVX2 tile to the stack (one more
+  // load per FMA pair, 72% -> 50% of the FMA peak); a call per k-block costs nothing.
+  [[gnu::noinline]] static void micro(Index k, const T* a, const T* b, T* c, Index ldc, bool overwrite) {
     V acc[MR][NV];
 #pragma GCC unroll 16
     for (int r = 0; r < MR; ++r)
