@@ -23,7 +23,7 @@ TEST_CASE("sinkhorn sweep: the kernel path of this build is the one its -march i
 #endif
 }
 
-#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
+#ifdef OTDF_SIMD_KERNELS
 TEST_CASE("sinkhorn sweep: the ISA dot products and column update agree with the portable loops") {
   using K = ot::detail::SimdSweep<simd::packet_bytes>;
   Rng rng(4);

@@ -16,6 +16,12 @@
 #include <immintrin.h>
 #endif
 
+// Defined when this translation unit takes a packet path (avx512 or avx2-fma): the kernels'
+// intrinsics code is compiled only then.
+#if !(defined(OTDF_PORTABLE) && OTDF_PORTABLE) && (defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__)))
+#define OTDF_SIMD_KERNELS 1
+#endif
+
 namespace otdf::simd {
 
 enum class KernelIsa { portable, avx2_fma, avx512 };

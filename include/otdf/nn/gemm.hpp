@@ -169,8 +169,9 @@ void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eig
                      PackingBuffers<T>& buf, bool accumulate = true) {
   if (a.rows == 0 || b.cols == 0 || a.cols == 0) return;
 #if defined(OTDF_PORTABLE) && OTDF_PORTABLE
+  (void)accumulate;
   gemm_portable(a, b, c, ldc, alpha, buf);
-#elif defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
+#elif defined(OTDF_SIMD_KERNELS)
   using G = IsaGemm<T>;
   T* pb = buf.packed_b(G::b_size(b.cols, a.cols));
   T* pa = buf.packed_a(G::a_size(a.rows, a.cols));

@@ -148,10 +148,10 @@ struct PackedGemm {
 // The tile of each path: 12 x 32 floats in 24 of the 32 zmm registers (AVX-512), 6 x 16 in
 // 12 of the 16 ymm registers (AVX2): enough independent FMA chains to cover latency x 2 ports,
 // with room for the B packets and the broadcast of A.
-#if defined(__AVX512F__)
+#if defined(OTDF_SIMD_KERNELS) && defined(__AVX512F__)
 template <class T>
 using IsaGemm = PackedGemm<T, 64, 12, 2>;
-#elif defined(__AVX2__) && defined(__FMA__)
+#elif defined(OTDF_SIMD_KERNELS)
 template <class T>
 using IsaGemm = PackedGemm<T, 32, 6, 2>;
 #endif

@@ -331,6 +331,7 @@ void dots_fixed_lanes(const KS* const (&k)[R], const S* v, Index m, S (&out)[R])
   }
 }
 
+#ifdef OTDF_SIMD_KERNELS
 // The avx512 / avx2-fma sweep (core/simd.hpp) for the double compute type, K stored in double
 // or float (widened in registers). Two accumulators per row for the dot products: 8
 // independent FMA chains cover FMA latency x 2 ports, where an `omp simd` reduction leaves
@@ -378,6 +379,8 @@ struct SimdSweep {
       for (int r = 0; r < 4; ++r) acc[j] = std::fma(u[r], static_cast<double>(k[r][j]), acc[j]);
   }
 };
+
+#endif  // OTDF_SIMD_KERNELS
 
 template <class G, class KS>
 struct KernelSweep : SweepBase<G> {
@@ -457,7 +460,9 @@ struct KernelSweep : SweepBase<G> {
       acc[j] += u0 * static_cast<S>(k0[j]) + u1 * static_cast<S>(k1[j]) + u2 * static_cast<S>(k2[j]) +
                 u3 * static_cast<S>(k3[j]);
   }
-  void rows4_simd(const KS* k0, Index i0, S* acc, bool update_rows) {
+  void rows4_simd([[maybe_unused]] const KS* k0, [[maybe_unused]] Index i0, [[maybe_unused]] S* acc,
+                  [[maybe_unused]] bool update_rows) {
+#ifdef OTDF_SIMD_KERNELS
     if constexpr (simd_sweep) {
       using K = SimdSweep<simd::packet_bytes>;
       const KS* const rows[4] = {k0, k0 + m, k0 + 2 * m, k0 + 3 * m};
@@ -472,6 +477,7 @@ struct KernelSweep : SweepBase<G> {
       const double ur[4] = {u[i0], u[i0 + 1], u[i0 + 2], u[i0 + 3]};
       K::axpy4(rows, ur, acc, m);
     }
+#endif
   }
   void row1(const KS* k, Index i, S* acc, bool update_rows) {
     if (update_rows) {
