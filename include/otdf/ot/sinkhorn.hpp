@@ -358,7 +358,7 @@ struct SimdSweep {
     }
     for (int r = 0; r < 4; ++r) {
       double t = P::sum(P::add(s[r][0], s[r][1]));
-      for (Index q = j; q < m; ++q) t += static_cast<double>(k[r][q]) * v[q];
+      for (Index q = j; q < m; ++q) t = std::fma(static_cast<double>(k[r][q]), v[q], t);  // fixed: no contraction choice
       out[r] = t;
     }
   }
