@@ -6,6 +6,7 @@
 #include "otdf/nn/linear.hpp"
 #include "otdf/nn/mlp.hpp"
 #include "otdf/nn/optim.hpp"
+#include "otdf/nn/packed_gemm.hpp"
 #include "otdf/nn/parameter.hpp"
 #include "otdf/nn/policies.hpp"
 #include "otdf/core/eigen.hpp"
