@@ -1,5 +1,7 @@
 #pragma once
-// Matrix products through Eigen's GEMM kernels with persistent packing buffers.
+// Matrix products with persistent packing buffers: the hand-written packed GEMM of the
+// avx512 / avx2-fma kernel paths (nn/packed_gemm.hpp, chosen by -march, core/simd.hpp), the
+// fixed-order gemm_portable of portable builds, or Eigen's GEMM kernels on other targets.
 //
 // A plain `c.noalias() = a * b` makes Eigen allocate its packing blocks (hundreds of KB) on
 // every call; glibc then grows and trims the heap each time and the page faults cost as much
@@ -15,6 +17,8 @@
 
 #include "otdf/core/eigen.hpp"
 #include "otdf/core/parallel.hpp"
+#include "otdf/core/simd.hpp"
+#include "otdf/nn/packed_gemm.hpp"
 
 namespace otdf::nn {
 
@@ -58,10 +62,15 @@ class PackingBuffers : public Eigen::internal::level3_blocking<T, T> {
     this->m_blockB = b_.data();
   }
   [[nodiscard]] const void* storage() const { return a_.data(); }
-  // Portable mode: room for B packed row-major (k x n).
+  // Room for n elements of packed B (portable mode: B row-major; the ISA paths: B panels).
   T* packed_b(Eigen::Index n) {
     grow(b_, n);
     return b_.data();
+  }
+  // Room for n elements of packed A (the ISA paths).
+  T* packed_a(Eigen::Index n) {
+    grow(a_, n);
+    return a_.data();
   }
 
  private:
@@ -150,14 +159,25 @@ void gemm_portable(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen
   }
 }
 
-// C (m x n, row-major, leading dimension ldc) += alpha * A B, one thread.
+// The ISA paths overwrite C themselves (no zeroing pass); the others accumulate onto zeros.
+inline constexpr bool kGemmOverwrites = simd::kernel_isa != simd::KernelIsa::portable;
+
+// C (m x n, row-major, leading dimension ldc) += alpha * A B (accumulate = false and
+// kGemmOverwrites: C = alpha * A B), one thread.
 template <class T>
 void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen::Index ldc, T alpha,
-                     PackingBuffers<T>& buf) {
+                     PackingBuffers<T>& buf, bool accumulate = true) {
   if (a.rows == 0 || b.cols == 0 || a.cols == 0) return;
 #if defined(OTDF_PORTABLE) && OTDF_PORTABLE
+  (void)accumulate;
   gemm_portable(a, b, c, ldc, alpha, buf);
+#elif defined(OTDF_SIMD_KERNELS)
+  using G = IsaGemm<T>;
+  T* pb = buf.packed_b(G::b_size(b.cols, a.cols));
+  T* pa = buf.packed_a(G::a_size(a.rows, a.cols));
+  G::run(a, b, c, ldc, alpha, pa, pb, accumulate);
 #else
+  (void)accumulate;
   constexpr int R = Eigen::RowMajor, C = Eigen::ColMajor;
   if (a.row_major && b.row_major) gemm_kernel<T, R, R>(a, b, c, ldc, alpha, buf);
   else if (a.row_major) gemm_kernel<T, R, C>(a, b, c, ldc, alpha, buf);
@@ -186,8 +206,8 @@ void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b,
           int threads = gemm_threads(), double min_work_per_thread = kGemmMinWorkPerThread) {
   static_assert(DC::IsRowMajor, "gemm: C must be row-major");
   eigen_assert(a.cols == b.rows && c.rows() == a.rows && c.cols() == b.cols);
-  if (!accumulate) c.setZero();
   const Eigen::Index m = a.rows, n = b.cols, k = a.cols;
+  if (!accumulate && (!gemm_impl::kGemmOverwrites || k == 0)) c.setZero();
   T* cdata = c.data();
   const Eigen::Index ldc = c.outerStride();
   // Small products are not worth a parallel region (its fork/join costs more than they do).
@@ -195,7 +215,7 @@ void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b,
   const int nt = threads_for_work(threads, work, min_work_per_thread);
   ctx.reserve_threads(nt);
   if (nt == 1) {
-    gemm_impl::gemm_sequential(a, b, cdata, ldc, T(1), ctx.thread(0));
+    gemm_impl::gemm_sequential(a, b, cdata, ldc, T(1), ctx.thread(0), accumulate);
     return;
   }
   const bool split_rows = m >= n;
@@ -211,9 +231,9 @@ void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b,
     const Eigen::Index lo = std::min(extent, u0 * unit), hi = std::min(extent, u1 * unit);
     if (hi > lo) {
       if (split_rows)
-        gemm_impl::gemm_sequential(a.row_block(lo, hi - lo), b, cdata + lo * ldc, ldc, T(1), ctx.thread(t));
+        gemm_impl::gemm_sequential(a.row_block(lo, hi - lo), b, cdata + lo * ldc, ldc, T(1), ctx.thread(t), accumulate);
       else
-        gemm_impl::gemm_sequential(a, b.col_block(lo, hi - lo), cdata + lo, ldc, T(1), ctx.thread(t));
+        gemm_impl::gemm_sequential(a, b.col_block(lo, hi - lo), cdata + lo, ldc, T(1), ctx.thread(t), accumulate);
     }
   }
 }

@@ -31,6 +31,7 @@
 #include "otdf/core/error.hpp"
 #include "otdf/core/memory.hpp"
 #include "otdf/core/parallel.hpp"
+#include "otdf/core/simd.hpp"
 #include "otdf/ot/detail/blocks.hpp"
 #include "otdf/ot/geometry.hpp"
 #include "otdf/ot/problem.hpp"
@@ -261,10 +262,19 @@ class KernelBlocks {
     using A = Eigen::Array<S, Eigen::Dynamic, 1>;
     const Eigen::Map<const A> ca(c, count);
     Eigen::Map<Eigen::Array<KS, Eigen::Dynamic, 1>> ka(k, count);
-    if constexpr (std::is_same_v<KS, S>)
+    if constexpr (std::is_same_v<KS, S>) {
       ka = (ca * (-inv_eps_)).exp();
-    else
-      ka = (ca * (-inv_eps_)).exp().template cast<KS>();
+    } else {
+      // exp in S through a small buffer, then narrowed: Eigen evaluates exp().cast<float>()
+      // of doubles with scalar std::exp (no packet cast), 10% of a float-kernel solve.
+      constexpr Index step = 1024;
+      alignas(64) S buf[step];
+      for (Index i0 = 0; i0 < count; i0 += step) {
+        const Index len = std::min(step, count - i0);
+        Eigen::Map<A>(buf, len) = (ca.segment(i0, len) * (-inv_eps_)).exp();
+        for (Index i = 0; i < len; ++i) k[i0 + i] = static_cast<KS>(buf[i]);
+      }
+    }
   }
 
   CostBlocks<G> costs_;
@@ -321,6 +331,57 @@ void dots_fixed_lanes(const KS* const (&k)[R], const S* v, Index m, S (&out)[R])
   }
 }
 
+#ifdef OTDF_SIMD_KERNELS
+// The avx512 / avx2-fma sweep (core/simd.hpp) for the double compute type, K stored in double
+// or float (widened in registers). Two accumulators per row for the dot products: 8
+// independent FMA chains cover FMA latency x 2 ports, where an `omp simd` reduction leaves
+// one chain per row. Summation order: fixed by the packet width (so by the ISA path) and m.
+template <int Bytes>
+struct SimdSweep {
+  using P = simd::Packet<double, Bytes>;
+  using V = typename P::type;
+  static constexpr Index W = P::size;
+
+  // out[r] = Σ_j k[r][j] v[j] for 4 rows.
+  template <class KS>
+  static void dots4(const KS* const (&k)[4], const double* v, Index m, double (&out)[4]) {
+    V s[4][2];
+    for (auto& row : s) row[0] = row[1] = P::zero();
+    Index j = 0;
+    for (; j + 2 * W <= m; j += 2 * W) {
+      const V v0 = P::load(v + j), v1 = P::load(v + j + W);
+#pragma GCC unroll 4
+      for (int r = 0; r < 4; ++r) {
+        s[r][0] = P::fmadd(P::load(k[r] + j), v0, s[r][0]);
+        s[r][1] = P::fmadd(P::load(k[r] + j + W), v1, s[r][1]);
+      }
+    }
+    for (int r = 0; r < 4; ++r) {
+      double t = P::sum(P::add(s[r][0], s[r][1]));
+      for (Index q = j; q < m; ++q) t = std::fma(static_cast<double>(k[r][q]), v[q], t);  // fixed: no contraction choice
+      out[r] = t;
+    }
+  }
+  // acc[j] = fma(u3, k3[j], fma(u2, k2[j], fma(u1, k1[j], fma(u0, k0[j], acc[j])))).
+  template <class KS>
+  static void axpy4(const KS* const (&k)[4], const double (&u)[4], double* acc, Index m) {
+    const V u0 = P::set1(u[0]), u1 = P::set1(u[1]), u2 = P::set1(u[2]), u3 = P::set1(u[3]);
+    Index j = 0;
+    for (; j + W <= m; j += W) {
+      V a = P::load(acc + j);
+      a = P::fmadd(u0, P::load(k[0] + j), a);
+      a = P::fmadd(u1, P::load(k[1] + j), a);
+      a = P::fmadd(u2, P::load(k[2] + j), a);
+      a = P::fmadd(u3, P::load(k[3] + j), a);
+      P::store(acc + j, a);
+    }
+    for (; j < m; ++j)
+      for (int r = 0; r < 4; ++r) acc[j] = std::fma(u[r], static_cast<double>(k[r][j]), acc[j]);
+  }
+};
+
+#endif  // OTDF_SIMD_KERNELS
+
 template <class G, class KS>
 struct KernelSweep : SweepBase<G> {
   using typename SweepBase<G>::S;
@@ -362,7 +423,15 @@ struct KernelSweep : SweepBase<G> {
     const S ui = prob.a()[i] / kv;
     return tau_a == S(1) ? ui : std::pow(ui, tau_a);
   }
+  // The ISA path of the sweep (simd::kernel_isa): the double compute type in avx512 / avx2-fma
+  // builds; the plain loops below otherwise.
+  static constexpr bool simd_sweep = std::is_same_v<S, double> && simd::packet_bytes > 0;
+
   void rows4(const KS* k0, Index i0, S* acc, bool update_rows) {
+    if constexpr (simd_sweep) {
+      rows4_simd(k0, i0, acc, update_rows);
+      return;
+    }
     const KS *k1 = k0 + m, *k2 = k1 + m, *k3 = k2 + m;
     if (update_rows) {
       const S* vp = v.data();
@@ -391,6 +460,25 @@ struct KernelSweep : SweepBase<G> {
       acc[j] += u0 * static_cast<S>(k0[j]) + u1 * static_cast<S>(k1[j]) + u2 * static_cast<S>(k2[j]) +
                 u3 * static_cast<S>(k3[j]);
   }
+  void rows4_simd([[maybe_unused]] const KS* k0, [[maybe_unused]] Index i0, [[maybe_unused]] S* acc,
+                  [[maybe_unused]] bool update_rows) {
+#ifdef OTDF_SIMD_KERNELS
+    if constexpr (simd_sweep) {
+      using K = SimdSweep<simd::packet_bytes>;
+      const KS* const rows[4] = {k0, k0 + m, k0 + 2 * m, k0 + 3 * m};
+      if (update_rows) {
+        double d[4];
+        K::dots4(rows, v.data(), m, d);
+        for (Index q = 0; q < 4; ++q) {
+          s[i0 + q] = d[q];
+          u[i0 + q] = scaling(i0 + q, d[q]);
+        }
+      }
+      const double ur[4] = {u[i0], u[i0 + 1], u[i0 + 2], u[i0 + 3]};
+      K::axpy4(rows, ur, acc, m);
+    }
+#endif
+  }
   void row1(const KS* k, Index i, S* acc, bool update_rows) {
     if (update_rows) {
       const S* vp = v.data();
@@ -415,9 +503,15 @@ struct KernelSweep : SweepBase<G> {
   void next_v(bool marginals) {
     const auto& bw = prob.b();
     for_each_column_chunk(m, threads, [&](Index c0, Index cols) {
+      // Σ_b parts(b, j) in block order, row by row (contiguous, vectorised across j)
+      S sums[kColumnChunk];
+      std::fill_n(sums, cols, S(0));
+      for (Index b = 0; b < nb; ++b) {
+        const S* row = parts.row(b).data() + c0;
+        for (Index j = 0; j < cols; ++j) sums[j] += row[j];
+      }
       for (Index j = c0; j < c0 + cols; ++j) {
-        S sum = 0;
-        for (Index b = 0; b < nb; ++b) sum += parts(b, j);
+        const S sum = sums[j - c0];
         if (marginals) colmarg[j] = v[j] * sum;
         const S vj = bw[j] / sum;
         v_next[j] = tau_b == S(1) ? vj : std::pow(vj, tau_b);
