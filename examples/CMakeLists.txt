@@ -3,10 +3,12 @@ if(TARGET otdf_hdf5)
   if(NOT TARGET otdf_io)
     message(FATAL_ERROR "the otdf program needs the otdf::io component (yaml-cpp, nlohmann-json)")
   endif()
-  # The agents (explicitly instantiated once) and the trainer of `otdf train`: a static library
-  # that the program and the Python module (examples/python) both link, so neither compiles the
-  # agents again. Position-independent for the module.
-  set(_otdf_trainer_srcs ${CMAKE_CURRENT_SOURCE_DIR}/otdf/agents.cpp ${CMAKE_CURRENT_SOURCE_DIR}/otdf/cmd_train.cpp)
+  # The agents (explicitly instantiated once, with the loader behind run_policy.hpp), the trainer
+  # of `otdf train` and the score dispatch (every cost x solver composition): a static library
+  # that the program and the Python module (examples/python) both link, so neither compiles
+  # them again. Position-independent for the module.
+  set(_otdf_trainer_srcs ${CMAKE_CURRENT_SOURCE_DIR}/otdf/agents.cpp ${CMAKE_CURRENT_SOURCE_DIR}/otdf/cmd_train.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/otdf/score_dispatch.cpp)
   add_library(otdf_trainer STATIC ${_otdf_trainer_srcs})
   set_target_properties(otdf_trainer PROPERTIES POSITION_INDEPENDENT_CODE ON)
   target_link_libraries(otdf_trainer PUBLIC otdf otdf_hdf5 otdf_io CLI11::CLI11 PRIVATE otdf_build_flags)

@@ -170,3 +170,9 @@ add_test(NAME architecture_layers
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layers.py ${PROJECT_SOURCE_DIR}/include)
 add_test(NAME architecture_layers_selftest
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layers.py --selftest)
+# Only agents.cpp and cmd_train.cpp of the otdf program compile the agent types (build time).
+add_test(NAME architecture_program_includes
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_program_includes.py
+          ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/examples)
+add_test(NAME architecture_program_includes_selftest
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_program_includes.py --selftest)

@@ -37,7 +37,10 @@
 #include "demo_report.hpp"
 #include "otdf/data/score_file.hpp"
 #include "otdf/io/svg.hpp"
-#include "training.hpp"
+#include "run_files.hpp"
+#include "otdf/data/dataset_file.hpp"
+#include "otdf/io/config.hpp"
+#include "otdf/io/json.hpp"
 
 extern char** environ;
 

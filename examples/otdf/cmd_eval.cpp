@@ -8,7 +8,8 @@
 #include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/core/parallel.hpp"
-#include "run_agent.hpp"
+#include "otdf/io/json.hpp"
+#include "run_policy.hpp"
 
 namespace otdf::cli {
 
@@ -31,44 +32,41 @@ int run_eval(const EvalArgs& a) {
   const ThreadScope threads(static_cast<int>(c.threads));
   const RunData d = load_run_data(c);
 
-  return with_agent_type(c, [&](auto type) {
-    using Agent = typename decltype(type)::type;
-    const auto loaded = load_run_agent<Agent>(r, d);
-    auto& agent = *loaded;
-    const Evaluation e = evaluate_agent(agent, c, episodes, !a.quiet);
-    if (a.json) {
-      io::json j;
-      j["run_dir"] = run.string();
-      j["algo"] = c.algo;
-      j["seed"] = c.seed;
-      j["step"] = step;
-      j["episodes"] = episodes;
-      j["target_return"] = e.target.mean_return;
-      j["target_return_std"] = e.target.std_return;
-      j["target_score"] = e.target.score;
-      j["source_return"] = e.source.mean_return;
-      j["source_return_std"] = e.source.std_return;
-      j["source_score"] = e.source.score;
-      env::MujocoWarnings all = e.target.mujoco_warnings;
-      all += e.source.mujoco_warnings;
-      j["mujoco_warnings"] = io::json::parse(all.json());
-      j["mujoco_warnings"]["target"] = e.target.mujoco_warnings.total();
-      j["mujoco_warnings"]["source"] = e.source.mujoco_warnings.total();
-      std::printf("%s\n", j.dump(2).c_str());
-    } else {
-      std::printf("run %s (%s, seed %llu, step %lld, %lld episodes)\n", run.c_str(), c.algo.c_str(),
-                  static_cast<unsigned long long>(c.seed), step, episodes);
-      std::printf("target (%s %s): normalized score %.2f  return %.1f +- %.1f\n", c.robot.c_str(), c.shift.c_str(),
-                  e.target.score, e.target.mean_return, e.target.std_return);
-      std::printf("source (%s):  normalized score %.2f  return %.1f +- %.1f\n", c.robot.c_str(), e.source.score,
-                  e.source.mean_return, e.source.std_return);
-    }
-    for (const auto* d : {&e.target, &e.source})
-      if (d->mujoco_warnings.total() > 0)
-        std::fprintf(stderr, "otdf eval: %s domain: %s\n", d == &e.target ? "target" : "source",
-                     d->mujoco_warnings.summary().c_str());
-    return 0;
-  });
+  const auto policy = load_run_policy(r, d);
+  const Evaluation e = evaluate_policy([&](const RowMatrix<double>& obs) { return policy->act(obs); }, c, episodes,
+                                       !a.quiet);
+  if (a.json) {
+    io::json j;
+    j["run_dir"] = run.string();
+    j["algo"] = c.algo;
+    j["seed"] = c.seed;
+    j["step"] = step;
+    j["episodes"] = episodes;
+    j["target_return"] = e.target.mean_return;
+    j["target_return_std"] = e.target.std_return;
+    j["target_score"] = e.target.score;
+    j["source_return"] = e.source.mean_return;
+    j["source_return_std"] = e.source.std_return;
+    j["source_score"] = e.source.score;
+    env::MujocoWarnings all = e.target.mujoco_warnings;
+    all += e.source.mujoco_warnings;
+    j["mujoco_warnings"] = io::json::parse(all.json());
+    j["mujoco_warnings"]["target"] = e.target.mujoco_warnings.total();
+    j["mujoco_warnings"]["source"] = e.source.mujoco_warnings.total();
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("run %s (%s, seed %llu, step %lld, %lld episodes)\n", run.c_str(), c.algo.c_str(),
+                static_cast<unsigned long long>(c.seed), step, episodes);
+    std::printf("target (%s %s): normalized score %.2f  return %.1f +- %.1f\n", c.robot.c_str(), c.shift.c_str(),
+                e.target.score, e.target.mean_return, e.target.std_return);
+    std::printf("source (%s):  normalized score %.2f  return %.1f +- %.1f\n", c.robot.c_str(), e.source.score,
+                e.source.mean_return, e.source.std_return);
+  }
+  for (const auto* domain : {&e.target, &e.source})
+    if (domain->mujoco_warnings.total() > 0)
+      std::fprintf(stderr, "otdf eval: %s domain: %s\n", domain == &e.target ? "target" : "source",
+                   domain->mujoco_warnings.summary().c_str());
+  return 0;
 }
 
 }  // namespace

@@ -17,7 +17,8 @@
 #include "otdf/core/parallel.hpp"
 #include "otdf/data/array_file.hpp"
 #include "otdf/data/h5file.hpp"
-#include "run_agent.hpp"
+#include "otdf/io/json.hpp"
+#include "run_policy.hpp"
 
 namespace otdf::cli {
 
@@ -35,16 +36,15 @@ struct Tensor {
   std::vector<float> values;
 };
 
-template <class Agent>
-std::map<std::string, Tensor> official_tensors(Agent& agent, const data::TransitionDataset& target) {
+std::map<std::string, Tensor> official_tensors(RunPolicy& agent, const data::TransitionDataset& target) {
   std::map<std::string, Tensor> t;
-  for_each_official_parameter(agent, true, agent.constrained(),
+  agent.for_each_official_parameter(true, agent.constrained(),
                               [&](const std::string& name, const std::vector<std::size_t>& shape, std::vector<float> v) {
                                 t[name] = Tensor{shape, std::move(v)};
                               });
   const Eigen::Index n = std::min<Eigen::Index>(check_rows, static_cast<Eigen::Index>(target.size()));
   const RowMatrix<float> states = target.obs().topRows(n);
-  const RowMatrix<float> actions = agent.policy_action(states);
+  const RowMatrix<float> actions = agent.act(states);
   auto put = [&](const char* name, const RowMatrix<float>& m) {
     t[name] = Tensor{{static_cast<std::size_t>(m.rows()), static_cast<std::size_t>(m.cols())},
                      std::vector<float>(m.data(), m.data() + m.size())};
@@ -95,13 +95,12 @@ int run_export(const ExportArgs& a) {
   const bool replaces = check_output_file(out, {"--out", {}, is_export_file, "otdf export file", a.force});
   const ThreadScope threads(static_cast<int>(c.threads));
   const RunData d = load_run_data(c);
-  using Agent = CliAgent<rl::IQL<float>>;
-  const auto agent = load_run_agent<Agent>(r, d);
+  const auto agent = load_run_policy(r, d);
   const auto tensors = official_tensors(*agent, d.target);
   const std::map<std::string, double> meta = {
       {"state_dim", static_cast<double>(d.target.obs_dim())},
       {"action_dim", static_cast<double>(d.target.act_dim())},
-      {"max_action", agent->config().agent.max_action},
+      {"max_action", agent->max_action()},
       {"hidden_sizes", static_cast<double>(c.hidden_sizes)},
       {"step", static_cast<double>(r.step)},
       {"seed", static_cast<double>(c.seed)}};

@@ -141,7 +141,7 @@ int run_score(const ScoreArgs& a) {
                    resolve_threads(a.threads));
     return score_on(a, *ranks);
   }
-  return score_on(a, DistributionOf<ot::SerialChunks>{});
+  return score_on(a, serial_distribution());
 }
 
 }  // namespace

@@ -30,6 +30,7 @@
 #include "otdf/data/features.hpp"
 #include "otdf/data/score_file.hpp"
 #include "otdf/ot/deviation_scores.hpp"
+#include "score_distribution.hpp"
 
 namespace otdf::cli {
 
@@ -175,24 +176,11 @@ struct ScoreSettings {
 };
 
 // The composition the settings name: cost object x solver object -> ot::deviation_scores,
-// its chunks solved by the processes of `dist` (serial: this one).
-template <ot::ChunkDistribution Dist = ot::SerialChunks>
+// its chunks solved by the processes of `dist` (serial_distribution(): this one). Defined in
+// score_dispatch.cpp (library otdf_trainer), so the six cost x solver instantiations of the
+// scoring code are compiled once for the program and the Python module.
 ot::ScoreResult compute_scores(const ScoreSettings& s, const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt,
-                               const ot::ScoreProgress& progress = {}, const Dist& dist = {}) {
-  s.validate();
-  const ot::ScoreOptions opt = s.score_options();
-  auto with_cost = [&](const auto& cost) -> ot::ScoreResult {
-    if (s.solver == SolverKind::exact)
-      return ot::deviation_scores(xs, xt, cost, ot::NetworkSimplex{}, opt, progress, dist);
-    return ot::deviation_scores(xs, xt, cost, ot::Sinkhorn(s.sinkhorn_options()), opt, progress, dist);
-  };
-  switch (s.cost) {
-    case CostKind::cosine: return with_cost(ot::Cosine{});
-    case CostKind::sqeuclidean: return with_cost(ot::SqEuclidean{});
-    case CostKind::euclidean: return with_cost(ot::Euclidean{});
-  }
-  throw InvalidArgument("unknown --cost");
-}
+                               const ot::ScoreProgress& progress = {}, const Distribution& dist = serial_distribution());
 
 // UOTDF masks the Ant's features to their first 13 dims (its 111-dim observation is mostly
 // contact forces); every other robot keeps the first half of [s, a, s'] (mask_dims 0).
@@ -204,40 +192,11 @@ inline long long uotdf_mask_dims(const ScoreSettings& s, std::size_t obs_dim) {
 // with progress on stderr unless quiet, and writes the score file `out_file` atomically (UOTDF:
 // uotdf_mask_dims). Under a distribution, every process calls this with the same data: the
 // root shows the progress of its own chunks and writes the file, and a failure of the write
-// fails every process.
-template <ot::ChunkDistribution Dist = ot::SerialChunks>
+// fails every process. Defined in score_dispatch.cpp.
 ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& source,
                                 const data::TransitionDataset& target, data::NextObs mode,
                                 const std::string& source_file, const std::string& target_file,
-                                const std::string& out_file, bool quiet, const Dist& dist = {}) {
-  s.mask_dims = uotdf_mask_dims(s, source.obs_dim());
-  s.validate();
-  const auto features = ot::agreed(dist, [&] {  // one process out of memory fails them all
-    return std::pair{data::transition_features(source, mode), data::transition_features(target, mode)};
-  });
-  const RowMatrix<double>&xs = features.first, &xt = features.second;
-  const Index chunk = s.chunk > 0 ? static_cast<Index>(s.chunk) : xs.rows();
-  const Index local_rows = ot::rows_in(dist.local_chunks(ot::chunk_count(xs.rows(), chunk)), xs.rows(), chunk);
-  Progress progress("score", static_cast<long long>(local_rows), !quiet && dist.is_root());
-  auto result = compute_scores(s, xs, xt, [&](long long rows_done) { progress.update(rows_done); }, dist);
-  progress.finish();
-
-  ot::agreed(dist, [&] {
-    if (!dist.is_root()) return;
-    data::ScoreFile file;
-    file.cost = result.score;
-    file.chunks = result.chunks;
-    file.settings = s.describe();
-    file.settings["next_obs"] = std::string(data::to_string(mode));
-    file.settings["source_file"] = source_file;
-    file.settings["target_file"] = target_file;
-    file.source_rows = xs.rows();
-    file.target_rows = xt.rows();
-    file.source_hash = data::feature_hash(xs);
-    file.target_hash = data::feature_hash(xt);
-    data::write_score_file(file, out_file);
-  });
-  return result;
-}
+                                const std::string& out_file, bool quiet,
+                                const Distribution& dist = serial_distribution());
 
 }  // namespace otdf::cli

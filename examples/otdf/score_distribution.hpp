@@ -35,6 +35,12 @@ class DistributionOf : public Distribution {
   D d_;
 };
 
+// This process alone (ot::SerialChunks): the default of the scoring functions.
+inline const Distribution& serial_distribution() {
+  static const DistributionOf<ot::SerialChunks> serial;  // immutable: no state to share
+  return serial;
+}
+
 // The ranks of the MPI job this process belongs to (MPI initialised for the object's
 // lifetime), or nullptr when it was not started by an MPI launcher or otdf was built
 // without MPI (mpi_score.cpp).

@@ -1,16 +1,8 @@
 #pragma once
-// What `otdf train`, `otdf eval` and `otdf demo` share: the layout of a run directory, the
-// agent type of each backbone (one per backbone, instantiated in agents.cpp), how a TrainConfig becomes the agent's configuration, the
-// evaluation in the target and source environments, and the checkpoint files.
-//
-// RUN_DIR/
-//   config.yaml           fully resolved configuration (written before training starts)
-//   progress.csv          one row per evaluation (step 0 and every eval_freq steps)
-//   checkpoints/step-<12 digits>.ckpt   complete training state (the last two are kept)
-//   scores.hdf5           OT scores computed by train when --scores is not given
-//   summary.json          final/best normalized target score, speed, hashes (updated at every
-//                         evaluation; "finished": true at the end)
-//   .lock                 flock'ed by the one process working on the run (holds its PID)
+// What only `otdf train` (cmd_train.cpp) and agents.cpp need: the agent type of each backbone
+// (agents.hpp), how a TrainConfig becomes the agent's configuration, the loaded agent, the
+// divergence checks and the progress.csv columns. Everything else about a run directory is in
+// run_dir.hpp, which has no agent type.
 #include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
@@ -30,7 +22,7 @@
 #include <vector>
 
 #include "agents.hpp"
-#include "run_files.hpp"
+#include "run_dir.hpp"
 #include "otdf/algo/otdf.hpp"
 #include "otdf/algo/presets.hpp"
 #include "otdf/core/error.hpp"
@@ -140,10 +132,12 @@ inline constexpr std::size_t timing_columns = 3;
 // Calls f(std::type_identity<Agent>{}) with the agent type of the config's backbone.
 template <class F>
 decltype(auto) with_agent_type(const io::TrainConfig& c, F&& f) {
-  if (c.backbone == "iql") return f(std::type_identity<CliAgent<rl::IQL<float>>>{});
-  if (c.backbone == "td3bc") return f(std::type_identity<CliAgent<rl::TD3BC<float>>>{});
-  if (c.backbone == "cql") return f(std::type_identity<CliAgent<rl::CQL<float>>>{});
-  throw InvalidArgument("unknown backbone '" + c.backbone + "' (expected iql, td3bc or cql)");
+  switch (parse_enum<algo::Backbone>(c.backbone)) {  // the name table's error names the choices
+    case algo::Backbone::iql: return f(std::type_identity<CliAgent<rl::IQL<float>>>{});
+    case algo::Backbone::td3bc: return f(std::type_identity<CliAgent<rl::TD3BC<float>>>{});
+    case algo::Backbone::cql: return f(std::type_identity<CliAgent<rl::CQL<float>>>{});
+  }
+  throw InvalidArgument("unknown backbone '" + c.backbone + "'");
 }
 
 // The filter rule of the config's algo preset (otdf: proportion and weight from the config).
@@ -186,42 +180,6 @@ typename Agent::Config agent_config(const io::TrainConfig& t) {
   return c;
 }
 
-// ---- evaluation --------------------------------------------------------------------------
-struct DomainEval {
-  double mean_return = 0, std_return = 0, score = 0;
-  env::MujocoWarnings mujoco_warnings;
-};
-struct Evaluation {
-  DomainEval target, source;
-};
-
-// A deterministic batch policy on double observations (one type for every agent, so the
-// evaluation code is compiled once, not once per agent type).
-using EvalPolicy = std::function<otdf::RowMatrix<double>(const otdf::RowMatrix<double>&)>;
-
-// The policy in the target env (OTDF references) and the source env (D4RL's), `episodes`
-// each, reset streams from Rng(seed + 100) as the official code seeds its eval env.
-inline Evaluation evaluate_policy(const EvalPolicy& policy, const io::TrainConfig& c, long long episodes,
-                                  bool show_progress) {
-  const auto robot = env::robot_from_name(c.robot);
-  const Rng eval_rng(c.seed + 100);
-  Progress progress("eval episodes", 2 * episodes, show_progress, 0.0);  // target, then source
-  auto run = [&](const std::string& shift, env::Domain domain) {
-    const env::GymEnv prototype(robot, env::EnvOptions{{env::named_shift(robot, shift)}, env::Inertia::legacy,
-                                                       static_cast<int>(c.eval_horizon)});
-    const auto r = env::evaluate(prototype, policy, domain, static_cast<int>(episodes), eval_rng,
-                                 static_cast<int>(c.threads));
-    return DomainEval{r.mean_return, r.std_return, r.mean_normalized, r.mujoco_warnings};
-  };
-  Evaluation e;
-  e.target = run(c.shift, env::domain_from_name(c.shift));
-  progress.update(episodes);
-  e.source = run("none", env::Domain::source);
-  progress.update(2 * episodes);
-  progress.finish();
-  return e;
-}
-
 // The agent's deterministic actions (float networks) on double observations.
 template <class Agent>
 otdf::RowMatrix<double> deterministic_action(Agent& agent, const otdf::RowMatrix<double>& obs) {
@@ -235,77 +193,6 @@ Evaluation evaluate_agent(Agent& agent, const io::TrainConfig& c, long long epis
   return evaluate_policy(
       [&agent](const otdf::RowMatrix<double>& obs) { return deterministic_action(agent, obs); }, c, episodes,
       show_progress);
-}
-
-// ---- checkpoints -------------------------------------------------------------------------
-inline fs::path checkpoint_path(const fs::path& run, long long step) {
-  char name[40];
-  std::snprintf(name, sizeof name, "step-%012lld.ckpt", step);
-  return run / run_files::checkpoints / name;
-}
-
-// Checkpoints of a run, highest step first.
-inline std::vector<std::pair<long long, fs::path>> list_checkpoints(const fs::path& run) {
-  std::vector<std::pair<long long, fs::path>> out;
-  const fs::path dir = run / run_files::checkpoints;
-  if (!fs::is_directory(dir)) return out;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string n = e.path().filename().string();
-    long long step = -1;
-    if (n.size() == 22 && n.rfind("step-", 0) == 0 && n.ends_with(".ckpt") &&
-        std::sscanf(n.c_str(), "step-%12lld.ckpt", &step) == 1)
-      out.emplace_back(step, e.path());
-  }
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  return out;
-}
-
-// ---- existing runs ---------------------------------------------------------------------------
-// The validated config of an existing run directory (`otdf eval --run`, otdf.load_policy).
-inline io::TrainConfig load_existing_run_config(const fs::path& run, const std::string& what) {
-  if (!fs::is_regular_file(run / run_files::config))
-    throw InvalidArgument(what + ": '" + run.string() + "' is not a run directory (no " + run_files::config + ")");
-  io::TrainConfig c = io::load_run_config(run / run_files::config, nullptr);
-  io::validate(c);
-  return c;
-}
-
-// The newest checkpoint of a run (step, file).
-inline std::pair<long long, fs::path> newest_checkpoint(const fs::path& run) {
-  auto checkpoints = list_checkpoints(run);
-  if (checkpoints.empty()) throw DataError("'" + run.string() + "' has no checkpoint yet");
-  return checkpoints.front();
-}
-
-// ---- data --------------------------------------------------------------------------------
-struct RunData {
-  data::TransitionDataset source, target;
-  std::string source_hash, target_hash;
-};
-
-inline void check_env_dims(const data::TransitionDataset& d, const std::string& what, const std::string& file,
-                           const io::TrainConfig& c) {
-  const auto e = env::make_env(c.robot, "none");
-  if (static_cast<int>(d.obs_dim()) != e.obs_dim() || static_cast<int>(d.act_dim()) != e.act_dim())
-    throw DataError(what + " '" + file + "' has (obs " + std::to_string(d.obs_dim()) + ", act " +
-                    std::to_string(d.act_dim()) + ") dims but robot '" + c.robot + "' (--env) has (obs " +
-                    std::to_string(e.obs_dim()) + ", act " + std::to_string(e.act_dim()) + ")");
-}
-
-// Loads the datasets a config names (the target only for algo iql) and checks them against
-// the robot. Their feature hashes go into summary.json.
-inline RunData load_run_data(const io::TrainConfig& c) {
-  RunData d;
-  const auto mode = data::parse_next_obs(c.next_obs);
-  d.target = data::load_dataset(c.target);  // D4RL HDF5 or .npz by extension
-  check_env_dims(d.target, "target", c.target, c);
-  d.target_hash = data::feature_hash(data::transition_features(d.target, mode));
-  if (!c.source.empty()) {
-    d.source = data::load_dataset(c.source);
-    check_env_dims(d.source, "source", c.source, c);
-    d.source_hash = data::feature_hash(data::transition_features(d.source, mode));
-  }
-  return d;
 }
 
 // The agent of a run with a checkpoint loaded, for evaluation. The scores only steer sampling

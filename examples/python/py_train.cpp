@@ -7,7 +7,7 @@
 #include "otdf/core/parallel.hpp"
 #include "py_common.hpp"
 #include "train_run.hpp"
-#include "training.hpp"
+#include "run_policy.hpp"
 
 namespace otdf::py {
 
@@ -35,22 +35,21 @@ std::string train(const std::string& out, const std::string& config_file, const 
   return fs::absolute(out).lexically_normal().string();
 }
 
-// One agent type per backbone (instantiated in agents.cpp); the data stay alive with it.
-template <class Agent>
-class AgentPolicy final : public NativePolicy {
+// A run's agent (its type hidden: run_policy.hpp); the data stay alive with it.
+class RunNativePolicy final : public NativePolicy {
  public:
-  AgentPolicy(io::TrainConfig c, const fs::path& checkpoint)
-      : config_(std::move(c)), data_(cli::load_run_data(config_)), agent_(cli::load_agent<Agent>(config_, data_, checkpoint)) {}
+  RunNativePolicy(io::TrainConfig c, const fs::path& checkpoint)
+      : config_(std::move(c)), data_(cli::load_run_data(config_)), agent_(cli::load_run_policy(config_, data_, checkpoint)) {}
   RowMatrix<double> act(const RowMatrix<double>& obs) override {
     const std::lock_guard lock(mutex_);  // the agent's forward pass reuses its buffers
     const ThreadScope threads(static_cast<int>(config_.threads));
-    return cli::deterministic_action(*agent_, obs);
+    return agent_->act(obs);
   }
 
  private:
   io::TrainConfig config_;
   cli::RunData data_;
-  std::unique_ptr<Agent> agent_;
+  std::unique_ptr<cli::RunPolicy> agent_;
   std::mutex mutex_;
 };
 
@@ -63,9 +62,7 @@ std::shared_ptr<NativePolicy> load_policy(const std::string& run_dir, pyb::objec
   std::shared_ptr<NativePolicy> p;
   {
     const pyb::gil_scoped_release release;
-    p = cli::with_agent_type(c, [&](auto type) -> std::shared_ptr<NativePolicy> {
-      return std::make_shared<AgentPolicy<typename decltype(type)::type>>(c, checkpoint);
-    });
+    p = std::make_shared<RunNativePolicy>(c, checkpoint);
   }
   info = pyb::dict(pyb::arg("run_dir") = run.string(), pyb::arg("step") = step, pyb::arg("robot") = c.robot,
                    pyb::arg("shift") = c.shift, pyb::arg("algo") = c.algo, pyb::arg("backbone") = c.backbone,

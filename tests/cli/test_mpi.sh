@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # `mpirun -np N otdf score` contract (docs/guide.md, "Scoring with MPI"): the score file of
-# N = 1, 2, 3 ranks equals the single-process one bit for bit (every dataset and attribute);
+# N = 1, 2, 3 ranks equals the single-process one bit for bit (every dataset and attribute, and
+# the file's bytes);
 # a failure on any rank (bad input everywhere, one rank that cannot read its input, one rank
 # with an invalid value) leaves no file and a non-zero exit; the library side
 # (tests/mpi/mpi_scores.cpp) returns the single-process result on every rank.
@@ -52,6 +53,8 @@ for n in 1 2 3; do
   threads=$(( n == 2 ? 2 : 1 ))
   expect_exit 0 "mpirun -np $n otdf score (--threads $threads)" "${mpi[@]}" -np $n "$bin" score "${args[@]}" --out "$work/mpi$n.hdf5" --threads $threads
   check "$n rank(s): the score file equals the single-process one bit for bit" same_file "$work/single.hdf5" "$work/mpi$n.hdf5"
+  # HDF5 keeps no object times (data/h5file.hpp): the same content is the same bytes
+  check "$n rank(s): the score file is byte-identical to the single-process one" cmp "$work/single.hdf5" "$work/mpi$n.hdf5"
 done
 expect_exit 0 "global mode (--chunk 0) on 2 ranks" "${mpi[@]}" -np 2 "$bin" score "${io[@]}" --chunk 0 --out "$work/g2.hdf5"
 expect_exit 0 "global mode, one process" "$bin" score "${io[@]}" --chunk 0 --out "$work/g1.hdf5"

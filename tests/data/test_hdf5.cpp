@@ -115,6 +115,35 @@ TEST_CASE("save_d4rl / load_d4rl round trip keeps arrays, flags, extras and attr
   CHECK(f.type_class("terminals") == H5T_ENUM);
 }
 
+TEST_CASE("written files hold no object times, so the same content gives the same bytes") {
+  auto d = random_dataset(64, 3, 2, 4);
+  otdf::data::ExtraArray qpos;
+  qpos.kind = otdf::data::ExtraArray::Kind::float64;
+  qpos.shape = {64, 2};
+  qpos.numbers.assign(128, 1.5);
+  d.extras["infos/qpos"] = qpos;  // a group below the root
+  const auto a = scratch("times_a.hdf5"), b = scratch("times_b.hdf5");
+  otdf::data::save_d4rl(d, a);
+  otdf::data::save_d4rl(d, b);
+  // HDF5 stores ctime/mtime/atime/btime in every object header unless told not to.
+  const otdf::h5::Handle file(H5Fopen(a.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  REQUIRE(file.valid());
+  for (const char* object : {"/", "observations", "terminals", "infos", "infos/qpos"}) {
+    CAPTURE(object);
+    H5O_info_t info{};
+    REQUIRE(H5Oget_info_by_name2(file.get(), object, &info, H5O_INFO_TIME, H5P_DEFAULT) >= 0);
+    CHECK(info.ctime == 0);
+    CHECK(info.mtime == 0);
+    CHECK(info.atime == 0);
+    CHECK(info.btime == 0);
+  }
+  auto bytes = [](const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  CHECK(bytes(a) == bytes(b));
+}
+
 TEST_CASE("terminals stored as float64 (N,1), int and bool enum all load as 0/1") {
   const auto p1 = scratch("term_float.hdf5");
   {

@@ -86,7 +86,8 @@ class File {
       if (!fapl.valid() || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, /*backing_store=*/0) < 0)
         throw IoError("'" + path_ + "': cannot set up an in-memory HDF5 file");
       const std::string name = path_ + ".in-memory";
-      file_ = Handle(H5Fcreate(name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose);
+      const Handle fcpl = untimed_plist(H5P_FILE_CREATE);  // the root group's times
+      file_ = Handle(H5Fcreate(name.c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get()), H5Fclose);
       if (!file_.valid()) throw IoError("'" + path_ + "': cannot create an in-memory HDF5 file");
     }
   }
@@ -181,7 +182,7 @@ class File {
     Handle space(dims.empty() ? H5Screate(H5S_SCALAR)
                               : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                  H5Sclose);
-    Handle plist(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    Handle plist = untimed_plist(H5P_DATASET_CREATE);
     hsize_t total = 1;
     for (auto d : dims) total *= d;
     if (gzip > 0 && !dims.empty() && total > 0) {
@@ -207,7 +208,7 @@ class File {
     std::vector<std::int8_t> v(flags.begin(), flags.end());
     hsize_t dims[1] = {v.size()};
     Handle space(H5Screate_simple(1, dims, nullptr), H5Sclose);
-    Handle plist(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    Handle plist = untimed_plist(H5P_DATASET_CREATE);
     if (gzip > 0 && !v.empty()) {
       hsize_t chunk[1] = {std::min<hsize_t>(v.size(), 65536)};
       H5Pset_chunk(plist.get(), 1, chunk);
@@ -223,7 +224,8 @@ class File {
     ensure_parent_groups(name);
     Handle type(string_type(), H5Tclose);
     Handle space(H5Screate(H5S_SCALAR), H5Sclose);
-    Handle ds(H5Dcreate2(file_.get(), name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+    const Handle plist = untimed_plist(H5P_DATASET_CREATE);
+    Handle ds(H5Dcreate2(file_.get(), name.c_str(), type.get(), space.get(), H5P_DEFAULT, plist.get(), H5P_DEFAULT),
               H5Dclose);
     if (!ds.valid()) throw IoError("'" + path_ + "': cannot create dataset '" + name + "'");
     const char* p = value.c_str();
@@ -414,12 +416,22 @@ class File {
     return attr;
   }
 
+  // An object creation property list without access/modification times: HDF5 stores them in
+  // every object header by default, so two writes of the same content differed in bytes.
+  [[nodiscard]] Handle untimed_plist(hid_t cls) const {
+    Handle p(H5Pcreate(cls), H5Pclose);
+    if (!p.valid() || H5Pset_obj_track_times(p.get(), false) < 0)
+      throw IoError("'" + path_ + "': cannot set up an HDF5 property list");
+    return p;
+  }
+
   void ensure_parent_groups(const std::string& name) {
     std::size_t pos = 0;
     while ((pos = name.find('/', pos + 1)) != std::string::npos) {
       const std::string group = name.substr(0, pos);
       if (H5Lexists(file_.get(), group.c_str(), H5P_DEFAULT) <= 0) {
-        Handle g(H5Gcreate2(file_.get(), group.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+        const Handle gcpl = untimed_plist(H5P_GROUP_CREATE);
+        Handle g(H5Gcreate2(file_.get(), group.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
         if (!g.valid()) throw IoError("'" + path_ + "': cannot create group '" + group + "'");
       }
     }

@@ -1,0 +1,165 @@
+#pragma once
+// A run directory without the agent types: its layout, checkpoints, config, data and the
+// evaluation of any deterministic policy. What `otdf eval`, `otdf export`, `otdf train` and the
+// Python module share; the agents themselves are behind run_policy.hpp (eval, export, Python)
+// or training.hpp (train only), so only agents.cpp and cmd_train.cpp compile them.
+//
+// RUN_DIR/
+//   config.yaml           fully resolved configuration (written before training starts)
+//   progress.csv          one row per evaluation (step 0 and every eval_freq steps)
+//   checkpoints/step-<12 digits>.ckpt   complete training state (the last two are kept)
+//   scores.hdf5           OT scores computed by train when --scores is not given
+//   summary.json          final/best normalized target score, speed, hashes (updated at every
+//                         evaluation; "finished": true at the end)
+//   .lock                 flock'ed by the one process working on the run (holds its PID)
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include "run_files.hpp"
+#include "otdf/core/eigen.hpp"
+#include "otdf/core/error.hpp"
+#include "otdf/core/progress.hpp"
+#include "otdf/core/random.hpp"
+#include "otdf/data/dataset.hpp"
+#include "otdf/data/dataset_file.hpp"
+#include "otdf/data/features.hpp"
+#include "otdf/env/gym_env.hpp"
+#include "otdf/env/rollout.hpp"
+#include "otdf/env/normalized_score.hpp"
+#include "otdf/io/config.hpp"
+
+namespace otdf::cli {
+
+namespace fs = std::filesystem;
+
+// ---- checkpoints -------------------------------------------------------------------------
+inline fs::path checkpoint_path(const fs::path& run, long long step) {
+  char name[40];
+  std::snprintf(name, sizeof name, "step-%012lld.ckpt", step);
+  return run / run_files::checkpoints / name;
+}
+
+// Checkpoints of a run, highest step first.
+inline std::vector<std::pair<long long, fs::path>> list_checkpoints(const fs::path& run) {
+  std::vector<std::pair<long long, fs::path>> out;
+  const fs::path dir = run / run_files::checkpoints;
+  if (!fs::is_directory(dir)) return out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    long long step = -1;
+    if (n.size() == 22 && n.rfind("step-", 0) == 0 && n.ends_with(".ckpt") &&
+        std::sscanf(n.c_str(), "step-%12lld.ckpt", &step) == 1)
+      out.emplace_back(step, e.path());
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  return out;
+}
+
+// ---- existing runs ---------------------------------------------------------------------------
+// The validated config of an existing run directory (`otdf eval --run`, otdf.load_policy).
+inline io::TrainConfig load_existing_run_config(const fs::path& run, const std::string& what) {
+  if (!fs::is_regular_file(run / run_files::config))
+    throw InvalidArgument(what + ": '" + run.string() + "' is not a run directory (no " + run_files::config + ")");
+  io::TrainConfig c = io::load_run_config(run / run_files::config, nullptr);
+  io::validate(c);
+  return c;
+}
+
+// The newest checkpoint of a run (step, file).
+inline std::pair<long long, fs::path> newest_checkpoint(const fs::path& run) {
+  auto checkpoints = list_checkpoints(run);
+  if (checkpoints.empty()) throw DataError("'" + run.string() + "' has no checkpoint yet");
+  return checkpoints.front();
+}
+
+// ---- data --------------------------------------------------------------------------------
+struct RunData {
+  data::TransitionDataset source, target;
+  std::string source_hash, target_hash;
+};
+
+inline void check_env_dims(const data::TransitionDataset& d, const std::string& what, const std::string& file,
+                           const io::TrainConfig& c) {
+  const auto e = env::make_env(c.robot, "none");
+  if (static_cast<int>(d.obs_dim()) != e.obs_dim() || static_cast<int>(d.act_dim()) != e.act_dim())
+    throw DataError(what + " '" + file + "' has (obs " + std::to_string(d.obs_dim()) + ", act " +
+                    std::to_string(d.act_dim()) + ") dims but robot '" + c.robot + "' (--env) has (obs " +
+                    std::to_string(e.obs_dim()) + ", act " + std::to_string(e.act_dim()) + ")");
+}
+
+// Loads the datasets a config names (the target only for algo iql) and checks them against
+// the robot. Their feature hashes go into summary.json.
+inline RunData load_run_data(const io::TrainConfig& c) {
+  RunData d;
+  const auto mode = data::parse_next_obs(c.next_obs);
+  d.target = data::load_dataset(c.target);  // D4RL HDF5 or .npz by extension
+  check_env_dims(d.target, "target", c.target, c);
+  d.target_hash = data::feature_hash(data::transition_features(d.target, mode));
+  if (!c.source.empty()) {
+    d.source = data::load_dataset(c.source);
+    check_env_dims(d.source, "source", c.source, c);
+    d.source_hash = data::feature_hash(data::transition_features(d.source, mode));
+  }
+  return d;
+}
+
+// A finished (or interrupted) run directory opened for use: its config and newest checkpoint.
+struct RunCheckpoint {
+  fs::path run;
+  io::TrainConfig config;
+  long long step = 0;
+  fs::path checkpoint;
+};
+
+// `flag` names the argument in errors ("--run", "RUN_DIR").
+inline RunCheckpoint open_run(const std::string& dir, const std::string& flag) {
+  RunCheckpoint r;
+  r.run = fs::absolute(dir).lexically_normal();
+  r.config = load_existing_run_config(r.run, flag);
+  std::tie(r.step, r.checkpoint) = newest_checkpoint(r.run);
+  return r;
+}
+
+// ---- evaluation --------------------------------------------------------------------------
+struct DomainEval {
+  double mean_return = 0, std_return = 0, score = 0;
+  env::MujocoWarnings mujoco_warnings;
+};
+struct Evaluation {
+  DomainEval target, source;
+};
+
+// A deterministic batch policy on double observations (one type for every agent, so the
+// evaluation code is compiled once, not once per agent type).
+using EvalPolicy = std::function<otdf::RowMatrix<double>(const otdf::RowMatrix<double>&)>;
+
+// The policy in the target env (OTDF references) and the source env (D4RL's), `episodes`
+// each, reset streams from Rng(seed + 100) as the official code seeds its eval env.
+inline Evaluation evaluate_policy(const EvalPolicy& policy, const io::TrainConfig& c, long long episodes,
+                                  bool show_progress) {
+  const auto robot = env::robot_from_name(c.robot);
+  const Rng eval_rng(c.seed + 100);
+  Progress progress("eval episodes", 2 * episodes, show_progress, 0.0);  // target, then source
+  auto run = [&](const std::string& shift, env::Domain domain) {
+    const env::GymEnv prototype(robot, env::EnvOptions{{env::named_shift(robot, shift)}, env::Inertia::legacy,
+                                                       static_cast<int>(c.eval_horizon)});
+    const auto r = env::evaluate(prototype, policy, domain, static_cast<int>(episodes), eval_rng,
+                                 static_cast<int>(c.threads));
+    return DomainEval{r.mean_return, r.std_return, r.mean_normalized, r.mujoco_warnings};
+  };
+  Evaluation e;
+  e.target = run(c.shift, env::domain_from_name(c.shift));
+  progress.update(episodes);
+  e.source = run("none", env::Domain::source);
+  progress.update(2 * episodes);
+  progress.finish();
+  return e;
+}
+
+}  // namespace otdf::cli
