@@ -82,7 +82,7 @@ std::string group_key(io::TrainConfig c) {
 }
 
 std::string base_label(const io::TrainConfig& c) {
-  std::string l = c.algo == "iql-star" ? "IQL*" : c.algo == "iql" ? "IQL (target only)" : c.algo == "otdf" ? "OTDF" : "UOTDF";
+  std::string l = algo::preset_label(parse_enum<algo::Algo>(c.algo));
   if (c.backbone != "iql") l += " [" + c.backbone + "]";
   return l;
 }

@@ -61,7 +61,8 @@ void require_file(const std::string& path, const std::string& key, const std::st
 // IQL and IQL* use no scores, filter, weights or constraint: flags that set them would be
 // dropped without a word, so they are refused (the stored config says what a run used).
 void refuse_ignored_flags(const TrainArgs& a, const std::string& algo) {
-  if (algo != "iql" && algo != "iql-star" && algo != "iql_star") return;
+  algo::Algo preset{};
+  if (!try_parse_enum(algo, preset) || algo::preset_needs_scores(preset)) return;  // a bad name: validate() says so
   std::string ignored;
   auto add = [&](bool given, const char* flag) {
     if (given) ignored += std::string(ignored.empty() ? "" : ", ") + flag;
@@ -74,7 +75,7 @@ void refuse_ignored_flags(const TrainArgs& a, const std::string& algo) {
   if (!ignored.empty())
     throw InvalidArgument("--algo " + algo + " trains without scores, filter, weights or dataset constraint; " +
                           ignored + " would be ignored (remove them, or use --algo otdf)");
-  if (algo == "iql" && !a.source.empty())
+  if (!algo::preset_uses_source(preset) && !a.source.empty())
     std::fprintf(stderr, "otdf train: warning: --algo iql trains on the target data alone; --source is not read\n");
 }
 
@@ -104,7 +105,7 @@ io::TrainConfig resolve_config(const TrainArgs& a, const fs::path& run, bool res
   if (c.shift.empty()) throw InvalidArgument("config key 'shift' (--shift) is required");
   io::validate(c);
   c = io::resolve(c);
-  if (c.algo != "iql") require_file(c.source, "source", "--source");
+  if (algo::preset_uses_source(parse_enum<algo::Algo>(c.algo))) require_file(c.source, "source", "--source");
   require_file(c.target, "target", "--target");
   if (!c.scores.empty()) require_file(c.scores, "scores", "--scores");
   if (resuming) {
@@ -443,7 +444,7 @@ int run_train(const TrainArgs& a) {
     const long long k = a.trace_steps.value_or(20);
     if (k < 1 || k > c.steps)
       throw InvalidArgument("--trace-steps must be in [1, steps = " + std::to_string(c.steps) + "], got " + std::to_string(k));
-    if (c.algo != "otdf" && c.algo != "iql-star")
+    if (const auto preset = parse_enum<algo::Algo>(c.algo); preset != algo::Algo::otdf && preset != algo::Algo::iql_star)
       throw InvalidArgument("--trace supports algo otdf and iql-star (what the official OTDF code runs), got '" + c.algo + "'");
     if (c.backbone != "iql") throw InvalidArgument("--trace needs backbone iql (the official OTDF code's backbone)");
     if (resuming) throw InvalidArgument("--trace records a new run from step 0; '" + run.string() + "' exists");

@@ -180,7 +180,7 @@ inline void check_cell(const SweepCell& cell, const std::string& where) {
     if (cell.config.target.empty()) throw InvalidArgument("config key 'target' is required");
     io::validate(cell.config);
     const io::TrainConfig r = io::resolve(cell.config);
-    if (r.algo != "iql" && r.source.empty()) throw InvalidArgument("config key 'source' is required for algo " + r.algo);
+    if (algo::preset_uses_source(parse_enum<algo::Algo>(r.algo)) && r.source.empty()) throw InvalidArgument("config key 'source' is required for algo " + r.algo);
   } catch (const InvalidArgument& e) {
     bad(where, "cell '" + cell.name + "': " + e.what());
   }

@@ -61,6 +61,21 @@ inline PresetRule preset_rule(Algo a, ot::TopFractionFilter otdf = {}, ot::Thres
   return otdf;
 }
 
+// What a preset's rule reads: the source data (all but iql) and OT scores (otdf, uotdf).
+inline bool preset_uses_source(Algo a) { return ot::rule_uses_source(preset_rule(a)); }
+inline bool preset_needs_scores(Algo a) { return ot::rule_needs_scores(preset_rule(a)); }
+
+// The name of a preset in plots and reports.
+inline const char* preset_label(Algo a) {
+  switch (a) {
+    case Algo::otdf: return "OTDF";
+    case Algo::uotdf: return "UOTDF";
+    case Algo::iql: return "IQL (target only)";
+    case Algo::iql_star: return "IQL*";
+  }
+  return "?";
+}
+
 // The policy coefficient lambda per task: 0.1 for the HalfCheetah kinematic task (official
 // run.sh), 0.5 otherwise (official default; other per-task values are unpublished in code).
 inline double default_reg_weight(std::string_view robot, std::string_view shift) {

@@ -449,13 +449,14 @@ inline void validate(const TrainConfig& c) {
 // weights and no constraint; IQL trains on the target data alone.
 inline TrainConfig resolve(TrainConfig c) {
   if (!c.reg_weight) c.reg_weight = default_reg_weight(c.robot, c.shift);
-  if (c.algo == "iql-star" || c.algo == "iql") {
+  const algo::Algo preset = parse_enum<algo::Algo>(c.algo);
+  if (!algo::preset_needs_scores(preset)) {
     c.proportion = 1.0;
     c.weight = false;
     c.reg_weight = 0.0;
     c.scores.clear();
   }
-  if (c.algo == "iql") c.source.clear();
+  if (!algo::preset_uses_source(preset)) c.source.clear();
   return c;
 }
 
