@@ -55,7 +55,8 @@ def main():
     rng = np.random.default_rng(7)
     x, y = rng.standard_normal((args.n, args.d)), rng.standard_normal((args.m, args.d))
     res = {"shape": [args.n, args.m, args.d], "threads": args.threads, "cpu": cpu_name()}
-    t, s = timed(lambda: otdf.score(x, y, chunk=0, max_iterations=100, threshold=0.0, threads=args.threads))
+    t, s = timed(lambda: otdf.score(x, y, chunk=0, max_iterations=100, threshold=0.0, threads=args.threads,
+                                  kernel_precision="double"))  # POT's precision
     res["otdf.score"] = t
     for method in filter(None, args.methods.split(",")):
         res[f"pot/{method}+score"], (ref, res[f"pot/{method}"]) = timed(lambda: pot_score(x, y, method))

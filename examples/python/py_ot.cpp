@@ -330,14 +330,16 @@ void bind_ot(pyb::module_& m) {
         arg("scale") = pyb::none(), arg("epsilon") = pyb::none(), arg("relative_epsilon") = pyb::none(),
         arg("max_iterations") = pyb::none(), arg("threshold") = pyb::none(), arg("chunk") = 10000,
         arg("rule") = "otdf", arg("solver") = pyb::none(), arg("tau_a") = pyb::none(), arg("tau_b") = pyb::none(),
-        arg("threads") = 0, arg("kernel_precision") = "double", arg("next_obs") = "stored",
+        arg("threads") = 0, arg("kernel_precision") = "float", arg("next_obs") = "stored",
         arg("mask_dims") = pyb::none(), arg("quiet") = true, arg("log") = false,
         R"doc(OT deviation score of every source transition against the target data, as ``otdf score``.
 source / target: D4RL dicts (observations, actions, next_observations; float32 read in place)
 or (N, d) feature matrices [s, a, s'] (float64 C-contiguous: no copy). Keywords left at None
 take the rule's defaults, exactly as the flags of ``otdf score``: rule "otdf" = the official
 make_otdf_cost.py (cost cosine, scale max_cost, epsilon 0.05 x mean scaled cost,
-max_iterations 100, threshold 1e-9, solver sinkhorn, tau 1); rule "uotdf" = UOTDF's.
+max_iterations 100, threshold 1e-9, solver sinkhorn, tau 1); rule "uotdf" = UOTDF's. The kernel
+is stored in float by default, as by ``otdf score`` (kernel_precision="double": the official
+double computation).
 Returns float64 scores (one per source row); with log=True (scores, {"chunks", "settings"}).
 Bad arguments raise ValueError with the library's message. The GIL is released while solving.)doc");
   m.def("_sinkhorn", &sinkhorn_matrix, arg("a"), arg("b"), arg("M"), arg("reg"), arg("max_iterations"),

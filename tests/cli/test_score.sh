@@ -54,7 +54,7 @@ check "shifted has N-1 rows" $py -c "import h5py; assert h5py.File('$work/s_shif
 # 2b. --scale median: stored chunk costs, epsilon and scores against numpy's median (a smaller
 # source, two chunks: the POT reference is the slow part)
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/src600.hdf5" 600 4
-expect_exit 0 "--scale median" "$bin" score --source "$work/src600.hdf5" --target "$work/tar.hdf5" --out "$work/s_median.hdf5" --scale median --chunk 300 --quiet
+expect_exit 0 "--scale median" "$bin" score --source "$work/src600.hdf5" --target "$work/tar.hdf5" --out "$work/s_median.hdf5" --scale median --chunk 300 --kernel-precision double --quiet
 $py "$src_dir/tests/cli/reference_scores.py" "$work/src600.hdf5" "$work/tar.hdf5" 300 "$work/ref_median.npy" median 2> /dev/null
 check "--scale median: epsilons and scores match numpy's median scaling" $py - "$work/s_median.hdf5" "$work/ref_median.npy" "$work/ref_median.eps.npy" <<'PY'
 import sys, h5py, numpy as np

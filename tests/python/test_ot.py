@@ -81,7 +81,7 @@ def test_score_matches_independent_otdf_score():
     mean scaled cost, uniform marginals, per chunk: converged, so iteration order does not matter."""
     rng = np.random.default_rng(4)
     xs, xt = rng.normal(size=(70, 5)), rng.normal(size=(40, 5)) + 0.3
-    s = otdf.score(xs, xt, chunk=30, max_iterations=20000, threshold=1e-13)
+    s = otdf.score(xs, xt, chunk=30, max_iterations=20000, threshold=1e-13, kernel_precision="double")
     ref = []
     for r0 in range(0, 70, 30):
         c = cosine(xs[r0:r0 + 30], xt)
