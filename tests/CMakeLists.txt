@@ -72,7 +72,7 @@ if(TARGET otdf_hdf5)
   add_executable(readme_snippet ${CMAKE_CURRENT_BINARY_DIR}/readme_snippet.cpp)
   target_link_libraries(readme_snippet PRIVATE otdf otdf_hdf5 otdf_build_flags)
   # Only compiled and linked, never run: no optimisation (-O3 code generation of the agent it
-  # composes was 50 s of CPU, a twentieth of the tests' build).
+  # composes took 47-50 s of compile CPU under load).
   target_compile_options(readme_snippet PRIVATE -O0)
   set_target_properties(readme_snippet PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   add_test(NAME readme_snippet_compiles COMMAND test -x $<TARGET_FILE:readme_snippet>)
