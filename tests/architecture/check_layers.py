@@ -11,7 +11,8 @@ Usage: check_layers.py INCLUDE_DIR        exit 1 and one line per violation
 import os
 import re
 import sys
-import tempfile
+
+import planted
 
 # Lower number = lower layer. Same number, different folder: independent, may not include
 # each other.
@@ -92,18 +93,7 @@ def selftest():
         "xtensor in data": ({"otdf/data/d.hpp": "#include <xtensor/xtensor.hpp>"}, 0),
         "unknown folder": ({"otdf/gui/w.hpp": ""}, 1),
     }
-    failed = 0
-    for name, (tree, expected) in cases.items():
-        with tempfile.TemporaryDirectory() as tmp:
-            for rel, text in tree.items():
-                os.makedirs(os.path.dirname(os.path.join(tmp, rel)), exist_ok=True)
-                open(os.path.join(tmp, rel), "w").write(text + "\n")
-            got = len(check(tmp))
-            if (got > 0) != (expected > 0):
-                print(f"selftest '{name}': expected {'a violation' if expected else 'none'}, got {got}")
-                failed += 1
-    print("selftest:", "FAILED" if failed else f"{len(cases)} cases ok")
-    return 1 if failed else 0
+    return planted.run_cases(cases, check)
 
 
 if __name__ == "__main__":

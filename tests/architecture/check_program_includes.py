@@ -13,7 +13,8 @@ Usage: check_program_includes.py INCLUDE_DIR EXAMPLES_DIR   exit 1 and one line 
 import os
 import re
 import sys
-import tempfile
+
+import planted
 
 AGENT_HEADERS = ("otdf/algo/otdf.hpp", "otdf/rl/iql.hpp", "otdf/rl/td3bc.hpp", "otdf/rl/cql.hpp",
                  "otdf/behavior/cvae.hpp")
@@ -88,18 +89,7 @@ def selftest():
         "an agent through a library header": ({**clean, "include/otdf/io/config.hpp": '#include "otdf/algo/otdf.hpp"',
             "examples/otdf/cmd_plot.cpp": '#include "otdf/io/config.hpp"'}, 1),
     }
-    failed = 0
-    for name, (tree, expected) in cases.items():
-        with tempfile.TemporaryDirectory() as tmp:
-            for rel, text in tree.items():
-                os.makedirs(os.path.dirname(os.path.join(tmp, rel)), exist_ok=True)
-                open(os.path.join(tmp, rel), "w").write(text + "\n")
-            got = len(check(os.path.join(tmp, "include"), os.path.join(tmp, "examples")))
-            if (got > 0) != (expected > 0):
-                print(f"selftest '{name}': expected {'a violation' if expected else 'none'}, got {got}")
-                failed += 1
-    print("selftest:", "FAILED" if failed else f"{len(cases)} cases ok")
-    return 1 if failed else 0
+    return planted.run_cases(cases, lambda root: check(os.path.join(root, "include"), os.path.join(root, "examples")))
 
 
 if __name__ == "__main__":

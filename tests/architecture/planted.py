@@ -1,0 +1,22 @@
+"""The self-test harness of the architecture checkers: each case is a planted file tree and
+whether the checker must report a violation in it."""
+import os
+import tempfile
+
+
+def run_cases(cases, check):
+    """cases: {name: ({relative path: text}, expected violations)}; check(tree_root) -> errors.
+    Prints one line per case that went wrong and a summary; returns the exit status."""
+    failed = 0
+    for name, (tree, expected) in cases.items():
+        with tempfile.TemporaryDirectory() as tmp:
+            for rel, text in tree.items():
+                os.makedirs(os.path.dirname(os.path.join(tmp, rel)), exist_ok=True)
+                with open(os.path.join(tmp, rel), "w") as f:
+                    f.write(text + "\n")
+            got = len(check(tmp))
+            if (got > 0) != (expected > 0):
+                print(f"selftest '{name}': expected {'a violation' if expected else 'none'}, got {got}")
+                failed += 1
+    print("selftest:", "FAILED" if failed else f"{len(cases)} cases ok")
+    return 1 if failed else 0
