@@ -6,8 +6,8 @@ set -uo pipefail
 bin=${OTDF_BIN:?}/otdf
 src_dir=${OTDF_SOURCE_DIR:?}
 py=/usr/bin/python3
-if ! "$bin" train --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no train command)"; exit 0; fi
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+skip_without_command train
 tiny="$src_dir/tests/cli/tiny_runs.py"
 $py "$tiny" dataset "$work/src.hdf5" halfcheetah 400 1
 $py "$tiny" dataset "$work/tar.hdf5" halfcheetah 200 2

@@ -14,7 +14,7 @@ official=$shared/reference/official-otdf
 data=$shared/data/otdf-target
 py=/usr/bin/python3
 checker=$(dirname "$0")/../reference/check_official.py
-if ! "$bin" train --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no train command)"; exit 0; fi
+skip_without_command train
 if [ ! -f "$official/algo/OTDF.py" ] || [ ! -f "$data/halfcheetah_kinematic_medium.hdf5" ]; then
   echo "SKIP: official OTDF code or target data not found under '$shared' (set OTDF_SHARED)"; exit 0
 fi

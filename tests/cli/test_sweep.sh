@@ -9,8 +9,8 @@ set -uo pipefail
 bin=${OTDF_BIN:?}/otdf
 src_dir=${OTDF_SOURCE_DIR:?}
 py=/usr/bin/python3
-if ! "$bin" train --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no train/sweep command)"; exit 0; fi
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+skip_without_command train  # sweep cells are train runs
 source "$(dirname "${BASH_SOURCE[0]}")/sweep_lib.sh"
 
 # 1. bad plans: exit 2, the message names the plan file and the key

@@ -11,12 +11,12 @@ set -uo pipefail
 bin=${OTDF_BIN:?}/otdf
 src_dir=${OTDF_SOURCE_DIR:?}
 py=/usr/bin/python3
-if ! "$bin" train --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no train/sweep command)"; exit 0; fi
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+skip_without_command train  # sweep cells are train runs
 if [ "$(id -u)" != 0 ]; then echo "SKIP: the test cluster's daemons run as root (SlurmUser=root)"; exit 0; fi
 for tool in munged mungekey slurmctld slurmd sbatch squeue scontrol sinfo; do
   command -v "$tool" > /dev/null || { echo "SKIP: $tool not found (Debian packages slurm-wlm, munge)"; exit 0; }
 done
-source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 source "$(dirname "${BASH_SOURCE[0]}")/slurm_cluster.sh"
 trap 'slurm_stop; rm -rf "$work"' EXIT
 trap 'exit 143' TERM INT  # through the EXIT trap

@@ -4,6 +4,8 @@
 // name the file and the key. Needs /usr/bin/python3 with numpy for the cross-checks.
 #include <doctest/doctest.h>
 
+#include "../error_of.hpp"
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -37,14 +39,7 @@ bool python(const std::string& code) {
   return std::system(cmd.c_str()) == 0;
 }
 
-std::string error_of(auto&& f) {
-  try {
-    f();
-  } catch (const otdf::Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using otdf::test::error_of;
 
 }  // namespace
 

@@ -2,6 +2,8 @@
 // every corrupt-file error (wrong shape, bad checksum, truncated, bad magic/version).
 #include <doctest/doctest.h>
 
+#include "../error_of.hpp"
+
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -62,15 +64,7 @@ struct Trainer {
   }
 };
 
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using otdf::test::error_of;
 }  // namespace
 
 TEST_CASE("checkpoint round trip resumes training bit-identically") {

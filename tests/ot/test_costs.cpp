@@ -1,5 +1,7 @@
 #include <doctest/doctest.h>
 
+#include "../error_of.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -63,14 +65,7 @@ struct ShiftedSq {
   }
 };
 
-std::string error_of(auto&& fn) {
-  try {
-    fn();
-  } catch (const otdf::Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using otdf::test::error_of;
 
 }  // namespace
 
