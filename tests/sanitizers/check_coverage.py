@@ -14,11 +14,16 @@ import sys
 
 def headers_of(dep_file: pathlib.Path, include_dir: pathlib.Path) -> set:
     text = dep_file.read_text(errors="replace").replace("\\\n", " ")
+    # Relative paths (ccache with base_dir writes them) are relative to the directory the
+    # compiler ran in: the one holding the target's CMakeFiles/.
+    compile_dir = next(d.parent for d in dep_file.parents if d.name == "CMakeFiles")
     found = set()
     for token in text.split():
         if token.endswith(":"):
             continue
         p = pathlib.Path(token)
+        if not p.is_absolute():
+            p = compile_dir / p
         try:
             found.add(p.resolve().relative_to(include_dir))
         except ValueError:
