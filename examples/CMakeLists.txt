@@ -23,7 +23,9 @@ if(TARGET otdf_hdf5)
     list(REMOVE_ITEM _otdf_cli_srcs ${CMAKE_CURRENT_SOURCE_DIR}/otdf/mpi_score.cpp)
   endif()
   add_executable(otdf_cli ${_otdf_cli_srcs})
-  set_target_properties(otdf_cli PROPERTIES OUTPUT_NAME otdf)
+  # One translation unit (unity build): every command file instantiates the same CLI11,
+  # yaml-cpp, nlohmann-json and Eigen code, which is then compiled once.
+  set_target_properties(otdf_cli PROPERTIES OUTPUT_NAME otdf UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
   target_link_libraries(otdf_cli PRIVATE otdf_trainer otdf_build_flags)
   # `cmake --install` puts the program in PREFIX/bin next to the headers and package files
   # (OPTIONAL: a build that skipped the program still installs the library).

@@ -10,7 +10,7 @@
 # targets with -j2 and runs them with ctest. Any ASan, LSan or UBSan report aborts the test that
 # made it, so the script fails.
 #
-# The suite: every tests/<layer>/test_*.cpp executable except the five listed below
+# The suite: every tests/<layer>/test_*.cpp unit test except the five listed below
 # (each repeats code another test runs, or needs the otdf program), plus the four loader fuzz
 # harnesses. tests/sanitizers/check_coverage.py then checks, from the compiler's dependency
 # files, that the built targets compile every header under include/otdf (it fails otherwise),
@@ -35,10 +35,9 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug -DOTDF_SANITIZE=ON -DOTDF_BUILD_
 #   env_test_cli_replay: runs the otdf program (the CLI is exercised by the cli_* tests)
 # plus the four fuzz harnesses; the coverage check proves no header is lost.
 cmake --build "$build" -j"$jobs" --target otdf_sanitizer_suite
-mapfile -t suite < "$build/sanitizer_suite.txt"
-python3 tests/sanitizers/check_coverage.py . "$build" "${suite[@]}"
-tests=()
-for t in "${suite[@]}"; do [[ "$t" == fuzz_* ]] || tests+=("$t"); done
+mapfile -t targets < "$build/sanitizer_targets.txt"
+mapfile -t tests < "$build/sanitizer_tests.txt"
+python3 tests/sanitizers/check_coverage.py . "$build" "${targets[@]}"
 
 supp="$PWD/tests/sanitizers"
 # halt_on_error / abort_on_error: the first report fails the test. detect_leaks: LSan at exit.
@@ -46,5 +45,7 @@ export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_init
 export UBSAN_OPTIONS="halt_on_error=1:abort_on_error=1:print_stacktrace=1:report_error_type=1:suppressions=$supp/ubsan.supp"
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
 regex="^($(IFS='|'; echo "${tests[*]}"))\$|^fuzz_"
-echo "sanitizer suite: ${#tests[@]} unit-test executables and $(( ${#suite[@]} - ${#tests[@]} )) fuzz harnesses (bounded runs + regressions)"
+fuzz=0
+for t in "${targets[@]}"; do if [[ "$t" == fuzz_* ]]; then fuzz=$((fuzz + 1)); fi; done
+echo "sanitizer suite: ${#tests[@]} unit tests in ${#targets[@]} executables, $fuzz of them fuzz harnesses (bounded runs + regressions)"
 (cd "$build" && ctest --output-on-failure -j"$jobs" -R "$regex")

@@ -1,4 +1,5 @@
-# Every tests/<layer>/test_*.cpp becomes one doctest executable registered with CTest.
+# Every tests/<layer>/test_*.cpp is one CTest entry, <layer>_test_<file>; the files of a layer
+# are compiled into one doctest executable, <layer>_tests (OTDF_UNITY_TESTS, below).
 # The layer folder decides which component it links: data/cli need HDF5, env needs MuJoCo.
 find_package(doctest REQUIRED)
 
@@ -8,44 +9,85 @@ target_link_libraries(otdf_doctest_main PUBLIC doctest::doctest otdf otdf_build_
 set(OTDF_SOURCE_DIR ${PROJECT_SOURCE_DIR})
 get_filename_component(OTDF_SHARED_DEFAULT ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
 
-# One doctest executable <exe> from <src>, registered with CTest (extra libraries in ARGN).
-function(otdf_add_unit_test exe src)
-  add_executable(${exe} ${src} $<TARGET_OBJECTS:otdf_doctest_main>)
-  target_link_libraries(${exe} PRIVATE doctest::doctest otdf otdf_build_flags ${ARGN})
+# Test executables are put in build/tests and share the doctest main and the source paths.
+function(otdf_test_executable exe)
+  add_executable(${exe} ${ARGN} $<TARGET_OBJECTS:otdf_doctest_main>)
+  target_link_libraries(${exe} PRIVATE doctest::doctest otdf otdf_build_flags)
   target_compile_definitions(${exe} PRIVATE
     OTDF_SOURCE_DIR="${OTDF_SOURCE_DIR}" OTDF_SHARED_DEFAULT="${OTDF_SHARED_DEFAULT}"
     OTDF_BINARY_DIR="${CMAKE_BINARY_DIR}")
   set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  add_test(NAME ${exe} COMMAND ${exe})
-  set_property(GLOBAL APPEND PROPERTY OTDF_UNIT_TESTS ${exe})
+  set_property(GLOBAL APPEND PROPERTY OTDF_UNIT_TARGETS ${exe})
+endfunction()
+
+# One CTest entry <name> running `exe ARGN`. A filter that selects no test case must not pass
+# silently: doctest's summary line with 0 test cases fails the entry.
+function(otdf_register_unit_test name exe)
+  add_test(NAME ${name} COMMAND ${exe} ${ARGN})
+  set_property(GLOBAL APPEND PROPERTY OTDF_UNIT_TESTS ${name})
   # ctest -j2 runs two multi-threaded tests on 2 cores: passive OpenMP waiting keeps
   # oversubscribed threads from spinning away each other's time slices.
-  set_tests_properties(${exe} PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+  set_tests_properties(${name} PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE"
+    FAIL_REGULAR_EXPRESSION "test cases: +0 [|]")
 endfunction()
+
+# OTDF_UNITY_TESTS (default): the test files of one layer are compiled together as one
+# translation unit into one executable, <layer>_tests. The library is header-only, so every
+# test file instantiates the same templates (MLP<float>, Sinkhorn, CVAE, the backbones) and
+# parses the same headers; compiled together they are compiled once. Each file keeps its own
+# CTest entry, <layer>_test_<file>, which runs only that file's test cases
+# (doctest --source-file). OFF: one executable per file, as a debugging aid.
+option(OTDF_UNITY_TESTS "Compile each layer's unit tests as one translation unit" ON)
+
+# Files that need their own executable: other compile flags or definitions (the second ISA
+# build of test_*_isa.cpp below, LEMON's headers for test_exact_lemon.cpp).
+set(OTDF_STANDALONE_TESTS ot/test_exact_lemon)
 
 function(otdf_add_test_dir dir)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/test_*.cpp)
+  set(_bundled)
   foreach(src IN LISTS _srcs)
     get_filename_component(name ${src} NAME_WE)
-    otdf_add_unit_test(${dir}_${name} ${src} ${ARGN})
+    if(OTDF_UNITY_TESTS AND NOT "${dir}/${name}" IN_LIST OTDF_STANDALONE_TESTS)
+      list(APPEND _bundled ${src})
+      otdf_register_unit_test(${dir}_${name} ${dir}_tests --source-file=*/tests/${dir}/${name}.cpp)
+    else()
+      otdf_test_executable(${dir}_${name} ${src})
+      target_link_libraries(${dir}_${name} PRIVATE ${ARGN})
+      otdf_register_unit_test(${dir}_${name} ${dir}_${name})
+    endif()
     # test_*_isa.cpp check the ISA path of the hand-written kernels (core/simd.hpp): built a
     # second time without AVX-512, so an AVX-512 host checks its avx2-fma path as well.
     if(name MATCHES "_isa$" AND OTDF_NATIVE AND NOT OTDF_PORTABLE)
-      otdf_add_unit_test(${dir}_${name}_avx2 ${src} ${ARGN})
+      otdf_test_executable(${dir}_${name}_avx2 ${src})
+      target_link_libraries(${dir}_${name}_avx2 PRIVATE ${ARGN})
       target_compile_options(${dir}_${name}_avx2 PRIVATE -mno-avx512f)
       target_compile_definitions(${dir}_${name}_avx2 PRIVATE OTDF_EXPECT_KERNEL_ISA="avx2-fma")
+      otdf_register_unit_test(${dir}_${name}_avx2 ${dir}_${name}_avx2)
     endif()
   endforeach()
+  if(_bundled)
+    otdf_test_executable(${dir}_tests ${_bundled})
+    target_link_libraries(${dir}_tests PRIVATE ${ARGN})
+    set_target_properties(${dir}_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+  endif()
 endfunction()
 
 otdf_add_test_dir(core)
+# The guard of otdf_register_unit_test: a filter that selects no test file must fail its entry
+# (WILL_FAIL inverts it, so this entry passes only while the guard works).
+if(OTDF_UNITY_TESTS)
+  otdf_register_unit_test(unit_filter_selecting_nothing_fails core_tests --source-file=*/tests/core/no_such_file.cpp)
+  set_tests_properties(unit_filter_selecting_nothing_fails PROPERTIES WILL_FAIL TRUE)
+endif()
 otdf_add_test_dir(ot)
 otdf_add_test_dir(nn)
 otdf_add_test_dir(behavior)
 otdf_add_test_dir(rl)
 if(TARGET otdf_hdf5)
   otdf_add_test_dir(data otdf_hdf5)
-  otdf_add_test_dir(algo otdf_hdf5)
+  # algo/test_config.cpp reads run configurations (include/otdf/io): otdf::io.
+  otdf_add_test_dir(algo otdf_hdf5 $<TARGET_NAME_IF_EXISTS:otdf_io>)
 endif()
 if(TARGET otdf_mujoco AND TARGET otdf_hdf5)
   otdf_add_test_dir(env otdf_mujoco otdf_hdf5)
@@ -84,39 +126,41 @@ if(OTDF_BUILD_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
-# The sanitizer suite (scripts/sanitize.sh, docs/reliability.md): every unit-test executable
-# but five that repeat another's code on other data or need the otdf program, plus the loader
-# fuzz harnesses. One target, so that the build runs in parallel; its members are listed in
-# BUILD/sanitizer_suite.txt for the script's coverage check and ctest selection.
+# The sanitizer suite (scripts/sanitize.sh, docs/reliability.md): every unit test but five
+# that repeat another's code on other data or need the otdf program, plus the loader fuzz
+# harnesses. One target, so that the build runs in parallel. BUILD/sanitizer_targets.txt lists
+# the executables it builds (for the script's coverage check), BUILD/sanitizer_tests.txt the
+# CTest entries it runs.
 if(OTDF_SANITIZE)
   set(_skip env_test_replay_data_ant env_test_replay_data_hopper env_test_replay_data_walker2d
             ot_test_sinkhorn_pot env_test_cli_replay)
   get_property(_units GLOBAL PROPERTY OTDF_UNIT_TESTS)
-  set(_suite)
+  get_property(_targets GLOBAL PROPERTY OTDF_UNIT_TARGETS)
+  set(_tests)
   foreach(t IN LISTS _units)
     if(NOT t IN_LIST _skip)
-      list(APPEND _suite ${t})
+      list(APPEND _tests ${t})
     endif()
   endforeach()
+  # A file of its own executable that is skipped need not be built (in a layer's unity
+  # executable it is compiled with the others, and only not run).
+  list(REMOVE_ITEM _targets ${_skip})
   foreach(h checkpoint config d4rl score_file npz)
     if(TARGET fuzz_${h})
-      list(APPEND _suite fuzz_${h})
+      list(APPEND _targets fuzz_${h})
     endif()
   endforeach()
   # Built (so the coverage check sees otdf/mpi compiled), not run: it needs mpirun, and Open
   # MPI's own allocations would make LSan fail it.
   if(TARGET mpi_scores)
-    list(APPEND _suite mpi_scores)
+    list(APPEND _targets mpi_scores)
   endif()
   add_custom_target(otdf_sanitizer_suite)
-  add_dependencies(otdf_sanitizer_suite ${_suite})
-  string(REPLACE ";" "\n" _lines "${_suite}")
-  file(WRITE ${CMAKE_BINARY_DIR}/sanitizer_suite.txt "${_lines}\n")
-endif()
-
-# The run-configuration / log / summary readers and writers (include/otdf/io): otdf::io.
-if(TARGET algo_test_config)
-  target_link_libraries(algo_test_config PRIVATE otdf_io)
+  add_dependencies(otdf_sanitizer_suite ${_targets})
+  string(REPLACE ";" "\n" _lines "${_targets}")
+  file(WRITE ${CMAKE_BINARY_DIR}/sanitizer_targets.txt "${_lines}\n")
+  string(REPLACE ";" "\n" _lines "${_tests}")
+  file(WRITE ${CMAKE_BINARY_DIR}/sanitizer_tests.txt "${_lines}\n")
 endif()
 
 # Command-line and packaging tests are shell/python drivers in tests/cli and tests/consumer.
@@ -179,3 +223,8 @@ add_test(NAME architecture_program_includes
           ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/examples)
 add_test(NAME architecture_program_includes_selftest
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_program_includes.py --selftest)
+# The unity builds of the layers' tests: each test file keeps its code in its own namespace.
+add_test(NAME architecture_test_namespaces
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_test_namespaces.py ${CMAKE_CURRENT_SOURCE_DIR})
+add_test(NAME architecture_test_namespaces_selftest
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_test_namespaces.py --selftest)

@@ -28,7 +28,9 @@ set(OTDF_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)  # PYTHONPATH of the module
 pybind11_add_module(otdf_python MODULE NO_EXTRAS
   ${CMAKE_CURRENT_SOURCE_DIR}/module.cpp ${CMAKE_CURRENT_SOURCE_DIR}/py_ot.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/py_env.cpp ${CMAKE_CURRENT_SOURCE_DIR}/py_train.cpp)
-set_target_properties(otdf_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${OTDF_PYTHON_DIR}/otdf)
+# One translation unit (unity build): the four files share pybind11's and Eigen's templates.
+set_target_properties(otdf_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${OTDF_PYTHON_DIR}/otdf
+                      UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 target_link_libraries(otdf_python PRIVATE otdf_trainer otdf_build_flags)
 target_include_directories(otdf_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../otdf)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/otdf/__init__.py ${OTDF_PYTHON_DIR}/otdf/__init__.py COPYONLY)

@@ -13,6 +13,8 @@
 #include "otdf/io/json.hpp"
 #include "otdf/io/svg.hpp"
 
+namespace algo_test_config {
+
 namespace fs = std::filesystem;
 using namespace otdf::io;
 
@@ -402,3 +404,5 @@ TEST_CASE("the 12 official config/otdf/*.yaml files load with robot, shift and t
   }
   CHECK(files == 12);
 }
+
+}  // namespace algo_test_config

@@ -8,6 +8,8 @@
 #include "../../examples/otdf/demo_report.hpp"
 #include "otdf/io/svg.hpp"
 
+namespace algo_test_demo_report {
+
 using otdf::Rng;
 using otdf::cli::demo::roc_auc;
 using otdf::cli::demo::simulate_batch_filter;
@@ -94,3 +96,5 @@ TEST_CASE("histogram svg: bars per group, escaped legend, bad bins refused") {
   CHECK_THROWS_AS((void)render_histogram_svg(groups, bad), otdf::InvalidArgument);
   CHECK(render_histogram_svg({{"one value", {2.0, 2.0}}}, HistogramOptions{}).find("</svg>") != std::string::npos);
 }
+
+}  // namespace algo_test_demo_report

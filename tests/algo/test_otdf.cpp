@@ -22,6 +22,8 @@
 #include "otdf/rl/iql.hpp"
 #include "otdf/rl/td3bc.hpp"
 
+namespace algo_test_otdf {
+
 using namespace otdf;
 using namespace otdf::algo;
 using otdf::algo::testing::random_dataset;
@@ -424,3 +426,5 @@ TEST_CASE("a user's own backbone and behavior model (the skeletons) compose insi
   CHECK(a.backbone().steps() == 1);
   CHECK(a.policy_action(tar.obs().topRows(2)).cols() == 2);
 }
+
+}  // namespace algo_test_otdf

@@ -14,6 +14,8 @@
 #include "otdf/ot/deviation_scores.hpp"
 #include "otdf/rl/iql.hpp"
 
+namespace algo_test_toy_mdp {
+
 using namespace otdf;
 using namespace otdf::algo;
 
@@ -79,3 +81,5 @@ TEST_CASE("toy two-domain MDP: OT ranks mismatched source transitions last; OTDF
   MESSAGE("mean |Q - Q_target|: OTDF " << e_otdf << ", IQL* " << e_star);
   CHECK(e_otdf < 0.6 * e_star);
 }
+
+}  // namespace algo_test_toy_mdp

@@ -10,7 +10,6 @@ Usage: check_layers.py INCLUDE_DIR        exit 1 and one line per violation
 """
 import os
 import re
-import sys
 
 import planted
 
@@ -97,10 +96,4 @@ def selftest():
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] == ["--selftest"]:
-        sys.exit(selftest())
-    errs = check(sys.argv[1])
-    for e in errs:
-        print(e)
-    print(f"{len(errs)} layer violation(s)" if errs else "layers ok: every include points to its own folder or a lower layer")
-    sys.exit(1 if errs else 0)
+    planted.main(check, selftest, "layer violation", "layers ok: every include points to its own folder or a lower layer")

@@ -12,7 +12,6 @@ Usage: check_program_includes.py INCLUDE_DIR EXAMPLES_DIR   exit 1 and one line 
 """
 import os
 import re
-import sys
 
 import planted
 
@@ -93,10 +92,4 @@ def selftest():
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] == ["--selftest"]:
-        sys.exit(selftest())
-    errs = check(sys.argv[1], sys.argv[2])
-    for e in errs:
-        print(e)
-    print(f"{len(errs)} violation(s)" if errs else "program includes ok: only agents.cpp and cmd_train.cpp compile agent code")
-    sys.exit(1 if errs else 0)
+    planted.main(check, selftest, "violation", "program includes ok: only agents.cpp and cmd_train.cpp compile agent code")

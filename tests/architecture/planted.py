@@ -1,6 +1,8 @@
-"""The self-test harness of the architecture checkers: each case is a planted file tree and
-whether the checker must report a violation in it."""
+"""The shared harness of the architecture checkers: the self-test (each case is a planted file
+tree and whether the checker must report a violation in it) and the command line."""
+import inspect
 import os
+import sys
 import tempfile
 
 
@@ -20,3 +22,18 @@ def run_cases(cases, check):
                 failed += 1
     print("selftest:", "FAILED" if failed else f"{len(cases)} cases ok")
     return 1 if failed else 0
+
+
+def main(check, selftest, what, ok):
+    """`checker ARGS...` prints one line per violation of check(*ARGS) and exits 1 if there is
+    any, else prints `ok`; `checker --selftest` runs selftest()."""
+    if sys.argv[1:] == ["--selftest"]:
+        sys.exit(selftest())
+    if len(sys.argv) - 1 != len(inspect.signature(check).parameters):
+        print(sys.modules["__main__"].__doc__)
+        sys.exit(2)
+    errs = check(*sys.argv[1:])
+    for e in errs:
+        print(e)
+    print(f"{len(errs)} {what}(s)" if errs else ok)
+    sys.exit(1 if errs else 0)

@@ -13,6 +13,8 @@
 #include "otdf/behavior/gaussian.hpp"
 #include "otdf/nn/policies.hpp"
 
+namespace behavior_test_cvae {
+
 using namespace otdf;
 using namespace otdf::nn;
 using namespace otdf::behavior;
@@ -270,3 +272,5 @@ TEST_CASE("CVAE rejects mismatched batches") {
   CHECK_THROWS_AS(m.log_prob(s, a, rng), InvalidArgument);
   CHECK_THROWS_AS(m.fit(s, a, rng), InvalidArgument);
 }
+
+}  // namespace behavior_test_cvae

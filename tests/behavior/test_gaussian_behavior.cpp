@@ -8,6 +8,8 @@
 #include "../nn/gradcheck.hpp"
 #include "otdf/behavior/gaussian.hpp"
 
+namespace behavior_test_gaussian_behavior {
+
 using namespace otdf;
 using namespace otdf::nn;
 using namespace otdf::behavior;
@@ -64,3 +66,5 @@ TEST_CASE("Gaussian behavior fit recovers a linear-Gaussian policy") {
   qa << 0.8f;  // three standard deviations away
   CHECK(m.log_prob(q, qa, rng)[0] < at_mean - 3.0f);
 }
+
+}  // namespace behavior_test_gaussian_behavior

@@ -9,6 +9,8 @@
 #include "otdf/behavior/gaussian.hpp"
 #include "user_model_skeleton.hpp"
 
+namespace behavior_test_user_model {
+
 using namespace otdf;
 using namespace otdf::behavior;
 
@@ -85,3 +87,5 @@ TEST_CASE("kernel density behavior model: exact d log beta / d a, normalized in 
   r.load(ck, "behavior");
   CHECK(r.log_prob(s, a, rng) == m.log_prob(s, a, rng));
 }
+
+}  // namespace behavior_test_user_model

@@ -88,8 +88,11 @@ long=(--steps 3000 --eval-every 100 --seed 5)
 expect_exit 0 "uninterrupted long run" "$bin" train "${common[@]}" "${long[@]}" --out "$work/full"
 "$bin" train "${common[@]}" "${long[@]}" --out "$work/killed" > /dev/null 2>&1 &
 pid=$!
+# Wait for a checkpoint at step 200 or later (not for step-...200.ckpt itself: only the last two
+# are kept, and under load a poll can miss the window in which that one file exists).
+latest_checkpoint() { ls "$work/killed/checkpoints" 2> /dev/null | tail -1; }
 for _ in $(seq 1 600); do
-  [ -f "$work/killed/checkpoints/step-000000000200.ckpt" ] && break
+  [[ "$(latest_checkpoint)" > "step-000000000199.ckpt" ]] && break
   sleep 0.05
 done
 kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null

@@ -15,6 +15,8 @@
 #include "otdf/core/parallel.hpp"
 #include "otdf/core/random.hpp"
 
+namespace core_test_core {
+
 TEST_CASE("Rng: same seed gives the same stream, different seeds differ") {
   otdf::Rng a(42), b(42), c(43);
   for (int i = 0; i < 100; ++i) {
@@ -164,3 +166,5 @@ TEST_CASE("resolve_threads") {
   CHECK(otdf::resolve_threads(3) == 3);
   CHECK(otdf::resolve_threads(0) >= 1);
 }
+
+}  // namespace core_test_core

@@ -4,24 +4,25 @@
 
 #include "otdf/core/enum_names.hpp"
 
-namespace test_enum {
+namespace core_test_enum_names {
 enum class Fruit { apple, pear, plum };
 enum class Unnamed { a, b };
-}  // namespace test_enum
+}  // namespace core_test_enum_names
 
+// The table is a specialization in otdf's namespace, outside the file's own.
 template <>
-struct otdf::EnumNames<test_enum::Fruit> {
-  using F = test_enum::Fruit;
+struct otdf::EnumNames<core_test_enum_names::Fruit> {
+  using F = core_test_enum_names::Fruit;
   static constexpr const char* parameter = "fruit";
   // plum is listed twice: "plum" is canonical (first), "prune" an accepted alias.
   static constexpr std::array<EnumName<F>, 4> names{
       {{F::apple, "apple"}, {F::pear, "pear"}, {F::plum, "plum"}, {F::plum, "prune"}}};
 };
 
-using test_enum::Fruit;
+namespace core_test_enum_names {
 
 static_assert(otdf::NamedEnum<Fruit>);
-static_assert(!otdf::NamedEnum<test_enum::Unnamed>);  // no table, no derived functions
+static_assert(!otdf::NamedEnum<Unnamed>);  // no table, no derived functions
 static_assert(!otdf::NamedEnum<int>);
 
 TEST_CASE("enum names: parse and print derive from one table, aliases parse to the canonical value") {
@@ -42,3 +43,5 @@ TEST_CASE("enum names: a bad value names the parameter, the value and the choice
                        otdf::InvalidArgument);
   CHECK_THROWS_AS(otdf::parse_enum<Fruit>(""), otdf::InvalidArgument);
 }
+
+}  // namespace core_test_enum_names

@@ -10,6 +10,8 @@
 
 #include "otdf/core/memory.hpp"
 
+namespace core_test_memory {
+
 namespace {
 std::uintptr_t address(const void* p) { return reinterpret_cast<std::uintptr_t>(p); }
 }  // namespace
@@ -83,3 +85,5 @@ TEST_CASE("HugePageAllocator: a big touched block is backed by huge pages when T
   for (std::size_t i = 0; i < count; i += 512) v[i] = 1.0;  // touch every 4 KiB page
   CHECK(anon_huge_kb(v.data()) >= 2048);
 }
+
+}  // namespace core_test_memory

@@ -15,6 +15,8 @@
 #include "otdf/data/array_file.hpp"
 #include "otdf/data/dataset_file.hpp"
 
+namespace data_test_array_file {
+
 namespace fs = std::filesystem;
 namespace npy = otdf::data::npy;
 
@@ -191,3 +193,5 @@ np.savez(d + '/badshape.npz', **dict(raw, actions=raw['actions'].ravel()))
   const std::string shape = error_of([] { (void)otdf::data::load_dataset(scratch("badshape.npz")); });
   CHECK(shape.find("array 'actions' must be 2-D") != std::string::npos);
 }
+
+}  // namespace data_test_array_file

@@ -10,6 +10,8 @@
 #include "otdf/data/hdf5.hpp"
 #include "otdf/ot/deviation_scores.hpp"
 
+namespace data_test_float_kernel_real {
+
 namespace fs = std::filesystem;
 using namespace otdf;
 
@@ -36,3 +38,5 @@ TEST_CASE("float kernel: real-data OTDF scores within 1e-6 relative of the doubl
     CHECK(worst > 0);  // the float kernel really ran
   }
 }
+
+}  // namespace data_test_float_kernel_real

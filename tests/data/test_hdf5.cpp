@@ -10,6 +10,8 @@
 #include "otdf/core/random.hpp"
 #include "otdf/data/hdf5.hpp"
 
+namespace data_test_hdf5 {
+
 namespace fs = std::filesystem;
 using otdf::data::TransitionDataset;
 
@@ -311,3 +313,5 @@ TEST_CASE("all 36 official OTDF target datasets load") {
   }
   CHECK(files == 36);
 }
+
+}  // namespace data_test_hdf5

@@ -14,6 +14,8 @@
 #include "otdf/data/hdf5.hpp"
 #include "otdf/data/score_file.hpp"
 
+namespace data_test_loader_values {
+
 namespace fs = std::filesystem;
 using otdf::data::TransitionDataset;
 
@@ -219,3 +221,5 @@ TEST_CASE("score files whose chunks/* arrays differ in length are refused, namin
     CHECK(m.find("'chunks/error' has 1 entries") != std::string::npos);
   }
 }
+
+}  // namespace data_test_loader_values

@@ -1,6 +1,6 @@
 // Replay fidelity on the real OTDF target data: every one of the 36 files in
 // ../shared/data/otdf-target reproduces at float32 round-off in its own target env
-// (legacy inertia) and is far off in the unshifted env. One test binary per robot
+// (legacy inertia) and is far off in the unshifted env. One CTest entry per robot
 // (test_replay_data_<robot>.cpp) so CTest can run them side by side.
 #pragma once
 #include <doctest/doctest.h>
@@ -10,6 +10,8 @@
 
 #include "otdf/data/hdf5.hpp"
 #include "otdf/env/env.hpp"
+
+namespace replay_data_check {
 
 namespace fs = std::filesystem;
 using namespace otdf::env;
@@ -74,3 +76,5 @@ inline void check_target_files(Robot r) {
   }
   CHECK(files == 9);
 }
+
+}  // namespace replay_data_check

@@ -13,6 +13,8 @@
 #include "otdf/data/hdf5.hpp"
 #include "otdf/env/env.hpp"
 
+namespace env_test_cli_replay {
+
 namespace fs = std::filesystem;
 using namespace otdf::env;
 
@@ -133,3 +135,5 @@ TEST_CASE("otdf replay: JSON output and exit codes") {
   CHECK(missing.err.find("/nonexistent/otdf.hdf5") != std::string::npos);
   fs::remove(data);
 }
+
+}  // namespace env_test_cli_replay

@@ -7,6 +7,8 @@
 
 #include "otdf/collect/d4rl_recipes.hpp"
 
+namespace env_test_collect {
+
 using namespace otdf;
 
 TEST_CASE("medium selection: closest to the level up to the first point reaching it, earliest on ties") {
@@ -111,3 +113,5 @@ TEST_CASE("collect: deterministic, seed-dependent, medium-replay is the run's bu
   CHECK(std::filesystem::exists(work / collect::run_name(c) / "curve.svg"));
   std::filesystem::remove_all(work);
 }
+
+}  // namespace env_test_collect

@@ -9,6 +9,8 @@
 #include "otdf/data/dataset.hpp"
 #include "otdf/env/env.hpp"
 
+namespace env_test_gym_env {
+
 using namespace otdf::env;
 using otdf::RowMatrix;
 using otdf::Rng;
@@ -374,3 +376,5 @@ TEST_CASE("replay of self-generated data: float32 round-off, Ant lag rule, clipp
     CHECK(src.state_err_median > 1e3 * rep.state_err_median);
   }
 }
+
+}  // namespace env_test_gym_env

@@ -10,6 +10,8 @@
 
 #include "otdf/env/env.hpp"
 
+namespace env_test_model {
+
 namespace fs = std::filesystem;
 using namespace otdf::env;
 
@@ -300,3 +302,5 @@ TEST_CASE("shifts and robots: unknown names are clear errors") {
                        doctest::Contains("no range"), otdf::InvalidArgument);
   CHECK_THROWS_AS(compile_mjcf("<mujoco><worldbody><geom type='nonsense'/></worldbody></mujoco>"), otdf::Error);
 }
+
+}  // namespace env_test_model

@@ -10,11 +10,13 @@
 #include "otdf/env/env.hpp"
 #include "otdf/env/mujoco_messages.hpp"
 
+namespace env_test_mujoco_messages {
+
 using namespace otdf::env;
 
 TEST_CASE("MuJoCo warnings are counted per environment and summed over evaluation episodes") {
   route_mujoco_messages_to_stderr();
-  const bool installed = mju_user_warning == &detail::mujoco_warning_to_stderr && mju_user_error == &detail::mujoco_error_exit;
+  const bool installed = mju_user_warning == &otdf::env::detail::mujoco_warning_to_stderr && mju_user_error == &otdf::env::detail::mujoco_error_exit;
   CHECK(installed);
   const GymEnv proto = make_env("hopper");
   const otdf::Rng rng(3);
@@ -60,3 +62,5 @@ TEST_CASE("MuJoCo warnings are counted per environment and summed over evaluatio
   }
   CHECK(h.mujoco_warnings().number[mjWARN_BADQPOS] == 3);
 }
+
+}  // namespace env_test_mujoco_messages

@@ -9,6 +9,8 @@
 #include "otdf/env/environment.hpp"
 #include "otdf/env/rollout.hpp"
 
+namespace env_test_sac {
+
 using namespace otdf;
 
 namespace {
@@ -219,3 +221,5 @@ TEST_CASE("SAC runs are deterministic and resume after an interruption bit for b
   CHECK_THROWS_AS(c.run(), InvalidArgument);
   std::filesystem::remove_all(dir);
 }
+
+}  // namespace env_test_sac

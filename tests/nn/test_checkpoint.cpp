@@ -12,6 +12,8 @@
 #include "otdf/nn/mlp.hpp"
 #include "otdf/nn/optim.hpp"
 
+namespace nn_test_checkpoint {
+
 using namespace otdf;
 using namespace otdf::nn;
 
@@ -173,3 +175,5 @@ TEST_CASE("checkpoint saving is atomic: no temp file remains, the old file survi
   CHECK(Checkpoint::load(path).get_scalar<double>("x") == 1.0);
   std::filesystem::remove_all(path.parent_path());
 }
+
+}  // namespace nn_test_checkpoint

@@ -15,13 +15,15 @@
 #include "otdf/core/simd.hpp"
 #include "otdf/nn/gemm.hpp"
 
+namespace nn_test_gemm_isa {
+
 using namespace otdf;
 using namespace otdf::nn;
 
 namespace {
 
 template <class T>
-RowMatrix<T> random_matrix(Index r, Index c, Rng& rng) {
+RowMatrix<T> uniform_matrix(Index r, Index c, Rng& rng) {
   RowMatrix<T> m(r, c);
   for (Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<T>(rng.uniform(-1, 1));
   return m;
@@ -65,11 +67,11 @@ void check_isa_path() {
       CAPTURE(sh.n);
       CAPTURE(sh.k);
       CAPTURE(layout);
-      const RowMatrix<T> a = random_matrix<T>(sh.m, sh.k, rng), at = a.transpose();
-      const RowMatrix<T> b = random_matrix<T>(sh.k, sh.n, rng), bt = b.transpose();
+      const RowMatrix<T> a = uniform_matrix<T>(sh.m, sh.k, rng), at = a.transpose();
+      const RowMatrix<T> b = uniform_matrix<T>(sh.k, sh.n, rng), bt = b.transpose();
       const auto A = layout & 1 ? operand<T>(at).transposed() : operand<T>(a);
       const auto B = layout & 2 ? operand<T>(bt).transposed() : operand<T>(b);
-      const RowMatrix<T> c0 = random_matrix<T>(sh.m, sh.n, rng);
+      const RowMatrix<T> c0 = uniform_matrix<T>(sh.m, sh.n, rng);
 
       GemmContext<T> ctx;
       RowMatrix<T> c = c0;
@@ -124,7 +126,7 @@ TEST_CASE("gemm (double): the ISA path is the in-order FMA chain and agrees with
 
 TEST_CASE("gemm: non-finite inputs propagate as in the scalar chain") {
   Rng rng(5);
-  RowMatrix<float> a = random_matrix<float>(20, 40, rng), b = random_matrix<float>(40, 35, rng);
+  RowMatrix<float> a = uniform_matrix<float>(20, 40, rng), b = uniform_matrix<float>(40, 35, rng);
   a(3, 7) = std::numeric_limits<float>::infinity();
   b(11, 30) = std::numeric_limits<float>::quiet_NaN();
   RowMatrix<float> c = RowMatrix<float>::Zero(20, 35);
@@ -139,3 +141,5 @@ TEST_CASE("gemm: non-finite inputs propagate as in the scalar chain") {
       if (simd::kernel_isa != simd::KernelIsa::portable && !std::isnan(ref(i, j))) CHECK(c(i, j) == ref(i, j));
     }
 }
+
+}  // namespace nn_test_gemm_isa

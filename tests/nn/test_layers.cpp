@@ -7,6 +7,8 @@
 #include "gradcheck.hpp"
 #include "otdf/nn/mlp.hpp"
 
+namespace nn_test_layers {
+
 using namespace otdf;
 using namespace otdf::nn;
 using testing::Mat;
@@ -198,3 +200,5 @@ TEST_CASE("gemm: every operand layout, split over threads, equals Eigen's produc
   CHECK((out.block(0, 5, 200, 50) - a * big.block(10, 3, 100, 50)).cwiseAbs().maxCoeff() < 1e-12);
   CHECK(out.col(0).isZero());
 }
+
+}  // namespace nn_test_layers

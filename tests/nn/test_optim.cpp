@@ -7,6 +7,8 @@
 
 #include "otdf/nn/optim.hpp"
 
+namespace nn_test_optim {
+
 using namespace otdf;
 using namespace otdf::nn;
 
@@ -107,3 +109,5 @@ TEST_CASE("Polyak update and hard copy") {
   double c[2], gc[2];
   CHECK_THROWS_AS(soft_update(target, ParameterList<double>{{"w", c, gc, 1, 2}}, 0.5), InvalidArgument);
 }
+
+}  // namespace nn_test_optim

@@ -12,6 +12,8 @@
 #include "otdf/nn/nn.hpp"
 #include "otdf/otdf.hpp"
 
+namespace nn_test_policies {
+
 using namespace otdf;
 using namespace otdf::nn;
 using testing::Mat;
@@ -207,3 +209,5 @@ TEST_CASE("deterministic actor and value network gradients") {
     v.backward(rv);
   });
 }
+
+}  // namespace nn_test_policies

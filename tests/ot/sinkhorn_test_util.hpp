@@ -3,6 +3,7 @@
 // by its cost matrix) and an independent log-domain Sinkhorn written with plain loops.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -19,6 +20,14 @@ using Vec = Vector<double>;
 inline Mat gaussian(Index rows, Index cols, otdf::Rng& rng) {
   Mat x(rows, cols);
   for (Index i = 0; i < x.size(); ++i) x.data()[i] = rng.normal();
+  return x;
+}
+
+// Seeded form: x_ik = N(0, 1) + shift, drawn row by row from Rng(seed).
+inline Mat gaussian(Index rows, Index cols, std::uint64_t seed, double shift = 0.0) {
+  otdf::Rng rng(seed);
+  Mat x = gaussian(rows, cols, rng);
+  x.array() += shift;
   return x;
 }
 

@@ -9,18 +9,16 @@
 
 #include "otdf/core/random.hpp"
 #include "otdf/ot/geometry.hpp"
+#include "sinkhorn_test_util.hpp"
+
+namespace ot_test_costs {
 
 using namespace otdf;
 using namespace otdf::ot;
 using Mat = RowMatrix<double>;
+using sinkhorn_test::gaussian;
 
 namespace {
-
-Mat gaussian(Index rows, Index cols, otdf::Rng& rng) {
-  Mat x(rows, cols);
-  for (Index i = 0; i < x.size(); ++i) x.data()[i] = rng.normal();
-  return x;
-}
 
 // Independent per-pair formulas, written out with plain loops.
 double cosine_ref(const Mat& x, Index i, const Mat& y, Index j) {
@@ -250,3 +248,5 @@ TEST_CASE("geometry: float scalar works and is close to double") {
   CHECK(gf.epsilon() == doctest::Approx(gd.epsilon()).epsilon(1e-5));
   CHECK((cost_matrix(gf).cast<double>() - cost_matrix(gd)).cwiseAbs().maxCoeff() < 1e-5);
 }
+
+}  // namespace ot_test_costs

@@ -15,6 +15,8 @@
 #include <lemon/network_simplex.h>
 #endif
 
+namespace ot_test_exact_lemon {
+
 namespace {
 
 using otdf::RowMatrix;
@@ -125,3 +127,5 @@ TEST_CASE("uniform weights (highly degenerate pivots) agree with LEMON") {
   }
 #endif
 }
+
+}  // namespace ot_test_exact_lemon

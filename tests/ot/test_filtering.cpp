@@ -7,6 +7,8 @@
 #include "otdf/core/random.hpp"
 #include "otdf/ot/filtering.hpp"
 
+namespace ot_test_filtering {
+
 using namespace otdf::ot;
 
 TEST_CASE("normalize_batch maps to [-1, 0] with the best sample at 0") {
@@ -75,3 +77,5 @@ TEST_CASE("percentile_filter") {
   CHECK(percentile_filter(s, 100).size() == 1);
   CHECK_THROWS_AS(percentile_filter(s, 101), otdf::InvalidArgument);
 }
+
+}  // namespace ot_test_filtering

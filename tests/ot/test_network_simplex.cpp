@@ -12,6 +12,8 @@
 #include "otdf/core/random.hpp"
 #include "otdf/ot/network_simplex.hpp"
 
+namespace ot_test_network_simplex {
+
 using otdf::RowMatrix;
 using otdf::ot::ExactOutput;
 using otdf::ot::ExactStatus;
@@ -332,3 +334,5 @@ TEST_CASE("solves are deterministic") {
   CHECK(x.u == y.u);
   CHECK(x.v == y.v);
 }
+
+}  // namespace ot_test_network_simplex

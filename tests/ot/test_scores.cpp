@@ -7,20 +7,16 @@
 
 #include "otdf/core/random.hpp"
 #include "otdf/ot/deviation_scores.hpp"
+#include "sinkhorn_test_util.hpp"
+
+namespace ot_test_scores {
 
 using namespace otdf;
 using namespace otdf::ot;
 using Mat = RowMatrix<double>;
+using sinkhorn_test::gaussian;
 
 namespace {
-
-Mat gaussian(Index n, Index d, std::uint64_t seed, double shift = 0.0) {
-  otdf::Rng rng(seed);
-  Mat x(n, d);
-  for (Index i = 0; i < n; ++i)
-    for (Index k = 0; k < d; ++k) x(i, k) = rng.normal() + shift;
-  return x;
-}
 
 // Independent reference: dense double loops, log-domain Sinkhorn with g first.
 Eigen::VectorXd reference_otdf_scores(const Mat& xs, const Mat& xt, int iterations) {
@@ -255,3 +251,5 @@ TEST_CASE("agreed(): the serial distribution rethrows the failure itself and pas
   const Mat x = gaussian(10, 3, 1);
   CHECK_THROWS_WITH_AS(deviation_scores(x, x, bad), doctest::Contains("threads"), InvalidArgument);
 }
+
+}  // namespace ot_test_scores

@@ -10,6 +10,8 @@
 
 #include "sinkhorn_test_util.hpp"
 
+namespace ot_test_sinkhorn {
+
 using namespace sinkhorn_test;
 
 namespace {
@@ -417,3 +419,5 @@ TEST_CASE("problem and solver: bad input is rejected with the parameter named") 
   CHECK_THROWS_AS(sinkhorn(ok, {.inner_iterations = 0}), otdf::InvalidArgument);
   CHECK_THROWS_AS(sinkhorn(ok, {.threshold = std::nan("")}), otdf::InvalidArgument);
 }
+
+}  // namespace ot_test_sinkhorn

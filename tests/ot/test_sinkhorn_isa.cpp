@@ -12,6 +12,8 @@
 #include "otdf/core/simd.hpp"
 #include "sinkhorn_test_util.hpp"
 
+namespace ot_test_sinkhorn_isa {
+
 using namespace sinkhorn_test;
 
 TEST_CASE("sinkhorn sweep: the kernel path of this build is the one its -march implies") {
@@ -77,3 +79,5 @@ TEST_CASE("sinkhorn sweep: a solve on this build's path equals the log-domain re
     CHECK(rel_diff(out.plan(), reference_plan(c, ref, eps)) < tol);
   }
 }
+
+}  // namespace ot_test_sinkhorn_isa

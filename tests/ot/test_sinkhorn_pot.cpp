@@ -12,6 +12,8 @@
 
 #include "sinkhorn_test_util.hpp"
 
+namespace ot_test_sinkhorn_pot {
+
 using namespace sinkhorn_test;
 namespace fs = std::filesystem;
 
@@ -82,3 +84,5 @@ TEST_CASE("sinkhorn vs POT: non-uniform weights and a small epsilon (log path)")
   const Mat ref = pot_plan(cost_matrix(geom), a, b, geom.epsilon(), 100, "sinkhorn_log");
   CHECK(rel_diff(out.plan(), ref) < 1e-9);
 }
+
+}  // namespace ot_test_sinkhorn_pot

@@ -15,10 +15,14 @@
 #include "otdf/ot/network_simplex.hpp"
 #include "otdf/ot/sinkhorn.hpp"
 #include "otdf/ot/solver.hpp"
+#include "sinkhorn_test_util.hpp"
+
+namespace ot_test_solver_concept {
 
 using namespace otdf;
 using namespace otdf::ot;
 using Mat = RowMatrix<double>;
+using sinkhorn_test::gaussian;
 
 namespace {
 
@@ -144,13 +148,6 @@ Mat rows(std::initializer_list<std::initializer_list<double>> r) {
     ++i;
   }
   return m;
-}
-
-Mat gaussian(Index n, Index d, std::uint64_t seed) {
-  otdf::Rng rng(seed);
-  Mat x(n, d);
-  for (Index i = 0; i < x.size(); ++i) x.data()[i] = rng.normal();
-  return x;
 }
 
 }  // namespace
@@ -314,3 +311,5 @@ TEST_CASE("enum name tables: to_string / parse_enum for the OT enums") {
   CHECK_THROWS_WITH_AS(parse_enum<ScoreRule>("x"), doctest::Contains("otdf or uotdf"),
                        otdf::InvalidArgument);
 }
+
+}  // namespace ot_test_solver_concept

@@ -12,6 +12,8 @@
 #include "otdf/rl/iql.hpp"
 #include "rl_test_util.hpp"
 
+namespace rl_test_iql {
+
 using namespace otdf;
 using namespace otdf::rl;
 using namespace otdf::rl::testing;
@@ -266,3 +268,5 @@ TEST_CASE("IQL bandit: per-sample weighting converges toward the best logged act
   MESSAGE("batch-mean bandit policy action: " << m << ", mean logged action " << logged_mean);
   CHECK(std::abs(m - logged_mean) < 0.03);
 }
+
+}  // namespace rl_test_iql

@@ -8,6 +8,8 @@
 #include "otdf/rl/backbone.hpp"
 #include "otdf/rl/transition_buffer.hpp"
 
+namespace rl_test_replay {
+
 using namespace otdf;
 using namespace otdf::rl;
 
@@ -105,3 +107,5 @@ TEST_CASE("StepLosses::for_each reports only the filled fields") {
   l.for_each([&](const char* n, double) { names.emplace_back(n); });
   CHECK(names == std::vector<std::string>{"q_loss", "actor_loss"});
 }
+
+}  // namespace rl_test_replay

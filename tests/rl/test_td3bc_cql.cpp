@@ -10,6 +10,8 @@
 #include "otdf/rl/td3bc.hpp"
 #include "rl_test_util.hpp"
 
+namespace rl_test_td3bc_cql {
+
 using namespace otdf;
 using namespace otdf::rl;
 using namespace otdf::rl::testing;
@@ -144,3 +146,5 @@ TEST_CASE_TEMPLATE("backbone determinism (100 steps) and bit-identical resume", 
   RowMatrix<float> obs = RowMatrix<float>::Ones(3, 4);
   CHECK(a.act(obs) == resumed.act(obs));
 }
+
+}  // namespace rl_test_td3bc_cql
