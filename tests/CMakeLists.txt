@@ -209,6 +209,12 @@ endif()
 add_test(NAME reference_checker_selftest COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reference/test_checker_selftest.sh)
 set_tests_properties(reference_checker_selftest PROPERTIES TIMEOUT 1200 ENVIRONMENT
   "OMP_NUM_THREADS=1;OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};SELFTEST_MAIN=--steps 8 --pretrain 20")
+# The two PyTorch oracles are the longest tests (about 350 s and 240 s in CI): a high COST makes
+# `ctest -j2` start them first, so the rest of the suite runs beside them instead of after them.
+set_tests_properties(reference_checker_selftest PROPERTIES COST 900)
+if(TEST cli_test_official_trace)
+  set_tests_properties(cli_test_official_trace PROPERTIES COST 1000)
+endif()
 
 # The layer rule of docs/architecture.md: headers include only their own folder and lower
 # layers, and only data/ reaches xtensor. The checker's self-test plants violations.
