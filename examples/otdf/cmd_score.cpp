@@ -24,18 +24,22 @@ namespace otdf::cli {
 namespace {
 
 struct ScoreArgs {
+  // The flags' defaults are the official OTDF settings, ScoreSettings{} (written once, there).
+  static ScoreSettings official() { return {}; }
   std::string source, target, out;
-  std::string cost = "cosine", solver = "sinkhorn", scale = "max_cost", next_obs = "stored", rule = "otdf";
-  // float: half the kernel memory and traffic; scores within 1.3e-8 relative of double on the
-  // real target datasets (docs/performance.md), far inside the 1e-6 the default must keep
+  std::string cost = to_string(official().cost), solver = to_string(official().solver),
+              scale = ot::to_string(official().scale), next_obs = "stored", rule = to_string(official().rule);
+  // float, unlike ScoreSettings (which `otdf train` scores with): half the kernel memory and
+  // traffic; scores within 1.3e-8 relative of double on the real target datasets
+  // (docs/performance.md), far inside the 1e-6 the default must keep
   std::string kernel = "float";
-  std::optional<double> epsilon;
-  bool relative_epsilon = false;
-  int max_iterations = 100;
-  double threshold = 1e-9;
-  double tau_a = 1.0, tau_b = 1.0;
-  long long chunk = 10000;
-  int threads = 0;
+  std::optional<double> epsilon = official().epsilon;
+  bool relative_epsilon = official().relative_epsilon;
+  int max_iterations = official().max_iterations;
+  double threshold = official().threshold;
+  double tau_a = official().tau_a, tau_b = official().tau_b;
+  long long chunk = official().chunk;
+  int threads = official().threads;
   bool quiet = false, force = false, json = false;
   CLI::App* app = nullptr;  // to tell flags given on the command line from defaults
   [[nodiscard]] bool given(const char* flag) const { return app->count(flag) > 0; }
