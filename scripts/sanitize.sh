@@ -45,7 +45,6 @@ export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_init
 export UBSAN_OPTIONS="halt_on_error=1:abort_on_error=1:print_stacktrace=1:report_error_type=1:suppressions=$supp/ubsan.supp"
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
 regex="^($(IFS='|'; echo "${tests[*]}"))\$|^fuzz_"
-fuzz=0
-for t in "${targets[@]}"; do if [[ "$t" == fuzz_* ]]; then fuzz=$((fuzz + 1)); fi; done
+fuzz=$(grep -c '^fuzz_' "$build/sanitizer_targets.txt" || true)
 echo "sanitizer suite: ${#tests[@]} unit tests in ${#targets[@]} executables, $fuzz of them fuzz harnesses (bounded runs + regressions)"
 (cd "$build" && ctest --output-on-failure -j"$jobs" -R "$regex")

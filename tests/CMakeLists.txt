@@ -9,10 +9,11 @@ target_link_libraries(otdf_doctest_main PUBLIC doctest::doctest otdf otdf_build_
 set(OTDF_SOURCE_DIR ${PROJECT_SOURCE_DIR})
 get_filename_component(OTDF_SHARED_DEFAULT ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
 
-# Test executables are put in build/tests and share the doctest main and the source paths.
-function(otdf_test_executable exe)
-  add_executable(${exe} ${ARGN} $<TARGET_OBJECTS:otdf_doctest_main>)
-  target_link_libraries(${exe} PRIVATE doctest::doctest otdf otdf_build_flags)
+# A test executable <exe> from the list <srcs>, linking the libraries in ARGN; test executables
+# are put in build/tests and share the doctest main and the source paths.
+function(otdf_test_executable exe srcs)
+  add_executable(${exe} ${srcs} $<TARGET_OBJECTS:otdf_doctest_main>)
+  target_link_libraries(${exe} PRIVATE doctest::doctest otdf otdf_build_flags ${ARGN})
   target_compile_definitions(${exe} PRIVATE
     OTDF_SOURCE_DIR="${OTDF_SOURCE_DIR}" OTDF_SHARED_DEFAULT="${OTDF_SHARED_DEFAULT}"
     OTDF_BINARY_DIR="${CMAKE_BINARY_DIR}")
@@ -52,23 +53,20 @@ function(otdf_add_test_dir dir)
       list(APPEND _bundled ${src})
       otdf_register_unit_test(${dir}_${name} ${dir}_tests --source-file=*/tests/${dir}/${name}.cpp)
     else()
-      otdf_test_executable(${dir}_${name} ${src})
-      target_link_libraries(${dir}_${name} PRIVATE ${ARGN})
+      otdf_test_executable(${dir}_${name} ${src} ${ARGN})
       otdf_register_unit_test(${dir}_${name} ${dir}_${name})
     endif()
     # test_*_isa.cpp check the ISA path of the hand-written kernels (core/simd.hpp): built a
     # second time without AVX-512, so an AVX-512 host checks its avx2-fma path as well.
     if(name MATCHES "_isa$" AND OTDF_NATIVE AND NOT OTDF_PORTABLE)
-      otdf_test_executable(${dir}_${name}_avx2 ${src})
-      target_link_libraries(${dir}_${name}_avx2 PRIVATE ${ARGN})
+      otdf_test_executable(${dir}_${name}_avx2 ${src} ${ARGN})
       target_compile_options(${dir}_${name}_avx2 PRIVATE -mno-avx512f)
       target_compile_definitions(${dir}_${name}_avx2 PRIVATE OTDF_EXPECT_KERNEL_ISA="avx2-fma")
       otdf_register_unit_test(${dir}_${name}_avx2 ${dir}_${name}_avx2)
     endif()
   endforeach()
   if(_bundled)
-    otdf_test_executable(${dir}_tests ${_bundled})
-    target_link_libraries(${dir}_tests PRIVATE ${ARGN})
+    otdf_test_executable(${dir}_tests "${_bundled}" ${ARGN})
     set_target_properties(${dir}_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
   endif()
 endfunction()
@@ -157,10 +155,10 @@ if(OTDF_SANITIZE)
   endif()
   add_custom_target(otdf_sanitizer_suite)
   add_dependencies(otdf_sanitizer_suite ${_targets})
-  string(REPLACE ";" "\n" _lines "${_targets}")
-  file(WRITE ${CMAKE_BINARY_DIR}/sanitizer_targets.txt "${_lines}\n")
-  string(REPLACE ";" "\n" _lines "${_tests}")
-  file(WRITE ${CMAKE_BINARY_DIR}/sanitizer_tests.txt "${_lines}\n")
+  foreach(_list targets tests)
+    string(REPLACE ";" "\n" _lines "${_${_list}}")
+    file(WRITE ${CMAKE_BINARY_DIR}/sanitizer_${_list}.txt "${_lines}\n")
+  endforeach()
 endif()
 
 # Command-line and packaging tests are shell/python drivers in tests/cli and tests/consumer.
