@@ -1,10 +1,12 @@
 // The float Sinkhorn kernel (the `otdf score` default) on real data: OTDF scores of one real
 // dataset against another (official defaults: cosine cost, max_cost scaling, default ε, 100
 // iterations, threshold 1e-9) within 1e-6 relative of the double kernel, row by row. Measured
-// here: 7e-9 .. 1.3e-8 on six pairs (docs/performance.md). Skips without ../shared.
+// here with the float-arithmetic sweep of ISA builds: 2.5e-8 .. 7e-8 on six pairs
+// (docs/performance.md). Skips without ../shared.
 #include <doctest/doctest.h>
 
 #include <filesystem>
+#include <string>
 
 #include "otdf/data/features.hpp"
 #include "otdf/data/hdf5.hpp"
@@ -33,7 +35,7 @@ TEST_CASE("float kernel: real-data OTDF scores within 1e-6 relative of the doubl
     const auto d = ot::deviation_scores(xs, xt, ot::Cosine{}, dbl, {});
     const auto f = ot::deviation_scores(xs, xt, ot::Cosine{}, flt, {});
     const double worst = ((f.score - d.score).array().abs() / d.score.array().abs()).maxCoeff();
-    MESSAGE(src << ": max row relative deviation " << worst);
+    MESSAGE(std::string(src) << ": max row relative deviation " << worst);
     CHECK(worst < 1e-6);
     CHECK(worst > 0);  // the float kernel really ran
   }

@@ -4,8 +4,10 @@
 // the build's -march and with -mno-avx512f, so an AVX-512 host checks both vector paths.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -59,6 +61,78 @@ TEST_CASE("sinkhorn sweep: the ISA dot products and column update agree with the
       plain[static_cast<std::size_t>(j)] += u[0] * rd[0][j] + u[1] * rd[1][j] + u[2] * rd[2][j] + u[3] * rd[3][j];
     CHECK(acc_f == acc);
     for (Index j = 0; j < m; ++j) CHECK(std::abs(acc[j] - plain[j]) <= 8 * 1.2e-16 * plain[j]);
+  }
+}
+
+TEST_CASE("sinkhorn sweep: the first group's column update stores what an update of a zeroed acc gives") {
+  using K = ot::detail::SimdSweep<simd::packet_bytes>;
+  Rng rng(5);
+  for (Index m : {1, 9, 64, 1001}) {
+    CAPTURE(m);
+    std::vector<double> kd(static_cast<std::size_t>(4 * m));
+    std::vector<float> kf(kd.size());
+    for (std::size_t i = 0; i < kd.size(); ++i) kd[i] = kf[i] = static_cast<float>(rng.uniform(0.0, 1.0));
+    const double* const rd[4] = {kd.data(), kd.data() + m, kd.data() + 2 * m, kd.data() + 3 * m};
+    const float* const rf[4] = {kf.data(), kf.data() + m, kf.data() + 2 * m, kf.data() + 3 * m};
+    const double u[4] = {0.3, 1.7, 0.01, 2.5};
+    const std::vector<double> zero(static_cast<std::size_t>(m), 0.0), junk(static_cast<std::size_t>(m), 7.5);
+    auto a = zero, b = junk;
+    K::axpy4<false>(rd, u, a.data(), m);
+    K::axpy4<true>(rd, u, b.data(), m);  // never reads the junk
+    CHECK(a == b);
+    a = zero, b = junk;
+    K::axpy4_single<false>(rf, u, a.data(), m);
+    K::axpy4_single<true>(rf, u, b.data(), m);
+    CHECK(a == b);
+  }
+}
+
+// The float kernel's float-arithmetic sweep (SimdSweep::dots4_single / axpy4_single) against
+// double sums of the same float entries: within the rounding of float products and of the
+// float partial sums (all terms positive, so relative to the sum), for u and v of any
+// magnitude (the power-of-two scaling keeps the float copies in range).
+TEST_CASE("sinkhorn sweep: float arithmetic stays within float rounding of the double sums, any scale") {
+  using K = ot::detail::SimdSweep<simd::packet_bytes>;
+  constexpr double unit = 0.5 * static_cast<double>(std::numeric_limits<float>::epsilon());
+  // float partial sums of up to chunk / (2 WF) products per accumulator, then one add of the
+  // two accumulators, the product itself and the rounding of v
+  const double dots_tol = (static_cast<double>(K::chunk) / (2.0 * K::WF) + 4.0) * unit;
+  const double axpy_tol = 6.0 * unit;  // 4 float products summed, the rounding of u
+  Rng rng(6);
+  for (Index m : {1, 5, 31, 32, 33, 255, 256, 257, 1001, 5000}) {
+    for (double scale : {1e-200, 1e-30, 1.0, 1e30, 1e200}) {
+      CAPTURE(m);
+      CAPTURE(scale);
+      std::vector<float> kf(static_cast<std::size_t>(4 * m));
+      for (auto& x : kf) x = static_cast<float>(rng.uniform(1e-3, 1.0));
+      std::vector<double> v(static_cast<std::size_t>(m));
+      for (auto& x : v) x = scale * rng.uniform(0.5, 2.0);
+      const float* const rf[4] = {kf.data(), kf.data() + m, kf.data() + 2 * m, kf.data() + 3 * m};
+      // the sweep's float copy of v (KernelSweep::scale_v)
+      int e = 0;
+      std::frexp(*std::max_element(v.begin(), v.end()), &e);
+      std::vector<float> vf(v.size());
+      for (std::size_t j = 0; j < v.size(); ++j) vf[j] = static_cast<float>(std::ldexp(v[j], -e));
+      double got[4];
+      K::dots4_single(rf, vf.data(), v.data(), std::ldexp(1.0, e), m, got);
+      for (int r = 0; r < 4; ++r) {
+        double want = 0;
+        for (Index j = 0; j < m; ++j) want += static_cast<double>(rf[r][j]) * v[static_cast<std::size_t>(j)];
+        CAPTURE(r);
+        CHECK(std::isfinite(got[r]));
+        CHECK(std::abs(got[r] - want) <= dots_tol * want);
+      }
+
+      const double u[4] = {0.3 * scale, 1.7 * scale, 0.01 * scale, 2.5 * scale};
+      std::vector<double> acc(static_cast<std::size_t>(m), 0.25 * scale), want = acc;
+      K::axpy4_single<false>(rf, u, acc.data(), m);
+      for (Index j = 0; j < m; ++j) {
+        double add = 0;
+        for (int r = 0; r < 4; ++r) add += u[r] * static_cast<double>(rf[r][j]);
+        const auto jj = static_cast<std::size_t>(j);
+        CHECK(std::abs(acc[jj] - (want[jj] + add)) <= axpy_tol * add + 2 * std::abs(want[jj]) * 1.2e-16);
+      }
+    }
   }
 }
 #endif

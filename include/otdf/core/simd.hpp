@@ -62,6 +62,7 @@ struct Packet<float, 32> {
   static type set1(float x) { return _mm256_set1_ps(x); }
   static type zero() { return _mm256_setzero_ps(); }
   static type fmadd(type a, type b, type c) { return _mm256_fmadd_ps(a, b, c); }
+  static type add(type a, type b) { return _mm256_add_ps(a, b); }
 };
 template <>
 struct Packet<double, 32> {
@@ -69,6 +70,9 @@ struct Packet<double, 32> {
   static constexpr int size = 4;
   static type load(const double* p) { return _mm256_loadu_pd(p); }
   static type load(const float* p) { return _mm256_cvtps_pd(_mm_loadu_ps(p)); }  // widened, exact
+  // The low / high half of a float packet (8 floats), widened exactly.
+  static type widen_lo(__m256 x) { return _mm256_cvtps_pd(_mm256_castps256_ps128(x)); }
+  static type widen_hi(__m256 x) { return _mm256_cvtps_pd(_mm256_extractf128_ps(x, 1)); }
   static void store(double* p, type v) { _mm256_storeu_pd(p, v); }
   static type set1(double x) { return _mm256_set1_pd(x); }
   static type zero() { return _mm256_setzero_pd(); }
@@ -91,6 +95,7 @@ struct Packet<float, 64> {
   static type set1(float x) { return _mm512_set1_ps(x); }
   static type zero() { return _mm512_setzero_ps(); }
   static type fmadd(type a, type b, type c) { return _mm512_fmadd_ps(a, b, c); }
+  static type add(type a, type b) { return _mm512_add_ps(a, b); }
 };
 template <>
 struct Packet<double, 64> {
@@ -98,6 +103,11 @@ struct Packet<double, 64> {
   static constexpr int size = 8;
   static type load(const double* p) { return _mm512_loadu_pd(p); }
   static type load(const float* p) { return _mm512_cvtps_pd(_mm256_loadu_ps(p)); }  // widened, exact
+  // The low / high half of a float packet (16 floats), widened exactly.
+  static type widen_lo(__m512 x) { return _mm512_cvtps_pd(_mm512_castps512_ps256(x)); }
+  static type widen_hi(__m512 x) {
+    return _mm512_cvtps_pd(_mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(x), 1)));
+  }
   static void store(double* p, type v) { _mm512_storeu_pd(p, v); }
   static type set1(double x) { return _mm512_set1_pd(x); }
   static type zero() { return _mm512_setzero_pd(); }

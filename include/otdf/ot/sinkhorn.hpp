@@ -363,20 +363,96 @@ struct SimdSweep {
     }
   }
   // acc[j] = fma(u3, k3[j], fma(u2, k2[j], fma(u1, k1[j], fma(u0, k0[j], acc[j])))).
-  template <class KS>
+  // First: acc starts at +0 and is not read (the same bits as a zeroed acc, one pass less).
+  template <bool First = false, class KS>
   static void axpy4(const KS* const (&k)[4], const double (&u)[4], double* acc, Index m) {
     const V u0 = P::set1(u[0]), u1 = P::set1(u[1]), u2 = P::set1(u[2]), u3 = P::set1(u[3]);
     Index j = 0;
     for (; j + W <= m; j += W) {
-      V a = P::load(acc + j);
+      V a = First ? P::zero() : P::load(acc + j);
       a = P::fmadd(u0, P::load(k[0] + j), a);
       a = P::fmadd(u1, P::load(k[1] + j), a);
       a = P::fmadd(u2, P::load(k[2] + j), a);
       a = P::fmadd(u3, P::load(k[3] + j), a);
       P::store(acc + j, a);
     }
-    for (; j < m; ++j)
+    tail4(k, u, acc, j, m, First);
+  }
+
+  // Float kernel in float arithmetic (SinkhornOptions::kernel_precision = single, when
+  // kernel_is_safe<float> holds): no widening of every K entry, which is what held the
+  // widened sweep at 0.75x the double time. The products are float; the sums are float over
+  // at most `chunk` columns per row and double beyond; u and v enter as float copies scaled by
+  // a power of two (exact) so that max |u|, |v| lies in [0.5, 1) whatever their range.
+  // Accuracy: each K entry already carries float rounding (~6e-8); the float partial sums add
+  // the same order per chunk, and K ≥ FLT_MIN / FLT_EPSILON (the safety condition) keeps
+  // subnormal products negligible against every row and column sum (docs/ot.md).
+  using PF = simd::Packet<float, Bytes>;
+  using VF = typename PF::type;
+  static constexpr Index WF = PF::size;
+  static constexpr Index chunk = 256;  // floats summed in float per row before the double flush
+
+  // out[r] = vscale · Σ_j k[r][j] vf[j] (float products and chunk sums), the columns past the
+  // last full 2·WF step in double against v.
+  static void dots4_single(const float* const (&k)[4], const float* vf, const double* v, double vscale, Index m,
+                           double (&out)[4]) {
+    V d[4];
+    for (auto& x : d) x = P::zero();
+    const Index full = m - m % (2 * WF);
+    Index j = 0;
+    while (j < full) {
+      const Index end = std::min(j + chunk, full);
+      VF s[4][2];
+      for (auto& row : s) row[0] = row[1] = PF::zero();
+      for (; j < end; j += 2 * WF) {
+        const VF v0 = PF::load(vf + j), v1 = PF::load(vf + j + WF);
+#pragma GCC unroll 4
+        for (int r = 0; r < 4; ++r) {
+          s[r][0] = PF::fmadd(PF::load(k[r] + j), v0, s[r][0]);
+          s[r][1] = PF::fmadd(PF::load(k[r] + j + WF), v1, s[r][1]);
+        }
+      }
+      for (int r = 0; r < 4; ++r) {
+        const VF t = PF::add(s[r][0], s[r][1]);
+        d[r] = P::add(d[r], P::add(P::widen_lo(t), P::widen_hi(t)));
+      }
+    }
+    for (int r = 0; r < 4; ++r) {
+      double t = P::sum(d[r]) * vscale;
+      for (Index q = full; q < m; ++q) t = std::fma(static_cast<double>(k[r][q]), v[q], t);
+      out[r] = t;
+    }
+  }
+  // acc[j] += Σ_r u[r] k[r][j]: the 4-row sum in float (u scaled by one power of two for the
+  // group), widened and added to the double acc; the columns past the last full WF in double.
+  template <bool First = false>
+  static void axpy4_single(const float* const (&k)[4], const double (&u)[4], double* acc, Index m) {
+    int e = 0;
+    std::frexp(std::max(std::max(u[0], u[1]), std::max(u[2], u[3])), &e);
+    const double down = std::ldexp(1.0, -e);
+    const V up = P::set1(std::ldexp(1.0, e));
+    VF uf[4];
+    for (int r = 0; r < 4; ++r) uf[r] = PF::set1(static_cast<float>(u[r] * down));
+    Index j = 0;
+    for (; j + WF <= m; j += WF) {
+      VF a = PF::fmadd(uf[0], PF::load(k[0] + j), PF::zero());
+      a = PF::fmadd(uf[1], PF::load(k[1] + j), a);
+      a = PF::fmadd(uf[2], PF::load(k[2] + j), a);
+      a = PF::fmadd(uf[3], PF::load(k[3] + j), a);
+      const V lo = First ? P::zero() : P::load(acc + j), hi = First ? P::zero() : P::load(acc + j + W);
+      P::store(acc + j, P::fmadd(P::widen_lo(a), up, lo));
+      P::store(acc + j + W, P::fmadd(P::widen_hi(a), up, hi));
+    }
+    tail4(k, u, acc, j, m, First);
+  }
+
+ private:
+  template <class KS>
+  static void tail4(const KS* const (&k)[4], const double (&u)[4], double* acc, Index j, Index m, bool first) {
+    for (; j < m; ++j) {
+      if (first) acc[j] = 0;
       for (int r = 0; r < 4; ++r) acc[j] = std::fma(u[r], static_cast<double>(k[r][j]), acc[j]);
+    }
   }
 };
 
@@ -391,7 +467,11 @@ struct KernelSweep : SweepBase<G> {
 
   KernelSweep(const LinearProblem<G>& p, int t, std::size_t budget, SinkhornWorkspace::Buffer<KS>* reuse)
       : SweepBase<G>(p, t), kernel(p.geometry(), budget, t, reuse), u(Vec::Ones(n)), v(m), v_next(m), s(n), parts(nb, m),
-        scratch(t) {}
+        scratch(t),
+        single_arithmetic(simd_sweep && std::is_same_v<KS, float> &&
+                          kernel_is_safe<float>(p.geometry().max_scaled_cost(), p.geometry().min_scaled_cost(),
+                                                p.geometry().epsilon())),
+        vf(single_arithmetic ? static_cast<std::size_t>(m) : 0) {}
 
   KernelBlocks<G, KS> kernel;
   Vec u, v, v_next, s;
@@ -402,6 +482,11 @@ struct KernelSweep : SweepBase<G> {
   };
   mutable ThreadScratch<Buffers> scratch;
   bool healthy = true;
+  // The float kernel's sweep in float arithmetic (SimdSweep::dots4_single): ISA builds, and
+  // only where float holds every K entry with room to spare; else K is widened entry by entry.
+  bool single_arithmetic;
+  std::vector<float> vf;  // v / v_scale in float (scale_v)
+  double v_scale = 1;
 
   // One pass over K: optionally u_i = (a_i / (K v)_i)^tau_a, then parts(b) = Σ_{i∈b} u_i K_i.
   // Rows go in groups of 4 (one load of v for 4 dot products, one read-modify-write of the
@@ -409,15 +494,24 @@ struct KernelSweep : SweepBase<G> {
   // Plain loops with `omp simd` reductions: the summation order is fixed by the code and the
   // block structure, not by the thread count, and mixed storage (float K, double v) vectorises.
   void sweep(bool update_rows) {
+    if (single_arithmetic && update_rows) scale_v();
     for_each_block(n, threads, [&](Index b, Index r0, Index rows) {
       auto& [cbuf, kbuf] = scratch.local();
       const KS* kb = kernel.get(r0, rows, cbuf, kbuf);
       S* acc = parts.row(b).data();
-      std::fill(acc, acc + m, S(0));
+      if (!simd_sweep || rows < 4) std::fill(acc, acc + m, S(0));  // the ISA path's first group stores
       Index i = 0;
-      for (; i + 4 <= rows; i += 4) rows4(kb + i * m, r0 + i, acc, update_rows);
+      for (; i + 4 <= rows; i += 4) rows4(kb + i * m, r0 + i, acc, update_rows, i == 0);
       for (; i < rows; ++i) row1(kb + i * m, r0 + i, acc, update_rows);
     });
+  }
+  // vf = v / 2^e in float with max v / 2^e in [0.5, 1) (the float-arithmetic sweep's copy).
+  void scale_v() {
+    int e = 0;
+    std::frexp(v.maxCoeff(), &e);
+    v_scale = std::ldexp(1.0, e);
+    const double down = std::ldexp(1.0, -e);
+    for (Index j = 0; j < m; ++j) vf[static_cast<std::size_t>(j)] = static_cast<float>(v[j] * down);
   }
   S scaling(Index i, S kv) const {
     const S ui = prob.a()[i] / kv;
@@ -427,9 +521,9 @@ struct KernelSweep : SweepBase<G> {
   // builds; the plain loops below otherwise.
   static constexpr bool simd_sweep = std::is_same_v<S, double> && simd::packet_bytes > 0;
 
-  void rows4(const KS* k0, Index i0, S* acc, bool update_rows) {
+  void rows4(const KS* k0, Index i0, S* acc, bool update_rows, [[maybe_unused]] bool first) {
     if constexpr (simd_sweep) {
-      rows4_simd(k0, i0, acc, update_rows);
+      rows4_simd(k0, i0, acc, update_rows, first);
       return;
     }
     const KS *k1 = k0 + m, *k2 = k1 + m, *k3 = k2 + m;
@@ -461,21 +555,34 @@ struct KernelSweep : SweepBase<G> {
                 u3 * static_cast<S>(k3[j]);
   }
   void rows4_simd([[maybe_unused]] const KS* k0, [[maybe_unused]] Index i0, [[maybe_unused]] S* acc,
-                  [[maybe_unused]] bool update_rows) {
+                  [[maybe_unused]] bool update_rows, [[maybe_unused]] bool first) {
 #ifdef OTDF_SIMD_KERNELS
     if constexpr (simd_sweep) {
       using K = SimdSweep<simd::packet_bytes>;
       const KS* const rows[4] = {k0, k0 + m, k0 + 2 * m, k0 + 3 * m};
       if (update_rows) {
         double d[4];
-        K::dots4(rows, v.data(), m, d);
+        if constexpr (std::is_same_v<KS, float>) {
+          if (single_arithmetic)
+            K::dots4_single(rows, vf.data(), v.data(), v_scale, m, d);
+          else
+            K::dots4(rows, v.data(), m, d);
+        } else {
+          K::dots4(rows, v.data(), m, d);
+        }
         for (Index q = 0; q < 4; ++q) {
           s[i0 + q] = d[q];
           u[i0 + q] = scaling(i0 + q, d[q]);
         }
       }
       const double ur[4] = {u[i0], u[i0 + 1], u[i0 + 2], u[i0 + 3]};
-      K::axpy4(rows, ur, acc, m);
+      if constexpr (std::is_same_v<KS, float>) {
+        if (single_arithmetic) {
+          first ? K::template axpy4_single<true>(rows, ur, acc, m) : K::template axpy4_single<false>(rows, ur, acc, m);
+          return;
+        }
+      }
+      first ? K::template axpy4<true>(rows, ur, acc, m) : K::template axpy4<false>(rows, ur, acc, m);
     }
 #endif
   }
