@@ -11,7 +11,14 @@
 // faults of the n·m kernel).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <type_traits>
+#include <vector>
+
+#include "bench_util.hpp"
+#include "otdf/core/memory.hpp"
 #include "otdf/core/random.hpp"
+#include "otdf/core/simd.hpp"
 #include "otdf/ot/deviation_scores.hpp"
 #include "otdf/ot/sinkhorn.hpp"
 
@@ -77,7 +84,77 @@ void otdf_score_chunk(benchmark::State& state, bool cold, KernelPrecision precis
   }
 }
 
+#ifdef OTDF_SIMD_KERNELS
+// One stored-kernel sweep (10000 x 5000 K) split into its two phases, on one thread, with the
+// solver's own kernels (ot::detail::SimdSweep) and block structure: `dots` streams K from
+// memory for the row dot products, `column_update` streams it for the column accumulation
+// alone, `fused` is the solver's sweep (dots of 4 rows from memory, then their column update
+// from L2). Against core/read_bandwidth/400MB at OMP_NUM_THREADS=1 they show what caps the
+// sweep (docs/performance.md, "Fourth round").
+enum class Phase { fused, dots, column_update };
+using SweepKernels = otdf::ot::detail::SimdSweep<otdf::simd::packet_bytes>;
+
+// The two kernels out of line, as the solver's sweep compiles them: inlined into this loop
+// with its phase branches, GCC spilled the dot-product accumulators to the stack.
+template <class KS>
+[[gnu::noinline]] void row_dots(const KS* const (&rows)[4], const float* vf, const double* v, Index m, double (&d)[4]) {
+  if constexpr (std::is_same_v<KS, float>)
+    SweepKernels::dots4_single(rows, vf, v, 2.0, m, d);
+  else
+    SweepKernels::dots4(rows, v, m, d);
+}
+template <class KS>
+[[gnu::noinline]] void column_update(const KS* const (&rows)[4], const double (&u)[4], double* acc, Index m, bool first) {
+  if constexpr (std::is_same_v<KS, float>)
+    first ? SweepKernels::axpy4_single<true>(rows, u, acc, m) : SweepKernels::axpy4_single<false>(rows, u, acc, m);
+  else
+    first ? SweepKernels::axpy4<true>(rows, u, acc, m) : SweepKernels::axpy4<false>(rows, u, acc, m);
+}
+
+template <class KS>
+void sweep_phase(benchmark::State& state, Phase phase) {
+  constexpr Index n = 10000, m = 5000, block = 64;
+  std::vector<KS, HugePageAllocator<KS>> kernel(static_cast<std::size_t>(n * m));
+  otdf::Rng rng(3);
+  for (auto& k : kernel) k = static_cast<KS>(rng.uniform(0.01, 1.0));
+  std::vector<double> v(m, 1.0), u(n, 1.0), parts(static_cast<std::size_t>((n + block - 1) / block * m));
+  std::vector<float> vf(m, 0.5f);
+  otdf::bench::WallRate rate(state);
+  for (auto _ : state) {
+    for (Index r0 = 0; r0 < n; r0 += block) {
+      double* acc = parts.data() + r0 / block * m;
+      for (Index i = r0; i + 4 <= std::min(n, r0 + block); i += 4) {
+        const KS* k0 = kernel.data() + i * m;
+        const KS* const rows[4] = {k0, k0 + m, k0 + 2 * m, k0 + 3 * m};
+        double* ui = u.data() + i;
+        if (phase != Phase::column_update) {
+          double d[4];
+          row_dots(rows, vf.data(), v.data(), m, d);
+          for (int q = 0; q < 4; ++q) ui[q] = 1.0 / d[q];
+        }
+        if (phase == Phase::dots) continue;
+        const double ur[4] = {ui[0], ui[1], ui[2], ui[3]};
+        column_update(rows, ur, acc, m, i == r0);
+      }
+    }
+    benchmark::DoNotOptimize(u.data());
+    benchmark::DoNotOptimize(parts.data());
+  }
+  rate.set("GB_per_s", static_cast<double>(n * m * sizeof(KS)) / 1e9);
+}
+void sweep_phase_double(benchmark::State& state, Phase phase) { sweep_phase<double>(state, phase); }
+void sweep_phase_float(benchmark::State& state, Phase phase) { sweep_phase<float>(state, phase); }
+#endif
+
 }  // namespace
+
+#ifdef OTDF_SIMD_KERNELS
+BENCHMARK_CAPTURE(sweep_phase_double, fused, Phase::fused)->Name("ot/sweep_phase/fused")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_phase_double, dots, Phase::dots)->Name("ot/sweep_phase/dots")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_phase_double, column_update, Phase::column_update)
+    ->Name("ot/sweep_phase/column_update")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_phase_float, fused_f32, Phase::fused)->Name("ot/sweep_phase/fused_f32")->Unit(benchmark::kMillisecond);
+#endif
 
 // The contract case: double, all threads, K stored in double, otdf score's chunk steady state.
 BENCHMARK_CAPTURE(otdf_score_chunk, main, false, KernelPrecision::scalar)

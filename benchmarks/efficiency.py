@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Issue 15's per-node efficiency ratios from one otdf_bench JSON run (docs/performance.md).
 
-    build/bin/otdf_bench --benchmark_filter='^(core/fma_peak|core/read_bandwidth|nn/gemm_probe|nn/cvae_logprob_grad|ot/sinkhorn(_f32kernel)?/10000)' \
+    build/bin/otdf_bench --benchmark_filter='^(core/fma_peak|core/read_bandwidth|nn/gemm_probe|nn/cvae_logprob_grad|ot/sinkhorn(_f32kernel)?/10000|ot/sweep_phase)' \
         --benchmark_format=json > run.json
     /usr/bin/python3 benchmarks/efficiency.py run.json
 
@@ -17,6 +17,7 @@ PEAK, BW = "core/fma_peak/fp32", "core/read_bandwidth/400MB"
 GEMM, CVAE = "nn/gemm_probe/2300x750x750", "nn/cvae_logprob_grad/230x10"
 SK, SK32 = "ot/sinkhorn/10000x5000x40", "ot/sinkhorn_f32kernel/10000x5000x40"
 SWEEPS, KERNEL_GB = 101, 0.4  # stored-kernel sweeps per solve, bytes of the double kernel
+PHASES = ("fused", "dots", "column_update")  # ot/sweep_phase/*: one sweep on one thread
 
 
 def seconds(bench, clock):
@@ -39,6 +40,15 @@ def ratios(rows, clock):
         out["sinkhorn/roofline"] = SWEEPS * KERNEL_GB / bw / seconds(rows[SK], clock)
     if SK in rows and SK32 in rows:
         out["f32kernel/double"] = seconds(rows[SK32], clock) / seconds(rows[SK], clock)
+    # one sweep against the read roofline (meaningful with OMP_NUM_THREADS=1: the phases run on one thread)
+    if BW in rows:
+        for phase in PHASES:
+            name = f"ot/sweep_phase/{phase}"
+            if name in rows:
+                out[f"sweep_{phase}/roofline"] = seconds(rows[BW], clock) / seconds(rows[name], clock)
+        f32, f64 = "ot/sweep_phase/fused_f32", "ot/sweep_phase/fused"
+        if f32 in rows and f64 in rows:
+            out["sweep_f32/sweep_double"] = seconds(rows[f32], clock) / seconds(rows[f64], clock)
     return out
 
 

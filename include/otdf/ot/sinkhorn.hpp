@@ -367,8 +367,8 @@ struct SimdSweep {
   template <bool First = false, class KS>
   static void axpy4(const KS* const (&k)[4], const double (&u)[4], double* acc, Index m) {
     const V u0 = P::set1(u[0]), u1 = P::set1(u[1]), u2 = P::set1(u[2]), u3 = P::set1(u[3]);
-    Index j = 0;
-    for (; j + W <= m; j += W) {
+    const Index full = m - m % W;
+    for (Index j = 0; j < full; j += W) {
       V a = First ? P::zero() : P::load(acc + j);
       a = P::fmadd(u0, P::load(k[0] + j), a);
       a = P::fmadd(u1, P::load(k[1] + j), a);
@@ -376,7 +376,7 @@ struct SimdSweep {
       a = P::fmadd(u3, P::load(k[3] + j), a);
       P::store(acc + j, a);
     }
-    tail4(k, u, acc, j, m, First);
+    tail4(k, u, acc, full, m, First);
   }
 
   // Float kernel in float arithmetic (SinkhornOptions::kernel_precision = single, when
@@ -433,8 +433,8 @@ struct SimdSweep {
     const V up = P::set1(std::ldexp(1.0, e));
     VF uf[4];
     for (int r = 0; r < 4; ++r) uf[r] = PF::set1(static_cast<float>(u[r] * down));
-    Index j = 0;
-    for (; j + WF <= m; j += WF) {
+    const Index full = m - m % WF;
+    for (Index j = 0; j < full; j += WF) {
       VF a = PF::fmadd(uf[0], PF::load(k[0] + j), PF::zero());
       a = PF::fmadd(uf[1], PF::load(k[1] + j), a);
       a = PF::fmadd(uf[2], PF::load(k[2] + j), a);
@@ -443,13 +443,13 @@ struct SimdSweep {
       P::store(acc + j, P::fmadd(P::widen_lo(a), up, lo));
       P::store(acc + j + W, P::fmadd(P::widen_hi(a), up, hi));
     }
-    tail4(k, u, acc, j, m, First);
+    tail4(k, u, acc, full, m, First);
   }
 
  private:
   template <class KS>
-  static void tail4(const KS* const (&k)[4], const double (&u)[4], double* acc, Index j, Index m, bool first) {
-    for (; j < m; ++j) {
+  static void tail4(const KS* const (&k)[4], const double (&u)[4], double* acc, Index from, Index m, bool first) {
+    for (Index j = from; j < m; ++j) {
       if (first) acc[j] = 0;
       for (int r = 0; r < 4; ++r) acc[j] = std::fma(u[r], static_cast<double>(k[r][j]), acc[j]);
     }
