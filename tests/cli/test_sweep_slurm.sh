@@ -42,11 +42,21 @@ run0="$work/slurm/halfcheetah-kinematic_otdf_s0" run1="$work/slurm/halfcheetah-k
 for _ in $(seq 1 300); do [ -f "$run0/summary.json" ] && [ -f "$run1/summary.json" ] && break; sleep 0.1; done
 scancel --signal=USR1 --batch "${job}_1"
 scontrol requeue "${job}_0"
-# A requeued task waits for a begin time Slurm sets minutes ahead; the test moves it to now.
+# A requeued task waits for a begin time Slurm sets minutes ahead; the test moves it to now,
+# once per task, 2 s after the task shows up waiting. Not at once: slurmd refuses a job whose
+# credential is from the same second as the revocation of its previous run ("Job credential
+# revoked"), and the task then ends failed instead of running again (seen once in CI). A start
+# time in the future instead would wait for the scheduler's next periodic pass (a minute).
+declare -A waiting_since=()
+declare -A moved=()
 for _ in $(seq 1 600); do
   left=$(squeue -h -j "$job" -o "%i %r" 2> /dev/null)
   [ -z "$left" ] && break
-  for id in $(echo "$left" | awk '$2 == "BeginTime" { print $1 }'); do scontrol update JobId="$id" StartTime=now; done
+  for id in $(echo "$left" | awk '$2 == "BeginTime" { print $1 }'); do
+    [ -n "${moved[$id]:-}" ] && continue
+    : "${waiting_since[$id]:=$SECONDS}"
+    if [ $((SECONDS - waiting_since[$id])) -ge 2 ]; then scontrol update JobId="$id" StartTime=now && moved[$id]=1; fi
+  done
   sleep 0.2
 done
 check "the job array left the queue" test -z "$(squeue -h -j "$job" 2> /dev/null)"
@@ -64,4 +74,8 @@ done
 expect_exit 0 "--status after the job" "$bin" sweep "$work/slurm.yaml" --status
 check "... 3 finished" grep -q "3 cells: 3 finished" "$work/out.txt"
 echo "     (total $((SECONDS - t0)) s)"
+if [ "$fail" != 0 ]; then  # what Slurm and the tasks said, before the EXIT trap removes $work
+  for f in "$work"/slurm/.sweep/logs/*; do echo "---- $f"; tail -n 40 "$f"; done
+  echo "---- slurmctld log"; tail -n 60 "$work/cluster/slurmctld.log" 2> /dev/null
+fi
 exit $fail
