@@ -94,21 +94,15 @@ void otdf_score_chunk(benchmark::State& state, bool cold, KernelPrecision precis
 enum class Phase { fused, dots, column_update };
 using SweepKernels = otdf::ot::detail::SimdSweep<otdf::simd::packet_bytes>;
 
-// The two kernels out of line, as the solver's sweep compiles them: inlined into this loop
-// with its phase branches, GCC spilled the dot-product accumulators to the stack.
+// The two steps out of line, as in the solver's sweep: inlined into this loop with its phase
+// branches, GCC spilled the dot-product accumulators to the stack.
 template <class KS>
 [[gnu::noinline]] void row_dots(const KS* const (&rows)[4], const float* vf, const double* v, Index m, double (&d)[4]) {
-  if constexpr (std::is_same_v<KS, float>)
-    SweepKernels::dots4_single(rows, vf, v, 2.0, m, d);
-  else
-    SweepKernels::dots4(rows, v, m, d);
+  SweepKernels::row_dots(rows, vf, v, 2.0, m, std::is_same_v<KS, float>, d);
 }
 template <class KS>
 [[gnu::noinline]] void column_update(const KS* const (&rows)[4], const double (&u)[4], double* acc, Index m, bool first) {
-  if constexpr (std::is_same_v<KS, float>)
-    first ? SweepKernels::axpy4_single<true>(rows, u, acc, m) : SweepKernels::axpy4_single<false>(rows, u, acc, m);
-  else
-    first ? SweepKernels::axpy4<true>(rows, u, acc, m) : SweepKernels::axpy4<false>(rows, u, acc, m);
+  SweepKernels::column_update(rows, u, acc, m, std::is_same_v<KS, float>, first);
 }
 
 template <class KS>

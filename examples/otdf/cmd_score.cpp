@@ -30,8 +30,8 @@ struct ScoreArgs {
   std::string cost = to_string(official().cost), solver = to_string(official().solver),
               scale = ot::to_string(official().scale), next_obs = "stored", rule = to_string(official().rule);
   // float, unlike ScoreSettings (which `otdf train` scores with): half the kernel memory and
-  // traffic; scores within 1.3e-8 relative of double on the real target datasets
-  // (docs/performance.md), far inside the 1e-6 the default must keep
+  // traffic; scores within 7e-8 relative of double on the real target datasets
+  // (docs/performance.md, "Fourth round"), well inside the 1e-6 the default must keep
   std::string kernel = "float";
   std::optional<double> epsilon = official().epsilon;
   bool relative_epsilon = official().relative_epsilon;

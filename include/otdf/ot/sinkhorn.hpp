@@ -331,6 +331,14 @@ void dots_fixed_lanes(const KS* const (&k)[R], const S* v, Index m, S (&out)[R])
   }
 }
 
+// e with max / 2^e in [0.5, 1): the exact power-of-two scale of the float copies of u and v in
+// the float-arithmetic sweep.
+inline int pow2_exponent(double max) {
+  int e = 0;
+  std::frexp(max, &e);
+  return e;
+}
+
 #ifdef OTDF_SIMD_KERNELS
 // The avx512 / avx2-fma sweep (core/simd.hpp) for the double compute type, K stored in double
 // or float (widened in registers). Two accumulators per row for the dot products: 8
@@ -427,8 +435,7 @@ struct SimdSweep {
   // group), widened and added to the double acc; the columns past the last full WF in double.
   template <bool First = false>
   static void axpy4_single(const float* const (&k)[4], const double (&u)[4], double* acc, Index m) {
-    int e = 0;
-    std::frexp(std::max(std::max(u[0], u[1]), std::max(u[2], u[3])), &e);
+    const int e = pow2_exponent(std::max(std::max(u[0], u[1]), std::max(u[2], u[3])));
     const double down = std::ldexp(1.0, -e);
     const V up = P::set1(std::ldexp(1.0, e));
     VF uf[4];
@@ -444,6 +451,26 @@ struct SimdSweep {
       P::store(acc + j + W, P::fmadd(P::widen_hi(a), up, hi));
     }
     tail4(k, u, acc, full, m, First);
+  }
+
+  // The sweep's two steps for 4 rows of K stored as KS, in float arithmetic when `single`
+  // (float K only; vf = v / vscale, KernelSweep::scale_v), else in double.
+  template <class KS>
+  static void row_dots(const KS* const (&k)[4], const float* vf, const double* v, double vscale, Index m, bool single,
+                       double (&out)[4]) {
+    if constexpr (std::is_same_v<KS, float>) {
+      if (single) return dots4_single(k, vf, v, vscale, m, out);
+    }
+    dots4(k, v, m, out);
+  }
+  // first: the block's first group (its column update stores instead of adding).
+  template <class KS>
+  static void column_update(const KS* const (&k)[4], const double (&u)[4], double* acc, Index m, bool single,
+                            bool first) {
+    if constexpr (std::is_same_v<KS, float>) {
+      if (single) return first ? axpy4_single<true>(k, u, acc, m) : axpy4_single<false>(k, u, acc, m);
+    }
+    first ? axpy4<true>(k, u, acc, m) : axpy4<false>(k, u, acc, m);
   }
 
  private:
@@ -507,8 +534,7 @@ struct KernelSweep : SweepBase<G> {
   }
   // vf = v / 2^e in float with max v / 2^e in [0.5, 1) (the float-arithmetic sweep's copy).
   void scale_v() {
-    int e = 0;
-    std::frexp(v.maxCoeff(), &e);
+    const int e = pow2_exponent(v.maxCoeff());
     v_scale = std::ldexp(1.0, e);
     const double down = std::ldexp(1.0, -e);
     for (Index j = 0; j < m; ++j) vf[static_cast<std::size_t>(j)] = static_cast<float>(v[j] * down);
@@ -562,27 +588,14 @@ struct KernelSweep : SweepBase<G> {
       const KS* const rows[4] = {k0, k0 + m, k0 + 2 * m, k0 + 3 * m};
       if (update_rows) {
         double d[4];
-        if constexpr (std::is_same_v<KS, float>) {
-          if (single_arithmetic)
-            K::dots4_single(rows, vf.data(), v.data(), v_scale, m, d);
-          else
-            K::dots4(rows, v.data(), m, d);
-        } else {
-          K::dots4(rows, v.data(), m, d);
-        }
+        K::row_dots(rows, vf.data(), v.data(), v_scale, m, single_arithmetic, d);
         for (Index q = 0; q < 4; ++q) {
           s[i0 + q] = d[q];
           u[i0 + q] = scaling(i0 + q, d[q]);
         }
       }
       const double ur[4] = {u[i0], u[i0 + 1], u[i0 + 2], u[i0 + 3]};
-      if constexpr (std::is_same_v<KS, float>) {
-        if (single_arithmetic) {
-          first ? K::template axpy4_single<true>(rows, ur, acc, m) : K::template axpy4_single<false>(rows, ur, acc, m);
-          return;
-        }
-      }
-      first ? K::template axpy4<true>(rows, ur, acc, m) : K::template axpy4<false>(rows, ur, acc, m);
+      K::column_update(rows, ur, acc, m, single_arithmetic, first);
     }
 #endif
   }
