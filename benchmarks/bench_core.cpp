@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "bench_util.hpp"
+#include "otdf/core/hash.hpp"
 #include "otdf/core/memory.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/core/random.hpp"
@@ -36,6 +37,22 @@ static void BM_core_read_bandwidth(benchmark::State& state) {
   rate.set("GB_per_s", static_cast<double>(count * sizeof(double)) / 1e9);
 }
 BENCHMARK(BM_core_read_bandwidth)->Name("core/read_bandwidth/400MB")->Unit(benchmark::kMillisecond);
+
+// The input check of scoring over MPI (ot::detail::inputs_fingerprint): one pass over the
+// features, on one thread; GB/s against core/read_bandwidth says what it costs a rank.
+static void BM_core_fingerprint(benchmark::State& state) {
+  const std::size_t count = 50'000'000;
+  std::vector<double, otdf::HugePageAllocator<double>> buf(count);
+  for (std::size_t i = 0; i < count; ++i) buf[i] = 1.0 + 1e-9 * static_cast<double>(i % 1000);
+  otdf::bench::WallRate rate(state);
+  for (auto _ : state) {
+    otdf::Fingerprint64 f;
+    f.update(buf.data(), count * sizeof(double));
+    benchmark::DoNotOptimize(f.value());
+  }
+  rate.set("GB_per_s", static_cast<double>(count * sizeof(double)) / 1e9);
+}
+BENCHMARK(BM_core_fingerprint)->Name("core/fingerprint/400MB")->Unit(benchmark::kMillisecond);
 
 // The machine's FP32 FMA peak, the denominator of GEMM efficiency (docs/performance.md):
 // every thread runs independent FMA chains on registers only, with more accumulators than

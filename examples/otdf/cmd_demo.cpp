@@ -40,6 +40,7 @@
 #include "run_files.hpp"
 #include "otdf/data/dataset_file.hpp"
 #include "otdf/io/config.hpp"
+#include "otdf/io/csv.hpp"
 #include "otdf/io/json.hpp"
 
 extern char** environ;
@@ -196,12 +197,6 @@ void build_mixed_source(const std::vector<Part>& parts, std::uint64_t seed, cons
 }
 
 // ---- the report --------------------------------------------------------------------------
-std::string fixed(double v, int digits) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
-}
-
 void write_text(const fs::path& path, const std::string& text) { write_file_atomically(path, text); }
 
 // The train config of both runs: the user's --config with vae_hidden set to --vae-hidden
@@ -366,7 +361,7 @@ int run_demo(const DemoArgs& a) {
     io::HistogramGroup oth{"other dynamics (" + std::to_string(rows_by_domain[0]) + " rows)", {}};
     for (std::size_t i = 0; i < n; ++i) (domain[i] == 1 ? tar : oth).values.push_back(scores[i]);
     io::HistogramOptions o;
-    o.title = "OT scores of the mixed source against the target data (ROC AUC " + fixed(auc, 3) + ")";
+    o.title = "OT scores of the mixed source against the target data (ROC AUC " + io::format_fixed(auc, 3) + ")";
     o.x_label = "OT deviation score -sum_j P_ij C_ij (higher = closer to the target data)";
     o.y_label = "fraction of the group's rows";
     o.bins = 50;
@@ -433,9 +428,9 @@ int run_demo(const DemoArgs& a) {
   }
   line("   scored with `otdf score` (official settings, " + std::to_string(n_chunks) + " chunk(s) of <= " +
        std::to_string(chunk) + " rows against all target rows): " + scores_file.string());
-  line("   ROC AUC, target-dynamics rows vs other rows: " + fixed(auc, 3));
+  line("   ROC AUC, target-dynamics rows vs other rows: " + io::format_fixed(auc, 3));
   for (std::size_t k = 0; k < parts.size(); ++k)
-    if (parts[k].domain == 0) line("     vs " + parts[k].name + " only: " + fixed(auc_by_origin[k], 3));
+    if (parts[k].domain == 0) line("     vs " + parts[k].name + " only: " + io::format_fixed(auc_by_origin[k], 3));
   line("     (the probability that a random target-dynamics row scores above a random other row:");
   line("      0.5 = no separation, 1 = every target-dynamics row ranked above every other row)");
   std::snprintf(b, sizeof b,
@@ -477,7 +472,7 @@ int run_demo(const DemoArgs& a) {
   line("   1e4 pre-training steps and 1e6 steps.");
   line("   learning curves: " + curves.string() + " (table: " + table.string() + ")");
   line();
-  line("report: " + (work / "report.json").string() + "; total " + fixed(total, 0) +
+  line("report: " + (work / "report.json").string() + "; total " + io::format_fixed(total, 0) +
        " s (this invocation; finished steps are reused)");
   std::fputs(o.c_str(), stdout);
 

@@ -62,8 +62,8 @@ Run read_run(const fs::path& dir, const std::string& column) {
   if (!r.steps.empty()) {
     r.final_step = static_cast<long long>(r.steps.back());
     r.final_score = r.values.back();
-    for (double v : r.values)
-      if (!(r.best_score >= v)) r.best_score = v;
+    for (double v : r.values)  // a NaN row (a diverged evaluation) is no best
+      if (std::isfinite(v) && !(r.best_score >= v)) r.best_score = v;
     r.wall_s = t.numbers("wall_s", where).back();
   }
   if (fs::is_regular_file(dir / "summary.json") && column == "target_score") {
@@ -157,7 +157,6 @@ io::Series curve(const Group& g, bool std_band) {
 std::string markdown_table(const std::vector<Group>& groups, const std::string& column) {
   std::string t = "| method | runs (seeds) | steps | final " + column + " (mean +- std) | best (mean) | wall time per run |\n";
   t += "|---|---|---|---|---|---|\n";
-  char buf[512];
   for (const auto& g : groups) {
     std::vector<double> finals, bests, walls;
     std::string seeds;
@@ -176,11 +175,9 @@ std::string markdown_table(const std::vector<Group>& groups, const std::string& 
     const double wm = walls.empty() ? NAN : mean_std(walls).first;
     const std::string steps = steps_min == steps_max ? std::to_string(steps_max)
                                                      : std::to_string(steps_min) + "-" + std::to_string(steps_max);
-    char spread[32] = "n/a";  // one seed has no spread
-    if (std::isfinite(fs_)) std::snprintf(spread, sizeof spread, "%.2f", fs_);
-    std::snprintf(buf, sizeof buf, "| %s | %zu (%s) | %s | %.2f +- %s | %.2f | %.0f s |\n", g.label.c_str(),
-                  g.runs.size(), seeds.c_str(), steps.c_str(), fm, spread, bm, wm);
-    t += buf;
+    const std::string spread = std::isfinite(fs_) ? io::format_fixed(fs_, 2) : "n/a";  // one seed has no spread
+    t += "| " + g.label + " | " + std::to_string(g.runs.size()) + " (" + seeds + ") | " + steps + " | " + io::format_fixed(fm, 2) +
+         " +- " + spread + " | " + io::format_fixed(bm, 2) + " | " + io::format_fixed(wm, 0) + " s |\n";
   }
   return t;
 }

@@ -8,6 +8,7 @@
 //   cells/<cell>.yaml   the cell's complete train config (`otdf train --config`)
 //   logs/<cell>.log     the output of the cell's train processes (appended per attempt)
 //   job.sh              the Slurm array script (--slurm)
+#include <errno.h>
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/stat.h>
@@ -50,7 +51,7 @@ fs::path cell_log(const SweepPlan& p, const SweepCell& c) { return sweep_dir(p) 
 fs::path run_dir(const SweepPlan& p, const SweepCell& c) { return p.out / c.name; }
 
 // ---- the state of a cell, from its run directory --------------------------------------------
-enum class CellState { pending, partial, finished, unreadable };
+enum class CellState { pending, partial, finished, differs, unreadable };
 
 struct CellProgress {
   CellState state = CellState::pending;
@@ -59,10 +60,27 @@ struct CellProgress {
   std::string problem;           // why it is unreadable
 };
 
+// Keys of the run's config.yaml that differ from the cell's (resolved) config, as `otdf train
+// --resume` compares them; threads aside (they change no result of a finished run).
+std::vector<std::string> keys_off_plan(const fs::path& run, const io::TrainConfig& c) {
+  if (!fs::is_regular_file(run / run_files::config)) return {};
+  std::vector<std::string> keys = io::differing_keys(io::resolve(c), io::load_run_config(run / run_files::config, nullptr));
+  std::erase(keys, "threads");
+  return keys;
+}
+
 CellProgress read_progress(const fs::path& run, const io::TrainConfig& c) {
   CellProgress p;
   if (!fs::exists(run)) return p;
   try {
+    if (const auto keys = keys_off_plan(run, c); !keys.empty()) {
+      // A plan edited after the run started: the run is not this cell's, finished or not.
+      p.state = CellState::differs;
+      p.problem = "its config.yaml differs from the plan in";
+      for (std::size_t k = 0; k < keys.size(); ++k) p.problem += (k ? ", '" : " '") + keys[k] + "'";
+      p.problem += " (restore the plan, or move the run directory away to run the cell anew)";
+      return p;
+    }
     if (fs::is_regular_file(run / run_files::summary)) {
       const auto s = io::read_summary(run / run_files::summary);
       p.step = s.steps;
@@ -92,6 +110,7 @@ const char* state_name(CellState s) {
     case CellState::pending: return "pending";
     case CellState::partial: return "partial";
     case CellState::finished: return "finished";
+    case CellState::differs: return "differs";
     case CellState::unreadable: return "unreadable";
   }
   return "?";
@@ -107,6 +126,15 @@ void check_inputs(const SweepPlan& plan) {
     require_input_file(r.target, at + "'target'");
     if (!r.scores.empty()) require_input_file(r.scores, at + "'scores'");
   }
+}
+
+// A run made from an earlier version of the plan is neither resumed nor counted as finished:
+// found before anything starts (otdf train --resume would refuse it cell by cell).
+void refuse_runs_off_plan(const SweepPlan& plan) {
+  for (const auto& cell : plan.cells)
+    if (const CellProgress p = read_progress(run_dir(plan, cell), cell.config); p.state == CellState::differs)
+      throw InvalidArgument("plan '" + plan.file.string() + "' cell '" + cell.name + "': the run in '" +
+                            run_dir(plan, cell).string() + "' was made with other settings: " + p.problem);
 }
 
 // Writes OUT/.sweep/cells/*.yaml from the plan (every time: the plan is what counts; a run
@@ -200,7 +228,12 @@ int run_capture(const std::vector<std::string>& argv, std::string& out, const st
 // ---- --local --------------------------------------------------------------------------------
 
 std::string last_line(const fs::path& file) {
-  const std::string text = io::read_config_text(file);
+  std::string text;
+  try {
+    text = io::read_config_text(file);
+  } catch (const std::exception& e) {
+    return std::string("(no log: ") + e.what() + ")";
+  }
   std::size_t end = text.find_last_not_of("\n ");
   if (end == std::string::npos) return {};
   const std::size_t begin = text.rfind('\n', end);
@@ -222,48 +255,60 @@ int run_local(const SweepPlan& plan, long long jobs, bool quiet) {
     std::printf("otdf sweep: %zu of %zu cells to run (%zu finished), %lld at a time; logs in %s\n", todo.size(),
                 plan.cells.size(), plan.cells.size() - todo.size(), jobs, (sweep_dir(plan) / "logs").c_str());
   std::fflush(stdout);
-  const StopSignals stop({SIGINT, SIGTERM});
+  const StopSignals stop({SIGINT, SIGTERM, SIGHUP});  // SIGHUP: the terminal closed
   std::map<pid_t, std::size_t> running;
   std::vector<std::string> failed;
   std::size_t next = 0, done = 0;
   bool forwarded = false;
   using Clock = std::chrono::steady_clock;
   std::map<std::size_t, Clock::time_point> started;
-  while (next < todo.size() || !running.empty()) {
-    if (StopSignals::received() && !forwarded) {
-      for (const auto& [pid, i] : running) ::kill(pid, SIGTERM);
-      forwarded = true;
+  try {
+    while (next < todo.size() || !running.empty()) {
+      if (StopSignals::received() && !forwarded) {
+        for (const auto& [pid, i] : running) ::kill(pid, SIGTERM);
+        forwarded = true;
+      }
+      if (!StopSignals::received() && next < todo.size() && static_cast<long long>(running.size()) < jobs) {
+        const SweepCell& cell = plan.cells[todo[next]];
+        running[spawn_logged(train_argv(exe, plan, cell), cell_log(plan, cell))] = todo[next];
+        started[todo[next]] = Clock::now();
+        ++next;
+        continue;
+      }
+      if (running.empty()) break;  // stopped before the rest started
+      int status = 0;
+      const pid_t pid = ::waitpid(-1, &status, WNOHANG);  // polled: a stop signal is seen within 0.1 s
+      if (pid <= 0) {
+        ::usleep(100000);
+        continue;
+      }
+      const auto it = running.find(pid);
+      if (it == running.end()) continue;
+      const SweepCell& cell = plan.cells[it->second];
+      const double secs = std::chrono::duration<double>(Clock::now() - started[it->second]).count();
+      running.erase(it);
+      ++done;
+      const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 &&
+                      read_progress(run_dir(plan, cell), cell.config).state == CellState::finished;
+      if (ok) {
+        if (!quiet) std::printf("[%zu/%zu] %s: finished (%.1f s)\n", done, todo.size(), cell.name.c_str(), secs);
+      } else {
+        failed.push_back(cell.name);
+        std::printf("[%zu/%zu] %s: FAILED (%s after %.1f s): %s\n", done, todo.size(), cell.name.c_str(),
+                    exit_text(status).c_str(), secs, last_line(cell_log(plan, cell)).c_str());
+      }
+      std::fflush(stdout);
     }
-    if (!StopSignals::received() && next < todo.size() && static_cast<long long>(running.size()) < jobs) {
-      const SweepCell& cell = plan.cells[todo[next]];
-      running[spawn_logged(train_argv(exe, plan, cell), cell_log(plan, cell))] = todo[next];
-      started[todo[next]] = Clock::now();
-      ++next;
-      continue;
+  } catch (...) {
+    // The sweep cannot go on (a cell could not be started, its log is gone): its running cells
+    // get the same stop as on SIGTERM, and are waited for, before the error is reported.
+    for (const auto& [pid, i] : running) ::kill(pid, SIGTERM);
+    for (const auto& [pid, i] : running) {
+      int status = 0;
+      while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+      }
     }
-    if (running.empty()) break;  // stopped before the rest started
-    int status = 0;
-    const pid_t pid = ::waitpid(-1, &status, WNOHANG);  // polled: a stop signal is seen within 0.1 s
-    if (pid <= 0) {
-      ::usleep(100000);
-      continue;
-    }
-    const auto it = running.find(pid);
-    if (it == running.end()) continue;
-    const SweepCell& cell = plan.cells[it->second];
-    const double secs = std::chrono::duration<double>(Clock::now() - started[it->second]).count();
-    running.erase(it);
-    ++done;
-    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 &&
-                    read_progress(run_dir(plan, cell), cell.config).state == CellState::finished;
-    if (ok) {
-      if (!quiet) std::printf("[%zu/%zu] %s: finished (%.1f s)\n", done, todo.size(), cell.name.c_str(), secs);
-    } else {
-      failed.push_back(cell.name);
-      std::printf("[%zu/%zu] %s: FAILED (%s after %.1f s): %s\n", done, todo.size(), cell.name.c_str(),
-                  exit_text(status).c_str(), secs, last_line(cell_log(plan, cell)).c_str());
-    }
-    std::fflush(stdout);
+    throw;
   }
   if (StopSignals::received())
     std::fprintf(stderr, "otdf sweep: stopped by %s; run the same command again to resume\n",
@@ -340,7 +385,10 @@ std::string slurm_script(const SweepPlan& plan, const std::vector<std::size_t>& 
   t += "stop() {  # $1: the signal; train checkpoints on SIGTERM and exits\n";
   t += "  echo \"== $1: stopping otdf train (checkpoint, then requeue)\"\n";
   t += "  [ -n \"$pid\" ] && kill -TERM \"$pid\" 2> /dev/null && wait \"$pid\"\n";
-  t += "  [ \"$1\" = USR1 ] && scontrol requeue \"${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\"\n";
+  t += "  if [ \"$1\" = USR1 ] && ! scontrol requeue \"${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\"; then\n";
+  t += "    echo \"== scontrol requeue failed: the cell stays unfinished (submit the sweep again to continue it)\"\n";
+  t += "    exit 1\n";
+  t += "  fi\n";
   t += "  exit 0\n";
   t += "}\n";
   t += "trap 'stop USR1' USR1\n";
@@ -358,6 +406,11 @@ int run_slurm(const SweepPlan& plan, bool dry_run) {
   if (plan.out.string().find_first_of(" \t\n%") != std::string::npos)
     throw InvalidArgument("plan '" + plan.file.string() + "': --slurm needs an 'out' path without spaces or '%' (it goes into #SBATCH --output), got '" + plan.out.string() + "'");
   const std::vector<std::size_t> todo = unfinished_cells(plan);
+  for (std::size_t i : todo)
+    if (plan.cells[i].config.threads == 0)
+      throw InvalidArgument("plan '" + plan.file.string() + "' cell '" + plan.cells[i].name +
+                            "': threads 0 (all cores) would make --cpus-per-task, and so the result, depend on the "
+                            "node; give --slurm a number (train: {threads: N})");
   if (todo.empty()) {
     std::printf("otdf sweep: all %zu cells finished; nothing to submit\n", plan.cells.size());
     return 0;
@@ -396,9 +449,10 @@ int show_status(const SweepPlan& plan) {
     std::printf("%-*s  %-10s  %21s  %12s%s\n", static_cast<int>(width), c.name.c_str(), state_name(p.state),
                 progress.c_str(), score.c_str(), p.problem.empty() ? "" : ("  " + p.problem).c_str());
   }
-  std::printf("%zu cells: %zu finished, %zu partial (running or interrupted), %zu pending, %zu unreadable\n",
+  std::printf("%zu cells: %zu finished, %zu partial (running or interrupted), %zu pending, %zu unreadable, %zu "
+              "differing from the plan\n",
               plan.cells.size(), count[CellState::finished], count[CellState::partial], count[CellState::pending],
-              count[CellState::unreadable]);
+              count[CellState::unreadable], count[CellState::differs]);
   return 0;
 }
 
@@ -418,6 +472,7 @@ int run_sweep(const SweepArgs& a) {
   if (a.status) return show_status(plan);
   if (a.finished) return list_finished(plan);
   check_inputs(plan);
+  refuse_runs_off_plan(plan);
   write_cell_configs(plan);
   if (a.slurm) return run_slurm(plan, a.dry_run);
   return run_local(plan, a.jobs, a.quiet);

@@ -244,6 +244,19 @@ void print_json_result(const io::RunSummary& s, bool already_finished) {
   std::printf("%s\n", j.dump(2).c_str());
 }
 
+// A stop by signal (run_train's StopSignals): the run directory stays for --resume.
+struct Stopped : Error {
+  using Error::Error;
+};
+
+// A stop that came before the training loop: nothing new to save, so stop now rather than
+// after the phase.
+void stop_if_requested(const char* phase) {
+  if (const int sig = StopSignals::received())
+    throw Stopped("stopped by " + StopSignals::name(sig) + " during " + phase +
+                "; nothing new to save: continue with --resume (from the last checkpoint, if any)");
+}
+
 template <class Agent>
 int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> scores, const fs::path& run,
                 io::RunSummary summary, const TrainArgs& a, TrainTrace* trace) {
@@ -365,6 +378,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
       agent.pretrain_behavior(
           [&](long long done, long long) {
             check_interrupt();
+            stop_if_requested("behavior pre-training");
             p.update(done);
           },
           on_step);
@@ -377,7 +391,6 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   }
 
   Progress progress("train", c.steps - start, !quiet && start < c.steps);
-  const StopSignals stop({SIGTERM, SIGUSR1});
   auto t_interval = Clock::now();
   for (long long step = start + 1; step <= c.steps; ++step) {
     check_interrupt();
@@ -408,7 +421,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
     }
     if (const int sig = StopSignals::received(); sig && step < c.steps) {
       if (step % c.eval_freq != 0) write_checkpoint(step, losses);
-      throw Error("stopped by " + StopSignals::name(sig) + " at step " + std::to_string(step) + " of " +
+      throw Stopped("stopped by " + StopSignals::name(sig) + " at step " + std::to_string(step) + " of " +
                   std::to_string(c.steps) + " with a checkpoint in " + (run / run_files::checkpoints).string() +
                   "; continue with --resume");
     }
@@ -468,6 +481,10 @@ int run_train(const TrainArgs& a) {
     }
   }
   const ThreadScope threads(static_cast<int>(c.threads));
+  // SIGTERM (preemption, scancel, otdf sweep's stop) and SIGUSR1 (Slurm's --signal before the
+  // time limit) ask for a stop from here on: in the training loop it saves a checkpoint;
+  // before it, the phase in progress ends the process cleanly (never a kill mid-write).
+  const StopSignals stop({SIGTERM, SIGUSR1});
   const RunData d = load_run_data(c);
   // Refuse a score file from other data before anything is created.
   if (!c.scores.empty())
@@ -496,10 +513,13 @@ int run_train(const TrainArgs& a) {
     std::vector<double> scores;
     if (c.algo == "otdf" || c.algo == "uotdf")
       scores = run_scores(c, d, run, a.quiet, a.accept_foreign_scores, summary.scores_file);
+    stop_if_requested("data loading and scoring");
     return with_agent_type(c, [&](auto type) {
       using Agent = typename decltype(type)::type;
       return train_agent<Agent>(c, d, std::move(scores), run, summary, a, trace.get());
     });
+  } catch (const Stopped&) {
+    throw;  // kept for --resume (with its scores, if computed)
   } catch (...) {
     // A new run that failed before its first checkpoint (bad scores, disk full, zero-norm
     // rows, ...) leaves nothing behind: the directory was made by this process alone.

@@ -2,8 +2,10 @@
 // The chunk distribution of `otdf score`, chosen at run time: this process alone, or the ranks
 // of the MPI job the program was started in. Behind a virtual interface so that only
 // mpi_score.cpp is compiled against MPI (and the scoring code is instantiated once).
+#include <cstdint>
 #include <exception>
 #include <memory>
+#include <string>
 #include <utility>
 
 #include "otdf/ot/distribution.hpp"
@@ -17,6 +19,8 @@ class Distribution {
   [[nodiscard]] virtual bool is_root() const = 0;
   virtual void agree(const std::exception_ptr& failure) const = 0;
   virtual void combine(ot::ScoreResult& result, Index chunk) const = 0;
+  // ot::ChecksSameInputs: a no-op for a distribution without the check (one process).
+  virtual void same_everywhere(std::uint64_t fingerprint, const std::string& what) const = 0;
   [[nodiscard]] virtual int processes() const = 0;
 };
 
@@ -29,6 +33,9 @@ class DistributionOf : public Distribution {
   [[nodiscard]] bool is_root() const override { return d_.is_root(); }
   void agree(const std::exception_ptr& failure) const override { d_.agree(failure); }
   void combine(ot::ScoreResult& result, Index chunk) const override { d_.combine(result, chunk); }
+  void same_everywhere(std::uint64_t fingerprint, const std::string& what) const override {
+    if constexpr (ot::ChecksSameInputs<D>) d_.same_everywhere(fingerprint, what);
+  }
   [[nodiscard]] int processes() const override { return 1; }
 
  protected:

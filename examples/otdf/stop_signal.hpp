@@ -17,7 +17,7 @@ namespace otdf::cli {
 class StopSignals {
  public:
   explicit StopSignals(std::initializer_list<int> signals) {
-    (void)flag();  // initialized here, not first inside the handler
+    flag().store(0, std::memory_order_relaxed);  // initialized here, not first inside the handler; a new scope starts unstopped
     struct sigaction sa;
     std::memset(&sa, 0, sizeof sa);
     sa.sa_handler = &StopSignals::on_signal;
@@ -40,6 +40,7 @@ class StopSignals {
     if (s == SIGTERM) return "SIGTERM";
     if (s == SIGUSR1) return "SIGUSR1";
     if (s == SIGINT) return "SIGINT";
+    if (s == SIGHUP) return "SIGHUP";
     return "signal " + std::to_string(s);
   }
 

@@ -72,8 +72,8 @@ inline Entry read_entry(const YAML::Node& n, const std::string& where) {
   if (!n.IsMap()) bad(where, "must be a mapping of train config keys (and an optional name)");
   Entry e;
   e.keys = YAML::Node(YAML::NodeType::Map);
+  io::detail::unique_keys(n, where);
   for (const auto& kv : n) {
-    if (!kv.first.IsScalar()) bad(where, "every key must be a plain string");
     if (kv.first.Scalar() == "seed") bad(where, "key 'seed' is set by the plan's 'seeds' list, not per entry");
     if (kv.first.Scalar() == "name") {
       e.name = io::detail::as_string(kv.second, where, "name");
@@ -126,13 +126,43 @@ inline std::vector<std::uint64_t> read_seeds(const YAML::Node& n, const std::str
   return out;
 }
 
+// Seconds of a Slurm time limit ("minutes", "minutes:seconds", "hours:minutes:seconds",
+// "days-hours", "days-hours:minutes", "days-hours:minutes:seconds"); nullopt for
+// UNLIMITED / INFINITE; -1 when `t` is none of these.
+inline std::optional<long long> slurm_time_seconds(const std::string& t) {
+  if (t == "UNLIMITED" || t == "INFINITE" || t == "unlimited" || t == "infinite") return std::nullopt;
+  const auto dash = t.find('-');
+  const std::string days = dash == std::string::npos ? "" : t.substr(0, dash);
+  const std::string rest = dash == std::string::npos ? t : t.substr(dash + 1);
+  std::vector<long long> f;
+  for (std::size_t b = 0;;) {
+    const std::size_t e = rest.find(':', b);
+    const std::string part = rest.substr(b, e == std::string::npos ? std::string::npos : e - b);
+    if (part.empty() || part.size() > 9 || part.find_first_not_of("0123456789") != std::string::npos) return -1;
+    f.push_back(std::stoll(part));
+    if (e == std::string::npos) break;
+    b = e + 1;
+  }
+  if (f.size() > 3 || (dash != std::string::npos && (days.empty() || days.size() > 6 ||
+                                                      days.find_first_not_of("0123456789") != std::string::npos)))
+    return -1;
+  if (dash == std::string::npos) {  // M, M:S, H:M:S
+    if (f.size() == 1) return f[0] * 60;
+    if (f.size() == 2) return f[0] * 60 + f[1];
+    return f[0] * 3600 + f[1] * 60 + f[2];
+  }
+  const long long d = std::stoll(days) * 86400;  // D-H, D-H:M, D-H:M:S
+  return d + f[0] * 3600 + (f.size() > 1 ? f[1] * 60 : 0) + (f.size() > 2 ? f[2] : 0);
+}
+
 inline SlurmOptions read_slurm(const YAML::Node& n, const std::string& where) {
   SlurmOptions s;
   if (!n) return s;
   if (!n.IsMap()) bad(where, "key 'slurm' must be a mapping");
   const std::string at = where + " slurm";
+  io::detail::unique_keys(n, at);
   for (const auto& kv : n) {
-    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "";
+    const std::string key = kv.first.Scalar();
     // Values go into #SBATCH lines: one line each, no shell expansion.
     auto text = [&] {
       const std::string v = io::detail::as_string(kv.second, at, key);
@@ -160,6 +190,16 @@ inline SlurmOptions read_slurm(const YAML::Node& n, const std::string& where) {
   }
   if (s.max_parallel < 0) bad(at, "key 'max_parallel' must be >= 0");
   if (s.signal_seconds < 1 || s.signal_seconds > 65535) bad(at, "key 'signal_seconds' must be in [1, 65535]");
+  if (!s.time.empty()) {
+    const auto limit = slurm_time_seconds(s.time);
+    if (limit && *limit < 0)
+      bad(at, "key 'time' must be a Slurm time limit (M, M:S, H:M:S, D-H, D-H:M, D-H:M:S or UNLIMITED), got '" + s.time + "'");
+    // The checkpoint signal comes signal_seconds before the limit: at or before the start, every
+    // attempt would be stopped at once and requeued without progress.
+    if (limit && *limit <= s.signal_seconds)
+      bad(at, "key 'signal_seconds' (" + std::to_string(s.signal_seconds) + ") must be less than the time limit '" +
+                  s.time + "' (" + std::to_string(*limit) + " s)");
+  }
   return s;
 }
 
@@ -199,10 +239,8 @@ inline SweepPlan parse_sweep_plan(const std::filesystem::path& file) {
   }
   if (!root.IsMap()) pd::bad(where, "a plan must be a YAML mapping (keys out, tasks, seeds, ...)");
   static const std::set<std::string> known = {"out", "config", "train", "steps", "seeds", "tasks", "methods", "slurm"};
-  for (const auto& kv : root)
-    if (!kv.first.IsScalar() || !known.count(kv.first.Scalar()))
-      pd::bad(where, "unknown key '" + (kv.first.IsScalar() ? kv.first.Scalar() : std::string("?")) +
-                         "' (known: out, config, train, steps, seeds, tasks, methods, slurm)");
+  for (const auto& key : io::detail::unique_keys(root, where))
+    if (!known.count(key)) pd::bad(where, "unknown key '" + key + "' (known: out, config, train, steps, seeds, tasks, methods, slurm)");
 
   SweepPlan plan;
   plan.file = std::filesystem::absolute(file).lexically_normal();

@@ -3,7 +3,7 @@
 # N = 1, 2, 3 ranks equals the single-process one bit for bit (every dataset and attribute, and
 # the file's bytes);
 # a failure on any rank (bad input everywhere, one rank that cannot read its input, one rank
-# with an invalid value) leaves no file and a non-zero exit; the library side
+# with an invalid value, one rank that reads other data) leaves no file and a non-zero exit; the library side
 # (tests/mpi/mpi_scores.cpp) returns the single-process result on every rank.
 # Skips when mpirun is missing or otdf was built without MPI (libopenmpi-dev).
 set -uo pipefail
@@ -21,6 +21,7 @@ mpi=(mpirun --oversubscribe --bind-to none)
 
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/src.hdf5" 2300 1
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/tar.hdf5" 400 2
+$py "$src_dir/tests/cli/make_toy_data.py" "$work/src_other.hdf5" 2300 5
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/nan.hdf5" 50 3 nan
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/nokey.hdf5" 50 3 nokey
 io=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --quiet)
@@ -70,6 +71,10 @@ check "rank 0 names the failing rank and its cause" grep -q "rank 1 of 2 failed:
 expect_exit 2 "one rank with an invalid value (exit 2 = bad usage on every rank)" "${mpi[@]}" -np 1 "$bin" score "${args[@]}" --out "$work/bad.hdf5" \
   : -np 1 "$bin" score "${args[@]}" --out "$work/bad.hdf5" --epsilon -1
 check "the invalid value is named" grep -q "rank 1 of 2 failed: --epsilon must be finite" "$work/err.txt"
+# MPMD: rank 1 reads another source of the same shape (a node-local copy that differs).
+expect_exit 1 "one rank reads other data" "${mpi[@]}" -np 1 "$bin" score "${args[@]}" --out "$work/bad.hdf5" \
+  : -np 1 "$bin" score --source "$work/src_other.hdf5" --target "$work/tar.hdf5" --chunk 500 --quiet --out "$work/bad.hdf5"
+check "... found before any chunk, naming the rank" grep -q "rank 1 of 2 was given other source and target data" "$work/err.txt"
 expect_exit 2 "unknown flag under mpirun" "${mpi[@]}" -np 2 "$bin" score "${args[@]}" --out "$work/bad.hdf5" --bogus
 check "no partial output file" test ! -e "$work/bad.hdf5"
 check "no temp files left" bash -c "! ls -a '$work' | grep -q tmp"

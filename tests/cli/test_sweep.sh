@@ -45,6 +45,16 @@ bad_plan "seed per entry" "'seed' is set by the plan's 'seeds'" "out: runs" "see
 bad_plan "unknown slurm key" "unknown key 'queue'" "out: runs" "seeds: [0]" "tasks:" "$task" "slurm: {queue: x}"
 bad_plan "shell text in a slurm value" "'partition' must be" "out: runs" "seeds: [0]" "tasks:" "$task" 'slurm: {partition: "a$(reboot)"}'
 bad_plan "not YAML" "not valid YAML" "out: [runs"
+bad_plan "a top-level key twice" "key 'seeds' is given more than once" "out: runs" "seeds: [0]" "tasks:" "$task" "seeds: [0, 1, 2]"
+bad_plan "a key twice in a task" "tasks[0]: key 'robot' is given more than once" "out: runs" "seeds: [0]" "tasks:" \
+  "  - {robot: halfcheetah, robot: hopper, shift: kinematic, target: tar.hdf5}"
+bad_plan "a key twice in slurm" "slurm: key 'time' is given more than once" "out: runs" "seeds: [0]" "tasks:" "$task" \
+  'slurm: {time: "01:00:00", time: "02:00:00"}'
+bad_plan "the checkpoint signal at the start" "'signal_seconds' (300) must be less than the time limit '00:05:00' (300 s)" \
+  "out: runs" "seeds: [0]" "tasks:" "$task" 'slurm: {time: "00:05:00"}'
+bad_plan "not a Slurm time" "'time' must be a Slurm time limit" "out: runs" "seeds: [0]" "tasks:" "$task" 'slurm: {time: "1:2:3:4"}'
+printf '%s\n' "out: runs" "seeds: [0]" "tasks:" "$task" 'slurm: {time: "1-0", signal_seconds: 600}' > "$work/days.yaml"
+expect_exit 0 "a time limit of D-H with signal_seconds below it" "$bin" sweep "$work/days.yaml" --status
 plan_with "$work/nodata.yaml" && sed -i 's/tar.hdf5/missing.hdf5/' "$work/nodata.yaml"
 expect_exit 2 "a missing data file is found before anything runs" "$bin" sweep "$work/nodata.yaml" --local
 check "... naming the cell and key" grep -q "cell 'halfcheetah-kinematic_otdf_s0': key 'target'" "$work/err.txt"
@@ -86,6 +96,21 @@ mapfile -t finished < "$work/out.txt"
 expect_exit 0 "otdf plot of the finished cells" "$bin" plot "${finished[@]}" --out "$work/curves.svg" --table "$work/final.md"
 check "... one row per method, over seeds 0 and 1" bash -c "[ \$(grep -c '| 2 (0,1) |' '$work/final.md') = 2 ]"
 
+# 3b. the plan edited after its cells ran: those runs are not the cells' any more
+sed 's/  - {algo: otdf}/  - {algo: otdf, proportion: 0.5}/' "$work/plan.yaml" > "$work/edited.yaml"
+expect_exit 0 "--status of an edited plan" "$bin" sweep "$work/edited.yaml" --status
+check "... the changed cells differ, naming the key" bash -c "[ \$(grep -c \"differs .*differs from the plan in 'proportion'\" '$work/out.txt') = 2 ]"
+check "... the others are finished" grep -q "4 cells: 2 finished, .* 2 differing from the plan" "$work/out.txt"
+expect_exit 0 "--finished of an edited plan" "$bin" sweep "$work/edited.yaml" --finished
+check "... lists only the unchanged cells" bash -c "[ \$(grep -c iql-star '$work/out.txt') = 2 ] && ! grep -q _otdf_ '$work/out.txt'"
+expect_exit 2 "--local of an edited plan" "$bin" sweep "$work/edited.yaml" --local
+check "... refuses, naming the cell and the key" grep -q "cell 'halfcheetah-kinematic_otdf_s0': the run in .* other settings: .*'proportion'" "$work/err.txt"
+check "... and the runs are untouched" same_run "$work/direct" "$work/runs/halfcheetah-kinematic_otdf_s1"
+expect_exit 2 "--slurm of an edited plan" "$bin" sweep "$work/edited.yaml" --slurm --dry-run
+sed 's/^config: tiny.yaml/config: tiny.yaml\ntrain: {threads: 0}/; s/^out: runs/out: allcores/' "$work/plan.yaml" > "$work/allcores.yaml"
+expect_exit 2 "--slurm with threads 0" "$bin" sweep "$work/allcores.yaml" --slurm --dry-run
+check "... asks for a number" grep -q "threads 0 (all cores) would make --cpus-per-task" "$work/err.txt"
+
 # 4. a failing cell: exit 1, named; the other cells still run
 printf '%s\n' "out: failruns" "config: tiny.yaml" "seeds: [0]" "methods: [{algo: iql}]" "tasks:" \
   "  - {robot: halfcheetah, shift: kinematic, target: tar.hdf5}" \
@@ -116,12 +141,29 @@ resumed=$(grep -o "resuming .* from step [0-9]*" "$run/../.sweep/logs/halfcheeta
 check "... from the signal's checkpoint (step ${resumed:-?}, between evaluations)" test "$((${resumed:-0} % 2000))" != 0
 check "... bit-identical to the uninterrupted run" same_run "$work/long_ref" "$run"
 
+# 5b. SIGTERM before the training loop (scoring, behavior pre-training): a clean stop, the run
+# directory (config, scores) kept for --resume
+"$bin" train --config "$work/tiny.yaml" --source "$work/src.hdf5" --target "$work/tar.hdf5" --env halfcheetah --shift kinematic \
+  --threads 1 --seed 3 --vae-steps 400000 --quiet --out "$work/early" > "$work/early.txt" 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do [ -f "$work/early/config.yaml" ] && break; sleep 0.05; done
+sleep 0.3
+kill -TERM $pid; wait $pid; rc=$?
+check "SIGTERM in pre-training: exit 1" test "$rc" = 1
+check "... saying where it stopped" grep -q "stopped by SIGTERM during \(behavior pre-training\|data loading and scoring\); nothing new to save: continue with --resume" "$work/early.txt"
+check "... the run directory is kept, with its scores" test -f "$work/early/config.yaml" -a -f "$work/early/scores.hdf5"
+check "... and no checkpoint" test -z "$(ls "$work/early/checkpoints" 2> /dev/null)"
+
 # 6. the job script: #SBATCH lines, then run by hand as array task 2 (no Slurm needed), with USR1
 check "job script: array of the 4 cells, throttled" grep -q "^#SBATCH --array=0-3%2$" "$work/job.sh"
 for line in "--requeue" "--signal=B:USR1@300" "--partition=debug" "--time=01:00:00" "--cpus-per-task=1" "--open-mode=append"; do
   check "job script: #SBATCH $line" grep -qxF -- "#SBATCH $line" "$work/job.sh"
 done
 check "job script: bash syntax" bash -n "$work/job.sh"
+mkdir -p "$work/failbin" && printf '#!/bin/sh\nexit 1\n' > "$work/failbin/scontrol" && chmod +x "$work/failbin/scontrol"
+stop_fn=$(sed -n '/^stop() {/,/^}/p' "$work/job.sh")
+check "job script: a failed requeue fails the task" bash -c "PATH='$work/failbin':\$PATH; $stop_fn
+pid=; SLURM_ARRAY_JOB_ID=9 SLURM_ARRAY_TASK_ID=0; (stop USR1) > '$work/stop.txt'; [ \$? = 1 ] && grep -q 'requeue failed' '$work/stop.txt'"
 check "job script: the cells in plan order" grep -qxF "cells=($cells)" "$work/job.sh"
 plan_with "$work/nosbatch.yaml" && sed -i 's/^out: runs/out: nosbatch/' "$work/nosbatch.yaml"
 expect_exit 1 "--slurm without sbatch" env PATH=/nonexistent "$bin" sweep "$work/nosbatch.yaml" --slurm

@@ -2,6 +2,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -78,6 +79,40 @@ TEST_CASE("hashes: known values") {
   CHECK(h.value() == 0xaf63dc4c8601ec8cULL);  // FNV-1a 64 of "a"
   const char* s = "123456789";
   CHECK(otdf::crc32(s, 9) == 0xCBF43926U);  // the CRC-32 check value
+}
+
+TEST_CASE("Fingerprint64: depends on the bytes in order, not on how they are split") {
+  std::vector<unsigned char> bytes(1000);
+  otdf::Rng rng(5);
+  for (auto& b : bytes) b = static_cast<unsigned char>(rng.below(256));
+  const auto of = [](const std::vector<unsigned char>& v, std::initializer_list<std::size_t> cuts) {
+    otdf::Fingerprint64 f;
+    std::size_t at = 0;
+    for (std::size_t c : cuts) {
+      f.update(v.data() + at, c - at);
+      at = c;
+    }
+    f.update(v.data() + at, v.size() - at);
+    return f.value();
+  };
+  const std::uint64_t whole = of(bytes, {});
+  CHECK(of(bytes, {1, 2, 3, 35, 64, 65, 999}) == whole);  // partial blocks, block edges, a 1-byte tail
+  CHECK(of(bytes, {31, 32, 33, 500, 531}) == whole);
+  CHECK(of(bytes, {0, 0, 1000}) == whole);                 // empty updates
+  for (std::size_t i : {0, 7, 31, 32, 500, 968, 999}) {  // every position counts: lanes and tail
+    auto flipped = bytes;
+    flipped[i] ^= 1;
+    CHECK(of(flipped, {}) != whole);
+  }
+  auto swapped = bytes;  // two 8-byte words of one lane exchanged
+  std::swap_ranges(swapped.begin(), swapped.begin() + 8, swapped.begin() + 32);
+  CHECK(of(swapped, {}) != whole);
+  auto longer = bytes;
+  longer.push_back(0);  // a trailing zero byte is a different stream
+  CHECK(of(longer, {}) != whole);
+  auto shorter = bytes;
+  shorter.resize(992);  // a whole block less
+  CHECK(of(shorter, {}) != whole);
 }
 
 TEST_CASE("AtomicFile: nothing appears unless committed") {

@@ -1,4 +1,5 @@
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -7,6 +8,7 @@
 #include <set>
 #include <string>
 
+#include "otdf/core/atomic_file.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/data/hdf5.hpp"
 
@@ -17,8 +19,10 @@ using otdf::data::TransitionDataset;
 
 namespace {
 
+// Per process: files of an earlier run (or of an older writer) can never stand in for the
+// ones a test writes.
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / "otdf_test_hdf5";
+  const fs::path dir = fs::temp_directory_path() / ("otdf_test_hdf5_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return dir / name;
 }
@@ -41,10 +45,23 @@ TransitionDataset random_dataset(std::size_t n, std::size_t od, std::size_t ad, 
   return d;
 }
 
-// Writes a file with the given arrays, deliberately bypassing save_d4rl's checks.
+// Writes a file with the given arrays, deliberately bypassing save_d4rl's checks. h5::File
+// builds it in memory; the destructor publishes it at the path.
 struct RawFile {
   otdf::h5::File f;
   explicit RawFile(const fs::path& p) : f(p, otdf::h5::File::Mode::create) {}
+  RawFile(const RawFile&) = delete;
+  RawFile& operator=(const RawFile&) = delete;
+  ~RawFile() {
+    try {
+      const std::vector<unsigned char> bytes = f.image();
+      otdf::AtomicFile out(f.path());
+      out.write_all(bytes.data(), bytes.size());
+      out.commit();
+    } catch (const std::exception& e) {
+      FAIL_CHECK("cannot write test file " << f.path() << ": " << e.what());
+    }
+  }
   void matrix(const std::string& key, std::size_t n, std::size_t d, float fill = 0.5f) {
     std::vector<float> v(n * d, fill);
     f.write(key, v.data(), {n, d});

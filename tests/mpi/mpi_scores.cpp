@@ -3,6 +3,7 @@
 // what a single process computes, for both rules, the global mode and more ranks than
 // chunks, and a failure planted on one rank must make every rank throw the same kind of error.
 // Prints one line per check on rank 0 (and every failure with its rank); exits 1 on a failure.
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -123,6 +124,46 @@ int main(int argc, char** argv) {
                                           if (fail) bad.threads = -1;
                                           ot::deviation_scores(xs, xt, ot::Cosine{}, ot::Sinkhorn{}, bad, {}, ranks);
                                         });
+  // A rank given other data or settings (node-local copies that differ, an MPMD launch) is
+  // found before any chunk is solved: every rank throws a DataError naming it.
+  const std::string other = "rank " + std::to_string(ranks.size() - 1) + " of " + std::to_string(ranks.size()) +
+                            " was given other source and target data or score options";
+  auto check_other_inputs = [&](const std::string& name, auto&& run) {
+    std::string what;
+    bool data_error = false;
+    try {
+      run(ranks.rank() == ranks.size() - 1);
+    } catch (const DataError& e) {
+      data_error = true;
+      what = e.what();
+    } catch (const std::exception& e) {
+      what = e.what();
+    }
+    check(ranks.size() == 1 || (data_error && what.find(other) == 0), name + " (got: " + what + ")");
+  };
+  if (ranks.size() > 1) {
+    check_other_inputs("a rank with one other source value fails every rank", [&](bool mine) {
+      Mat ys = xs;
+      if (mine) ys(417, 3) = std::nextafter(ys(417, 3), 1e9);  // one ulp
+      ot::deviation_scores(ys, xt, ot::Cosine{}, ot::Sinkhorn{}, opt, {}, ranks);
+    });
+    check_other_inputs("a rank with fewer source rows fails every rank", [&](bool mine) {
+      const Mat ys = mine ? Mat(xs.topRows(529)) : xs;
+      ot::deviation_scores(ys, xt, ot::Cosine{}, ot::Sinkhorn{}, opt, {}, ranks);
+    });
+    check_other_inputs("a rank with another chunk size fails every rank", [&](bool mine) {
+      ot::ScoreOptions o = opt;
+      if (mine) o.chunk = 101;
+      ot::deviation_scores(xs, xt, ot::Cosine{}, ot::Sinkhorn{}, o, {}, ranks);
+    });
+    check_other_inputs("a rank with another target fails every rank (uotdf rule)", [&](bool mine) {
+      Mat yt = xt;
+      if (mine) yt(0, 0) += 1.0;
+      ot::uotdf_scores(xs, yt, ot::uotdf_cost(), ot::uotdf_solver(), u, {}, ranks);
+    });
+  }
+  // The thread count is each rank's own: it is no difference (checked above, 1 + rank % 2).
+
   // After the agreed failures the ranks are still in step: one more collective scoring works.
   check(same_bits(ot::deviation_scores(xs, xt, ot::Cosine{}, ot::Sinkhorn{}, opt, {}, ranks), serial),
         "ranks stay in step after agreed failures");

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <vector>
 
 #include "otdf/core/random.hpp"
@@ -241,6 +242,24 @@ TEST_CASE("chunk distribution: consecutive blocks cover every chunk once; per-pr
       CHECK(reports[k].error == serial.chunks[k].error);
     }
   }
+}
+
+TEST_CASE("chunk sizes past the row count: one chunk, no overflow") {
+  constexpr Index huge = std::numeric_limits<Index>::max();
+  CHECK(chunk_count(530, huge) == 1);
+  CHECK(chunk_count(huge, huge) == 1);
+  CHECK(chunk_count(huge, 1) == huge);
+  CHECK(chunk_count(huge, 2) == huge / 2 + 1);
+  CHECK(chunk_count(0, 100) == 0);
+  const Mat xs = gaussian(130, 4, 21), xt = gaussian(40, 4, 22, 0.2);
+  ScoreOptions one;
+  one.chunk = 0;  // the global mode: one solve over all rows
+  ScoreOptions beyond;
+  beyond.chunk = std::numeric_limits<long long>::max();
+  const ScoreResult a = deviation_scores(xs, xt, one), b = deviation_scores(xs, xt, beyond);
+  REQUIRE(b.chunks.size() == 1);
+  CHECK(b.chunks[0].rows == 130);
+  CHECK(std::memcmp(a.score.data(), b.score.data(), sizeof(double) * 130) == 0);
 }
 
 TEST_CASE("agreed(): the serial distribution rethrows the failure itself and passes results through") {

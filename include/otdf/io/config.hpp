@@ -162,6 +162,21 @@ inline bool is_utf8(const std::string& s) {
   return true;
 }
 
+// The keys of mapping `map`, each checked to be a plain string given once: yaml-cpp keeps
+// duplicate keys, and a lookup would silently take the first, an overwrite the last.
+inline std::vector<std::string> unique_keys(const YAML::Node& map, const std::string& where) {
+  std::vector<std::string> keys;
+  for (const auto& kv : map) {
+    // A complex key ("? [a, b]: 1") is not a string: as<std::string>() would throw yaml-cpp's
+    // own exception type instead of an error naming the file.
+    if (!kv.first.IsScalar()) throw InvalidArgument(where + ": every key must be a plain string (found a sequence or mapping as a key)");
+    if (std::find(keys.begin(), keys.end(), kv.first.Scalar()) != keys.end())
+      throw InvalidArgument(where + ": key '" + kv.first.Scalar() + "' is given more than once");
+    keys.push_back(kv.first.Scalar());
+  }
+  return keys;
+}
+
 inline std::string as_string(const YAML::Node& n, const std::string& where, const std::string& key) {
   if (!n.IsScalar()) bad_key(where, key, "must be a string");
   // The YAML writer replaces invalid UTF-8 by U+FFFD, so such a value (a path in another
@@ -271,15 +286,9 @@ inline void apply_yaml(TrainConfig& cfg, const YAML::Node& root, const std::stri
   if (root.IsNull()) return;  // empty file
   if (!root.IsMap()) throw InvalidArgument(where + ": a config must be a YAML mapping of key: value");
   const auto& unused = official_unused_keys();
-  std::vector<std::string> seen;  // yaml-cpp keeps duplicate keys; the last would silently win
+  detail::unique_keys(root, where);
   for (const auto& kv : root) {
-    // A complex key ("? [a, b]: 1") is not a string: as<std::string>() would throw yaml-cpp's
-    // own exception type instead of an error naming the file.
-    if (!kv.first.IsScalar()) throw InvalidArgument(where + ": every key must be a plain string (found a sequence or mapping as a key)");
     const std::string key = kv.first.Scalar();
-    if (std::find(seen.begin(), seen.end(), key) != seen.end())
-      throw InvalidArgument(where + ": key '" + key + "' is given more than once");
-    seen.push_back(key);
     bool done = false;
     for (const auto& s : detail::key_specs())
       if (key == s.name) {

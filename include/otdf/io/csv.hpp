@@ -29,6 +29,12 @@ inline std::string format_number(double v) {
   return std::string(buf, r.ptr);
 }
 inline std::string format_number(long long v) { return std::to_string(v); }
+// printf's %.<digits>f (reports and tables; nan and inf as printf writes them).
+inline std::string format_fixed(double v, int digits) {
+  char buf[400];  // %.2f of 1e308 is 312 characters
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
 
 struct CsvTable {
   std::vector<std::string> header;

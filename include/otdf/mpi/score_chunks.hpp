@@ -21,6 +21,7 @@
 #include <mpi.h>
 
 #include <climits>
+#include <cstdint>
 #include <cstdlib>
 #include <exception>
 #include <string>
@@ -143,6 +144,18 @@ class ScoreChunks {
     detail::throw_kind(head[0], "rank " + std::to_string(first) + " of " + std::to_string(size_) + " failed: " + message);
   }
 
+  // Collective: a DataError on every rank unless every rank passed rank 0's fingerprint
+  // (ranks that read other files, e.g. node-local copies that differ).
+  void same_everywhere(std::uint64_t fingerprint, const std::string& what) const {
+    std::uint64_t root = fingerprint;
+    MPI_Bcast(&root, 1, MPI_UINT64_T, 0, comm_);
+    int mine = root == fingerprint ? size_ : rank_, first = size_;
+    MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_);
+    if (first < size_)
+      throw DataError("rank " + std::to_string(first) + " of " + std::to_string(size_) + " was given other " + what +
+                      " than rank 0; every rank must read the same files with the same settings");
+  }
+
   // Collective: each rank's block of scores and chunk reports to every rank.
   void combine(ot::ScoreResult& r, Index chunk) const {
     const Index n = r.score.size(), chunks = ot::chunk_count(n, chunk);
@@ -168,6 +181,6 @@ class ScoreChunks {
   int rank_ = 0, size_ = 1;
 };
 
-static_assert(ot::ChunkDistribution<ScoreChunks>);
+static_assert(ot::ChunkDistribution<ScoreChunks> && ot::ChecksSameInputs<ScoreChunks>);
 
 }  // namespace otdf::mpi

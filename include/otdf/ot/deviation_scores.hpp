@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "otdf/core/error.hpp"
+#include "otdf/core/hash.hpp"
 #include "otdf/ot/chunk_report.hpp"
 #include "otdf/ot/costs.hpp"
 #include "otdf/ot/distribution.hpp"
@@ -196,12 +197,36 @@ ChunkReport score_chunk(const ConstMatrixRef<double>& xs, Index r0, Index rows, 
   return solve_chunk(chunk_geometry(xs, r0, rows, xt, cost, opt, Storage::automatic), r0, solver, opt, score);
 }
 
+// What every process of a distributed score computation must share: the data (shapes and
+// bytes) and every option that changes a score (not the thread count).
+inline std::uint64_t inputs_fingerprint(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt,
+                                        const ScoreOptions& opt) {
+  Fingerprint64 h;
+  auto put = [&h](const auto& v) { h.update(&v, sizeof v); };
+  for (const ConstMatrixRef<double>* x : {&xs, &xt}) {
+    put(static_cast<std::int64_t>(x->rows()));
+    put(static_cast<std::int64_t>(x->cols()));
+    for (Index i = 0; i < x->rows(); ++i)  // row by row: a Ref may have an outer stride
+      h.update(x->row(i).data(), static_cast<std::size_t>(x->cols()) * sizeof(double));
+  }
+  put(static_cast<int>(opt.rule));
+  put(static_cast<int>(opt.scale.kind));
+  put(opt.scale.value);
+  put(opt.epsilon.value_or(std::numeric_limits<double>::quiet_NaN()));
+  put(static_cast<int>(opt.relative_epsilon));
+  put(opt.tau_a);
+  put(opt.tau_b);
+  put(opt.chunk);
+  put(opt.mask_dims);
+  return h.value();
+}
+
 // The chunk loop over this process's chunks; the distribution completes the result.
 template <class Cost, class Solver, ChunkDistribution Dist>
 ScoreResult scores_with(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt, const Cost& cost, Solver& solver,
                         const ScoreOptions& opt, const ScoreProgress& progress, const Dist& dist) {
   const Index n = xs.rows();
-  const Index chunk = opt.chunk > 0 ? static_cast<Index>(opt.chunk) : n;
+  const Index chunk = opt.chunk > 0 ? std::min(static_cast<Index>(opt.chunk), n) : n;  // one chunk past n rows
   const ChunkRange mine = dist.local_chunks(chunk_count(n, chunk));
   ScoreResult r;
   r.score.resize(n);
@@ -234,6 +259,8 @@ ScoreResult deviation_scores(const ConstMatrixRef<double>& xs, const ConstMatrix
                                      "deviation_scores: source features have " + std::to_string(xs.cols()) +
                                          " columns, target features " + std::to_string(xt.cols()));
   });
+  if constexpr (ChecksSameInputs<Dist>)
+    dist.same_everywhere(detail::inputs_fingerprint(xs, xt, opt), "source and target data or score options");
   if (opt.rule == ScoreRule::otdf) return detail::scores_with(xs, xt, cost, solver, opt, progress, dist);
   RowMatrix<double> zs, zt;
   agreed(dist, [&] { detail::uotdf_features(xs, xt, opt.mask_dims, zs, zt); });

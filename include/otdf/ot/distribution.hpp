@@ -9,8 +9,10 @@
 // the ranks of an MPI communicator.
 #include <algorithm>
 #include <concepts>
+#include <cstdint>
 #include <exception>
 #include <optional>
+#include <string>
 #include <type_traits>
 #include <vector>
 
@@ -30,7 +32,7 @@ struct ChunkRange {
 };
 
 // Chunks of `chunk` rows (the last one shorter, never an empty one) covering n rows.
-inline Index chunk_count(Index n, Index chunk) { return chunk > 0 ? (n + chunk - 1) / chunk : 0; }
+inline Index chunk_count(Index n, Index chunk) { return chunk > 0 ? n / chunk + (n % chunk != 0 ? 1 : 0) : 0; }
 
 // Source rows covered by the chunks of `r`.
 inline Index rows_in(ChunkRange r, Index n, Index chunk) {
@@ -57,6 +59,15 @@ concept ChunkDistribution = requires(const D& d, Index count, std::exception_ptr
   { d.is_root() } -> std::convertible_to<bool>;
   d.agree(failure);
   d.combine(r, count);
+};
+
+// Optional, for processes that each read their own inputs (MPI ranks): same_everywhere(v,
+// what) is collective and throws DataError on every process unless all passed the same v (a
+// fingerprint of `what`). Without it, ranks given different files would gather mismatched
+// blocks, or mix scores of other data silently.
+template <class D>
+concept ChecksSameInputs = requires(const D& d, std::uint64_t fingerprint, const std::string& what) {
+  d.same_everywhere(fingerprint, what);
 };
 
 // One process: every chunk, nothing to combine.
