@@ -1,8 +1,10 @@
 // otdf collect: D4RL-style datasets made with the D4RL recipes (uniform random, or online SAC
 // checkpoints and replay buffer) in a (shifted) Gym robot. Progress on stderr; one JSON
 // summary line on stdout; the output is written atomically (never a partial file).
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -13,6 +15,7 @@
 #include "otdf/collect/d4rl_recipes.hpp"
 #include "otdf/data/dataset_file.hpp"
 #include "otdf/data/hdf5.hpp"
+#include "otdf/io/json.hpp"
 
 namespace otdf::cli {
 namespace {
@@ -34,25 +37,17 @@ struct TempDir {
   }
 };
 
-// A dataset file with D4RL's observations array, HDF5 or .npz (what --out may replace
-// without --force).
-bool is_d4rl_file(const std::filesystem::path& p) {
+// A dataset otdf collect wrote (what --out may replace without --force): HDF5 with collect's
+// root attribute policy_step (a downloaded D4RL file has observations too, and is kept), or an
+// .npz with D4RL's observations array (.npz files carry no root attributes).
+bool is_collected_dataset(const std::filesystem::path& p) {
   try {
     if (data::npy::is_npz(p)) return data::npy::load_npz(p).count("observations") > 0;
-    return h5::File(p, h5::File::Mode::read).has("observations");
+    const h5::File f(p, h5::File::Mode::read);
+    return f.has("observations") && f.has_attribute("/", "policy_step");
   } catch (const std::exception&) {  // unreadable: not a dataset
     return false;
   }
-}
-
-std::string json_array(const data::ExtraArray& a) {
-  std::string s = "[";
-  for (std::size_t i = 0; i < a.numbers.size(); ++i) {
-    char b[40];
-    std::snprintf(b, sizeof b, "%s%.6g", i ? ", " : "", a.numbers[i]);
-    s += b;
-  }
-  return s + "]";
 }
 
 int run_collect(const CollectArgs& a) {
@@ -72,11 +67,14 @@ int run_collect(const CollectArgs& a) {
   cfg.progress = !a.quiet;
   const std::filesystem::path out(a.out);
   // Checked before the SAC run: writable, and never over a file that is not a dataset.
-  const bool replaces = check_output_file(a.out, {"--out", {}, is_d4rl_file, "D4RL dataset", a.force});
+  const bool replaces = check_output_file(a.out, {"--out", {}, is_collected_dataset, "dataset made by otdf collect", a.force});
 
   TempDir temp;
   if (a.work.empty()) {
-    temp.path = std::filesystem::temp_directory_path() / ("otdf-collect-" + std::to_string(::getpid()));
+    // A new directory of this process's own (mkdtemp), never one that exists already.
+    std::string name = (std::filesystem::temp_directory_path() / "otdf-collect-XXXXXX").string();
+    if (::mkdtemp(name.data()) == nullptr) throw IoError(system_error_message("create a work directory", name, errno));
+    temp.path = name;
     cfg.work = temp.path;
   } else {
     cfg.work = a.work;
@@ -89,14 +87,18 @@ int run_collect(const CollectArgs& a) {
   if (replaces) std::fprintf(stderr, "otdf collect: replaced the existing dataset %s\n", a.out.c_str());
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto& at = d.root_attributes;
-  std::printf(
-      "{\"out\": \"%s\", \"env\": \"%s\", \"shift\": \"%s\", \"recipe\": \"%s\", \"rows\": %zu, \"seed\": %llu, "
-      "\"policy_step\": %s, \"policy_return\": %s, \"policy_return_normalized\": %s, \"data_return\": %.6g, "
-      "\"data_return_normalized\": %.6g, \"seconds\": %.1f}\n",
-      a.out.c_str(), env::robot_name(cfg.robot), cfg.shift.c_str(), to_string(cfg.recipe), d.size(), a.seed,
-      json_array(at.at("policy_step")).c_str(), json_array(at.at("policy_return")).c_str(),
-      json_array(at.at("policy_return_normalized")).c_str(), at.at("data_return").numbers[0],
-      at.at("data_return_normalized").numbers[0], secs);
+  io::json j;
+  j["out"] = a.out;
+  j["env"] = env::robot_name(cfg.robot);
+  j["shift"] = cfg.shift;
+  j["recipe"] = to_string(cfg.recipe);
+  j["rows"] = d.size();
+  j["seed"] = a.seed;
+  for (const char* key : {"policy_step", "policy_return", "policy_return_normalized"}) j[key] = at.at(key).numbers;
+  j["data_return"] = at.at("data_return").numbers[0];
+  j["data_return_normalized"] = at.at("data_return_normalized").numbers[0];
+  j["seconds"] = secs;
+  std::printf("%s\n", j.dump(-1, ' ', false, io::json::error_handler_t::replace).c_str());  // one line; NaN -> null
   return 0;
 }
 

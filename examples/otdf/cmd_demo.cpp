@@ -524,7 +524,7 @@ int run_demo(const DemoArgs& a) {
   j["svg"] = {{"histogram", histogram.string()}, {"curves", curves.string()}};
   j["table"] = table.string();
   j["seconds"] = {{"total", std::round(total * 10) / 10}, {"steps", timing}};
-  write_text(work / "report.json", j.dump(2) + "\n");
+  write_text(work / "report.json", io::json_text(j) + "\n");
   return 0;
 }
 

@@ -53,7 +53,7 @@ int run_eval(const EvalArgs& a) {
     j["mujoco_warnings"] = io::json::parse(all.json());
     j["mujoco_warnings"]["target"] = e.target.mujoco_warnings.total();
     j["mujoco_warnings"]["source"] = e.source.mujoco_warnings.total();
-    std::printf("%s\n", j.dump(2).c_str());
+    std::printf("%s\n", io::json_text(j).c_str());
   } else {
     std::printf("run %s (%s, seed %llu, step %lld, %lld episodes)\n", run.c_str(), c.algo.c_str(),
                 static_cast<unsigned long long>(c.seed), step, episodes);

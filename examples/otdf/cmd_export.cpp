@@ -121,7 +121,7 @@ int run_export(const ExportArgs& a) {
     io::json names = io::json::object();
     for (const auto& [name, t] : tensors) names[name] = t.shape;
     j["tensors"] = names;
-    std::printf("%s\n", j.dump(2).c_str());
+    std::printf("%s\n", io::json_text(j).c_str());
   }
   return 0;
 }

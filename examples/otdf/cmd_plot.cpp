@@ -271,7 +271,7 @@ int run_plot(const PlotArgs& a) {
   io::write_svg(series, opt, a.out);
   const std::string table = markdown_table(groups, a.column);
   if (!a.table.empty()) write_file_atomically(a.table, table);
-  if (a.json) std::printf("%s\n", plot_json(a, groups, series).dump(2).c_str());
+  if (a.json) std::printf("%s\n", io::json_text(plot_json(a, groups, series)).c_str());
   else std::printf("%s", table.c_str());
   if (!a.quiet)
     std::fprintf(stderr, "otdf plot: %zu runs in %zu curves -> %s\n", runs.size(), groups.size(), a.out.c_str());

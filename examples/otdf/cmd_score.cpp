@@ -132,7 +132,7 @@ int score_on(const ScoreArgs& a, const Distribution& dist) {
   if (data::npy::is_npy(a.out))
     std::fprintf(stderr, "otdf score: note: a .npy holds the scores alone (no content hash of the source); `otdf train "
                  "--scores` then needs %s (an .npz keeps the provenance)\n", algo::accept_foreign_flag);
-  if (a.json) std::printf("%s\n", score_json(a, job.settings, result, job.replaces).dump(2).c_str());
+  if (a.json) std::printf("%s\n", io::json_text(score_json(a, job.settings, result, job.replaces)).c_str());
   return 0;
 }
 

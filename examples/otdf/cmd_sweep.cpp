@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -346,6 +347,15 @@ std::string index_ranges(const std::vector<std::size_t>& idx) {
   return out;
 }
 
+// The plan's file stem in a job name: at most 40 of [A-Za-z0-9._+-], anything else '_' (an
+// #SBATCH line ends at a space).
+std::string job_name_part(std::string stem) {
+  stem = stem.substr(0, 40);
+  for (char& ch : stem)
+    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '_' && ch != '+' && ch != '-') ch = '_';
+  return stem;
+}
+
 // The job array script: task i runs `otdf train --resume` on cell i of the plan. USR1 (sent
 // by --signal=B:USR1@N before the time limit) and TERM (preemption, scancel) reach this shell,
 // which passes SIGTERM on to otdf train; train saves a checkpoint at its current step and
@@ -358,7 +368,7 @@ std::string slurm_script(const SweepPlan& plan, const std::vector<std::size_t>& 
   std::string t = "#!/bin/bash\n";
   t += "# Written by `otdf sweep " + plan.file.string() + " --slurm`; submit with sbatch. One array task per\n";
   t += "# cell; a task runs `otdf train --resume` on the cell's run directory (a finished run exits at once).\n";
-  t += "#SBATCH --job-name=otdf-sweep-" + plan.file.stem().string().substr(0, 40) + "\n";
+  t += "#SBATCH --job-name=otdf-sweep-" + job_name_part(plan.file.stem().string()) + "\n";
   t += "#SBATCH --array=" + index_ranges(todo) + (s.max_parallel > 0 ? "%" + std::to_string(s.max_parallel) : "") + "\n";
   t += "#SBATCH --ntasks=1\n";
   t += "#SBATCH --cpus-per-task=" + std::to_string(cpus) + "\n";
@@ -402,15 +412,19 @@ std::string slurm_script(const SweepPlan& plan, const std::vector<std::size_t>& 
   return t;
 }
 
-int run_slurm(const SweepPlan& plan, bool dry_run) {
-  if (plan.out.string().find_first_of(" \t\n%") != std::string::npos)
-    throw InvalidArgument("plan '" + plan.file.string() + "': --slurm needs an 'out' path without spaces or '%' (it goes into #SBATCH --output), got '" + plan.out.string() + "'");
-  const std::vector<std::size_t> todo = unfinished_cells(plan);
-  for (std::size_t i : todo)
+// What --slurm needs of the plan, checked before anything is written.
+void check_slurm_plan(const SweepPlan& plan) {
+  if (plan.out.string().find_first_of(" \t\n%'\"\\") != std::string::npos)
+    throw InvalidArgument("plan '" + plan.file.string() + "': --slurm needs an 'out' path without spaces, quotes, '\\' or '%' (it goes into #SBATCH --output), got '" + plan.out.string() + "'");
+  for (std::size_t i : unfinished_cells(plan))
     if (plan.cells[i].config.threads == 0)
       throw InvalidArgument("plan '" + plan.file.string() + "' cell '" + plan.cells[i].name +
                             "': threads 0 (all cores) would make --cpus-per-task, and so the result, depend on the "
                             "node; give --slurm a number (train: {threads: N})");
+}
+
+int run_slurm(const SweepPlan& plan, bool dry_run) {
+  const std::vector<std::size_t> todo = unfinished_cells(plan);
   if (todo.empty()) {
     std::printf("otdf sweep: all %zu cells finished; nothing to submit\n", plan.cells.size());
     return 0;
@@ -473,6 +487,7 @@ int run_sweep(const SweepArgs& a) {
   if (a.finished) return list_finished(plan);
   check_inputs(plan);
   refuse_runs_off_plan(plan);
+  if (a.slurm) check_slurm_plan(plan);
   write_cell_configs(plan);
   if (a.slurm) return run_slurm(plan, a.dry_run);
   return run_local(plan, a.jobs, a.quiet);

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <functional>
 #include <cstdio>
 #include <memory>
@@ -151,20 +152,29 @@ std::unique_ptr<RunLock> create_run_dir(const fs::path& run, const io::TrainConf
   }
 }
 
+// What a score file must also match: the run's target data and the rule of its algo.
+data::ScoreTarget scores_target(const io::TrainConfig& c, const RunData& d) {
+  const auto mode = data::parse_next_obs(c.next_obs);
+  return {static_cast<std::int64_t>(data::feature_rows(d.target, mode)), d.target_hash,
+          c.algo == "uotdf" ? "uotdf" : "otdf"};
+}
+
 // OT scores of the source data: the given file (checked against the data) or
 // RUN_DIR/scores.hdf5, computed with the official defaults (UOTDF's for algo uotdf) and reused
 // on resume.
+
 std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const fs::path& run, bool quiet,
                                bool accept_foreign, std::string& file) {
   const auto mode = data::parse_next_obs(c.next_obs);
   if (!c.scores.empty()) {
     file = c.scores;
-    return algo::load_training_scores(c.scores, d.source, mode, accept_foreign, nullptr);  // warned at the pre-check
+    return algo::load_training_scores(c.scores, d.source, mode, accept_foreign, nullptr,  // warned at the pre-check
+                                      scores_target(c, d));
   }
   file = (run / run_files::scores).string();
   if (fs::exists(file)) {
     try {
-      return algo::load_checked_scores(file, d.source, mode);
+      return algo::load_checked_scores(file, d.source, mode, scores_target(c, d));
     } catch (const DataError& e) {
       std::fprintf(stderr, "otdf train: recomputing %s (%s)\n", file.c_str(), e.what());
     }
@@ -173,6 +183,25 @@ std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const
   settings.threads = static_cast<int>(c.threads);
   const auto result = score_and_write(settings, d.source, d.target, mode, c.source, c.target, file, quiet);
   return {result.score.data(), result.score.data() + result.score.size()};
+}
+
+// --resume with data that differs from what the run started on (the same path, other
+// content; a re-collected dataset) would continue old weights on new data: refused. The
+// feature hashes (and the thread count behind threads 0) are in summary.json from step 0.
+void refuse_changed_data(const fs::path& run, const io::TrainConfig& c, const RunData& d) {
+  if (!fs::is_regular_file(run / run_files::summary)) return;  // stopped before step 0: nothing trained yet
+  const io::RunSummary s = io::read_summary(run / run_files::summary);
+  const std::pair<const char*, std::pair<const std::string*, const std::string*>> pairs[] = {
+      {"source", {&s.source_hash, &d.source_hash}}, {"target", {&s.target_hash, &d.target_hash}}};
+  for (const auto& [which, h] : pairs)
+    if (!h.first->empty() && !h.second->empty() && *h.first != *h.second)
+      throw DataError("--resume: the " + std::string(which) + " data '" + (which[0] == 's' ? c.source : c.target) +
+                      "' is not what the run in '" + run.string() + "' started on (feature hash " + *h.first +
+                      ", now " + *h.second + "); restore that file, or start a new run with another --out");
+  const long long now = resolve_threads(static_cast<int>(c.threads));
+  if (c.threads == 0 && !s.finished && s.threads > 0 && s.threads != now)  // an explicit change warns in resolve_config
+    std::fprintf(stderr, "otdf train: warning: the run started with %lld threads, this process has %lld (threads %lld); "
+                 "the result is not bit-identical to an uninterrupted run\n", s.threads, now, c.threads);
 }
 
 // A run whose checkpoints are all gone (deleted, unreadable) but whose log goes past step 0
@@ -241,7 +270,7 @@ struct LossMeans {
 void print_json_result(const io::RunSummary& s, bool already_finished) {
   io::json j = io::to_json(s);
   j["already_finished"] = already_finished;
-  std::printf("%s\n", j.dump(2).c_str());
+  std::printf("%s\n", io::json_text(j).c_str());
 }
 
 // A stop by signal (run_train's StopSignals): the run directory stays for --resume.
@@ -295,7 +324,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
     }
     const auto steps = table.numbers("step"), target = table.numbers("target_score");
     for (std::size_t i = 0; i < steps.size(); ++i)  // best score so far, from the kept rows
-      if (!(summary.best_target_score >= target[i])) {
+      if (std::isfinite(target[i]) && !(summary.best_target_score >= target[i])) {  // NaN: no best
         summary.best_target_score = target[i];
         summary.best_step = static_cast<long long>(steps[i]);
       }
@@ -353,7 +382,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
     summary.final_source_score = e.source.score;
     summary.final_target_return = e.target.mean_return;
     summary.final_source_return = e.source.mean_return;
-    if (!(summary.best_target_score >= e.target.score)) {
+    if (std::isfinite(e.target.score) && !(summary.best_target_score >= e.target.score)) {
       summary.best_target_score = e.target.score;
       summary.best_step = step;
     }
@@ -486,10 +515,12 @@ int run_train(const TrainArgs& a) {
   // before it, the phase in progress ends the process cleanly (never a kill mid-write).
   const StopSignals stop({SIGTERM, SIGUSR1});
   const RunData d = load_run_data(c);
+  if (resuming) refuse_changed_data(run, c, d);
   // Refuse a score file from other data before anything is created.
   if (!c.scores.empty())
     (void)algo::load_training_scores(c.scores, d.source, data::parse_next_obs(c.next_obs), a.accept_foreign_scores,
-                                     [](const std::string& m) { std::fprintf(stderr, "otdf train: warning: %s\n", m.c_str()); });
+                                     [](const std::string& m) { std::fprintf(stderr, "otdf train: warning: %s\n", m.c_str()); },
+                                     scores_target(c, d));
   // One process per run for its whole lifetime; a new run is published with its lock held.
   const std::unique_ptr<RunLock> lock = resuming ? std::make_unique<RunLock>(run) : create_run_dir(run, c);
 
@@ -509,6 +540,18 @@ int run_train(const TrainArgs& a) {
   summary.source_hash = d.source_hash;
   summary.target_hash = d.target_hash;
 
+  // The caller's interrupt check (Python: KeyboardInterrupt), noted when it fires.
+  bool interrupted = false;
+  TrainArgs args = a;
+  args.check_interrupt = [&a, &interrupted] {
+    if (!a.check_interrupt) return;
+    try {
+      a.check_interrupt();
+    } catch (...) {
+      interrupted = true;
+      throw;
+    }
+  };
   try {
     std::vector<double> scores;
     if (c.algo == "otdf" || c.algo == "uotdf")
@@ -516,14 +559,15 @@ int run_train(const TrainArgs& a) {
     stop_if_requested("data loading and scoring");
     return with_agent_type(c, [&](auto type) {
       using Agent = typename decltype(type)::type;
-      return train_agent<Agent>(c, d, std::move(scores), run, summary, a, trace.get());
+      return train_agent<Agent>(c, d, std::move(scores), run, summary, args, trace.get());
     });
   } catch (const Stopped&) {
     throw;  // kept for --resume (with its scores, if computed)
   } catch (...) {
     // A new run that failed before its first checkpoint (bad scores, disk full, zero-norm
-    // rows, ...) leaves nothing behind: the directory was made by this process alone.
-    if (!resuming && list_checkpoints(run).empty()) {
+    // rows, ...) leaves nothing behind: the directory was made by this process alone. One
+    // that was interrupted (Python's KeyboardInterrupt) stays for --resume, like a stop.
+    if (!resuming && !interrupted && list_checkpoints(run).empty()) {
       std::error_code ec;
       fs::remove_all(run, ec);
     }

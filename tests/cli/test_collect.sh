@@ -6,6 +6,7 @@
 set -uo pipefail
 bin=${OTDF_BIN:?}/otdf
 py=/usr/bin/python3
+src_dir=${OTDF_SOURCE_DIR:?}
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 small=(--sac-steps 2500 --sac-hidden 32 --threads 1 --seed 3 --quiet)
 
@@ -39,6 +40,15 @@ expect_exit 0 "collect replaces its own .npz" "$bin" collect --env halfcheetah -
 echo "not a dataset" > "$work/foreign.npz"
 expect_exit 2 "collect refuses to replace a foreign .npz" "$bin" collect --env halfcheetah --recipe random --size 50 --out "$work/foreign.npz" --seed 1 --quiet
 check "... which is untouched" grep -q "not a dataset" "$work/foreign.npz"
+# a D4RL-style HDF5 that collect did not write (a downloaded dataset) is kept too
+$py "$src_dir/tests/cli/make_toy_data.py" "$work/downloaded.hdf5" 40 1
+cp "$work/downloaded.hdf5" "$work/downloaded.orig"
+expect_exit 2 "collect refuses to replace a dataset it did not write" "$bin" collect --env halfcheetah --recipe random --size 50 --out "$work/downloaded.hdf5" --seed 1 --quiet
+check "... naming --force" grep -q "not a dataset made by otdf collect.*--force" "$work/err.txt"
+check "... and leaves it as it was" cmp -s "$work/downloaded.hdf5" "$work/downloaded.orig"
+expect_exit 0 "collect writes an HDF5" "$bin" collect --env halfcheetah --recipe random --size 40 --out "$work/own.hdf5" --seed 1 --quiet
+expect_exit 0 "collect replaces its own HDF5" "$bin" collect --env halfcheetah --recipe random --size 50 --out "$work/own.hdf5" --seed 1 --quiet
+check "... and prints one JSON line" $py -c "import json; r = json.loads(open('$work/out.txt').read()); assert r['rows'] == 50 and r['out'].endswith('own.hdf5'), r"
 # SAC progress to a log file, the run shorter than one 1000-step episode: no "nan" return
 # before an episode has ended, one line at the end (not one per step after it)
 expect_exit 0 "SAC shorter than an episode, progress to a log file" "$bin" collect --env halfcheetah --recipe medium \

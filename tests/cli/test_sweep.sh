@@ -165,6 +165,13 @@ stop_fn=$(sed -n '/^stop() {/,/^}/p' "$work/job.sh")
 check "job script: a failed requeue fails the task" bash -c "PATH='$work/failbin':\$PATH; $stop_fn
 pid=; SLURM_ARRAY_JOB_ID=9 SLURM_ARRAY_TASK_ID=0; (stop USR1) > '$work/stop.txt'; [ \$? = 1 ] && grep -q 'requeue failed' '$work/stop.txt'"
 check "job script: the cells in plan order" grep -qxF "cells=($cells)" "$work/job.sh"
+sed 's/^out: runs/out: named/' "$work/plan.yaml" > "$work/my plan (v2).yaml"
+expect_exit 0 "--slurm --dry-run of a plan file name with spaces" "$bin" sweep "$work/my plan (v2).yaml" --slurm --dry-run
+check "... a job name without them" grep -qxF "#SBATCH --job-name=otdf-sweep-my_plan__v2_" "$work/named/.sweep/job.sh"
+sed "s|^out: runs|out: \"it's\"|" "$work/plan.yaml" > "$work/quote.yaml"
+expect_exit 2 "--slurm with a quote in 'out'" "$bin" sweep "$work/quote.yaml" --slurm --dry-run
+check "... refused, naming the key" grep -q "needs an 'out' path without spaces, quotes" "$work/err.txt"
+check "... before anything is written" test ! -e "$work/it's"
 plan_with "$work/nosbatch.yaml" && sed -i 's/^out: runs/out: nosbatch/' "$work/nosbatch.yaml"
 expect_exit 1 "--slurm without sbatch" env PATH=/nonexistent "$bin" sweep "$work/nosbatch.yaml" --slurm
 check "... says so" grep -q "cannot run 'sbatch'.*Slurm installed" "$work/err.txt"

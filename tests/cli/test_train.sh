@@ -110,6 +110,17 @@ PY
 check "only the last two checkpoints are kept" test "$(ls "$work/killed/checkpoints" | wc -l)" = 2
 expect_exit 2 "--resume with a changed setting names the key" "$bin" train "${common[@]}" "${long[@]}" --out "$work/killed" --resume --proportion 0.5
 check "... the key" grep -q "proportion" "$work/err.txt"
+# a resume on data that changed at the same path (a re-collected dataset) is refused
+cp "$work/src.hdf5" "$work/src_changing.hdf5"
+changing=(--source "$work/src_changing.hdf5" --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --config "$work/tiny.yaml" --threads 1 --quiet "${long[@]}")
+"$bin" train "${changing[@]}" --out "$work/changing" > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do [ -f "$work/changing/summary.json" ] && break; sleep 0.05; done
+kill -TERM $pid; wait $pid
+cp "$work/other.hdf5" "$work/src_changing.hdf5"
+expect_exit 1 "--resume on changed source data" "$bin" train "${changing[@]}" --out "$work/changing" --resume
+check "... is refused, naming the file" grep -q "source data '$work/src_changing.hdf5' is not what the run in .* started on" "$work/err.txt"
+check "... and the run's scores are those of its data" $py -c "import h5py, json; f = h5py.File('$work/changing/scores.hdf5'); h = f.attrs['source_hash']; h = h.decode() if isinstance(h, bytes) else h; assert h == json.load(open('$work/changing/summary.json'))['source_hash']"
 
 # 4. baselines
 expect_exit 0 "iql-star runs without scores" "$bin" train "${common[@]}" --out "$work/star" --algo iql-star
@@ -136,6 +147,16 @@ check "given scores == computed scores -> same result" cmp -s "$work/a/checkpoin
 expect_exit 1 "a score file from other source data is refused" "$bin" train "${common[@]}" --out "$work/refused" --scores "$work/other_scores.hdf5"
 check "... saying so" grep -q "other source data" "$work/err.txt"
 check "... and leaves no run directory" test ! -e "$work/refused"
+"$bin" score --source "$work/src.hdf5" --target "$work/other.hdf5" --out "$work/other_target_scores.hdf5" --quiet
+expect_exit 1 "a score file against other target data is refused" "$bin" train "${common[@]}" --out "$work/refused" --scores "$work/other_target_scores.hdf5"
+check "... saying so" grep -q "computed against 600 target rows, but the target dataset has" "$work/err.txt"
+expect_exit 1 "uotdf scores for algo otdf are refused" "$bin" train "${common[@]}" --out "$work/refused" --scores "$work/uotdf/scores.hdf5"
+check "... saying so" grep -q "holds 'uotdf' scores, but 'otdf' scores are needed" "$work/err.txt"
+expect_exit 2 "--algo uotdf with --proportion (unused by its filter)" "$bin" train "${common[@]}" --out "$work/refused" --algo uotdf --proportion 0.5
+check "... names the key" grep -q "config key 'proportion' (--proportion) is not used by algo uotdf" "$work/err.txt"
+expect_exit 2 "--reg-weight inf" "$bin" train "${common[@]}" --out "$work/refused" --reg-weight inf
+check "... names the key" grep -q "config key 'reg_weight' must be finite" "$work/err.txt"
+expect_exit 2 "--steps 1e12 (checkpoint names hold 12 digits)" "$bin" train "${common[@]}" --out "$work/refused" --steps 1000000000000
 
 # 6. eval
 expect_exit 0 "eval --json" "$bin" eval --run "$work/a" --episodes 2 --json --quiet

@@ -6,6 +6,7 @@
 
 #include "../error_of.hpp"
 
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -118,17 +119,26 @@ np.savez_compressed(d + '/zipped.npz', cost=np.linspace(-1, 0, 5), m=m)
   }
 }
 
+// A file's bytes, and bytes written to a file (to corrupt archives on purpose).
+std::string read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+void write_bytes(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
+
+// An archive of one float64 array 'cost' of n values, as bytes.
+std::string cost_archive(std::size_t n, bool compress, const std::string& name) {
+  std::vector<double> v(n, 1.5);
+  npy::Archive z;
+  z["cost"] = npy::make_array(v.data(), {n});
+  npy::save_npz(z, scratch(name), compress);
+  return read_bytes(scratch(name));
+}
+
 TEST_CASE("corrupt array files are refused naming the file and the key") {
   std::vector<double> v(100, 1.5);
-  npy::Archive z;
-  z["cost"] = npy::make_array(v.data(), {100});
-  npy::save_npz(z, scratch("good.npz"), true);
-  std::string bytes;
-  {
-    std::ifstream in(scratch("good.npz"), std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), {});
-  }
-  auto write = [](const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; };
+  const std::string bytes = cost_archive(100, true, "good.npz");
+  const auto write = write_bytes;
   std::string flipped = bytes;
   flipped[40] = static_cast<char>(flipped[40] ^ 0x5a);  // inside the deflated member
   write(scratch("flipped.npz"), flipped);
@@ -141,6 +151,60 @@ TEST_CASE("corrupt array files are refused naming the file and the key") {
   CHECK(error_of([] { (void)npy::load_npy(scratch("cut.npy")); }).find("truncated .npy data") != std::string::npos);
   write(scratch("text.npy"), "hello, not an array");
   CHECK(error_of([] { (void)npy::load_npy(scratch("text.npy")); }).find("no \\x93NUMPY magic") != std::string::npos);
+}
+
+// Little-endian field writes into a byte string (zip headers).
+void put_le(std::string& b, std::size_t at, std::uint64_t v, int bytes) {
+  for (int k = 0; k < bytes; ++k) b[at + static_cast<std::size_t>(k)] = static_cast<char>((v >> (8 * k)) & 0xff);
+}
+
+TEST_CASE("zip offsets near 2^64 are corrupt archives, not reads out of bounds") {
+  const std::string good = cost_archive(10, false, "plain.npz");
+  const std::size_t eocd = good.size() - 22, cd = good.find("PK\x01\x02");
+  REQUIRE(cd != std::string::npos);
+  const std::size_t name_len = static_cast<unsigned char>(good[cd + 28]);
+  auto load_error = [&](const std::string& bytes) {
+    write_bytes(scratch("patched.npz"), bytes);
+    return error_of([&] { (void)npy::load_npz(scratch("patched.npz")); });
+  };
+  // A zip64 extra field (id 1) after the member name, giving the local header offset.
+  auto with_extra = [&](std::uint16_t declared_len, std::uint64_t offset) {
+    std::string extra(12, '\0');
+    put_le(extra, 0, 1, 2);
+    put_le(extra, 2, declared_len, 2);
+    put_le(extra, 4, offset, 8);
+    std::string b = good.substr(0, cd + 46 + name_len) + extra + good.substr(cd + 46 + name_len);
+    put_le(b, cd + 30, 12, 2);           // extra field length
+    put_le(b, cd + 42, 0xffffffffu, 4);  // the offset is in the extra field
+    const std::size_t e = b.size() - 22;
+    put_le(b, e + 12, static_cast<std::uint32_t>(e - cd), 4);  // central directory size
+    return b;
+  };
+  CHECK(load_error(with_extra(8, 0)) == "(no error)");  // the patch itself is sound: offset 0 is the real one
+  CHECK(load_error(with_extra(8, 0xfffffffffffffff8ULL)).find("corrupt zip local header") != std::string::npos);
+  CHECK(load_error(with_extra(8, 0xffffffffffffffe2ULL)).find("corrupt zip local header") != std::string::npos);
+  CHECK(load_error(with_extra(200, 0)).find("corrupt zip extra field") != std::string::npos);
+  // A zip64 end-of-directory locator pointing near 2^64.
+  std::string b = good;
+  put_le(b, eocd + 10, 0xffff, 2);  // entries: see the zip64 record
+  put_le(b, eocd - 20, 0x07064b50, 4);
+  put_le(b, eocd - 20 + 8, 0xfffffffffffffff8ULL, 8);
+  CHECK(load_error(b).find("corrupt zip64 end-of-directory record") != std::string::npos);
+}
+
+TEST_CASE(".npy shapes must be tuples, as numpy writes them") {
+  const std::string ok = npy::serialize(npy::make_array(std::vector<double>(12, 1.0).data(), {12}));
+  const auto write = write_bytes;
+  const std::size_t at = ok.find("(12,)");
+  REQUIRE(at != std::string::npos);
+  for (const std::string& bad : {std::string("12,  "), std::string("[12] ")}) {
+    std::string b = ok;
+    b.replace(at, 5, bad);
+    write(scratch("shape.npy"), b);
+    CHECK_MESSAGE(error_of([] { (void)npy::load_npy(scratch("shape.npy")); }).find("malformed .npy shape") != std::string::npos, bad);
+  }
+  write(scratch("shape.npy"), ok);
+  CHECK(npy::load_npy(scratch("shape.npy")).shape == std::vector<std::size_t>{12});
 }
 
 TEST_CASE("D4RL datasets as .npz: round trip, the same load as HDF5, keys named in errors") {

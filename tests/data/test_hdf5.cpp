@@ -308,6 +308,29 @@ TEST_CASE("without timeouts the qlearning conversion drops every max_episode_ste
   CHECK(d.size() == 7);
 }
 
+TEST_CASE("without timeouts, the step after a terminal counts as step 1 of the next episode (as d4rl)") {
+  // d4rl.qlearning_dataset resets episode_step at a kept terminal and then adds 1, so with
+  // max_episode_steps 3 and a terminal at row 0 the time-limit row is 2, not 3: rows 0, 1, 3.
+  const auto p = scratch("raw_terminal_noto.hdf5");
+  {
+    RawFile r(p);
+    std::vector<float> obs(6);
+    for (std::size_t i = 0; i < 6; ++i) obs[i] = static_cast<float>(i);
+    r.f.write("observations", obs.data(), {6, 1});
+    r.matrix("actions", 6, 1);
+    r.column("rewards", 6);
+    std::vector<float> term = {1, 0, 0, 0, 0, 0};
+    r.f.write("terminals", term.data(), {6});
+  }
+  otdf::data::LoadOptions opt;
+  opt.max_episode_steps = 3;
+  const auto d = otdf::data::load_d4rl(p, opt);
+  // i = 0..4: step 0 (terminal: reset, kept) -> 1 (kept) -> 2 = limit - 1 (dropped) -> 0 (kept) -> 1 (kept)
+  REQUIRE(d.size() == 4);
+  const float expect_rows[] = {0, 1, 3, 4};
+  for (std::size_t k = 0; k < 4; ++k) CHECK(d.observations(k, 0) == expect_rows[k]);
+}
+
 TEST_CASE("all 36 official OTDF target datasets load") {
   const fs::path dir = fs::path(OTDF_SHARED_DEFAULT) / "data" / "otdf-target";
   if (!fs::is_directory(dir)) {

@@ -1,6 +1,7 @@
 #pragma once
-// OT scores for training, refused when they belong to other source data: the score file's
-// row count and content hash must match the source transitions as the agent builds them.
+// OT scores for training, refused when they belong to other data: the score file's row count
+// and content hash must match the source transitions as the agent builds them (and, where the
+// caller names them, the target transitions and the scoring rule).
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -25,11 +26,13 @@ inline std::vector<double> finite_scores(const Eigen::VectorXd& cost, const std:
   return {cost.data(), cost.data() + cost.size()};
 }
 
+// `target`: also the target data and rule the scores must have been computed for.
 inline std::vector<double> load_checked_scores(const std::filesystem::path& path, const data::TransitionView& source,
-                                               data::NextObs mode = data::NextObs::stored) {
+                                               data::NextObs mode = data::NextObs::stored,
+                                               const data::ScoreTarget& target = {}) {
   const data::ScoreFile s = data::read_score_file(path);
   const auto features = data::transition_features(source, mode);
-  data::check_scores_match(s, features.rows(), data::feature_hash(features), path.string());
+  data::check_scores_match(s, features.rows(), data::feature_hash(features), path.string(), target);
   return finite_scores(s.cost, path);
 }
 
@@ -44,7 +47,8 @@ inline constexpr const char* accept_foreign_flag = "--accept-foreign-scores";
 // checked, and `warn` says so.
 inline std::vector<double> load_training_scores(const std::filesystem::path& path, const data::TransitionView& source,
                                                 data::NextObs mode, bool accept_foreign,
-                                                const std::function<void(const std::string&)>& warn) {
+                                                const std::function<void(const std::string&)>& warn,
+                                                const data::ScoreTarget& target = {}) {
   const std::string file = "score file '" + path.string() + "'";
   const std::string hint = std::string("; a score file without otdf's provenance (the official make_otdf_cost.py "
                                        "output, a .npy, an .npz without source_hash) cannot be checked against the "
@@ -53,7 +57,7 @@ inline std::vector<double> load_training_scores(const std::filesystem::path& pat
   if (!accept_foreign) {
     if (data::npy::is_npy(path)) throw DataError(file + " is a .npy: it holds the scores alone" + hint);
     try {
-      return load_checked_scores(path, source, mode);
+      return load_checked_scores(path, source, mode, target);
     } catch (const DataError& e) {
       bool has_cost = false;
       try {
@@ -65,7 +69,7 @@ inline std::vector<double> load_training_scores(const std::filesystem::path& pat
       throw;
     }
   }
-  if (data::has_score_provenance(path)) return load_checked_scores(path, source, mode);
+  if (data::has_score_provenance(path)) return load_checked_scores(path, source, mode, target);
   const Eigen::VectorXd cost = data::read_foreign_cost(path);
   const auto rows = static_cast<Eigen::Index>(data::feature_rows(source, mode));
   if (cost.size() != rows)

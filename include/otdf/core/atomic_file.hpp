@@ -94,7 +94,10 @@ class AtomicFile {
   // Writes the whole content to the temp file and syncs it to disk; any failure throws with
   // the system's reason (ENOSPC, EROFS, EACCES, ...) and removes the temp file.
   void write_all(const void* data, std::size_t size) {
-    const int fd = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    // A fresh file: whatever has the temp name (a symlink, a dead process's leftover with a
+    // reused pid) is unlinked, never written through.
+    if (::unlink(temp_.c_str()) != 0 && errno != ENOENT) fail(errno);
+    const int fd = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
     if (fd < 0) fail(errno);
     int err = detail::write_fully(fd, data, size);
     if (err == 0 && ::fsync(fd) != 0) err = errno;

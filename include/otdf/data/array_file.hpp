@@ -8,10 +8,12 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <string>
@@ -44,7 +46,15 @@ struct Array {
     if (kind == 'U') throw DataError(where + " holds text (dtype " + dtype() + "), not numbers");
     std::vector<T> out(size());
     const char* p = bytes.data();
-    for (std::size_t i = 0; i < out.size(); ++i, p += item_size) out[i] = static_cast<T>(element(p));
+    for (std::size_t i = 0; i < out.size(); ++i, p += item_size) {
+      const double x = element(p);
+      if constexpr (std::is_integral_v<T>) {  // NaN or out of range would be undefined as T
+        using L = std::numeric_limits<T>;  // [lowest, 2^digits): exactly T's range in double
+        if (!(x == std::floor(x) && x >= static_cast<double>(L::lowest()) && x < std::ldexp(1.0, L::digits)))
+          throw DataError(where + " element " + std::to_string(i) + " is not an integer of the expected range");
+      }
+      out[i] = static_cast<T>(x);
+    }
     return out;
   }
 
@@ -144,6 +154,8 @@ inline std::string header_value(const std::string& h, const std::string& key, co
 }
 
 inline std::vector<std::size_t> parse_shape(const std::string& s, const std::string& where) {
+  if (s.size() < 2 || s.front() != '(' || s.back() != ')')
+    throw DataError(where + ": malformed .npy shape '" + s + "' (numpy writes a tuple, e.g. (3, 4))");
   std::vector<std::size_t> shape;
   std::size_t i = 1;  // after '('
   while (i < s.size()) {
@@ -252,6 +264,9 @@ using Archive = std::map<std::string, Array>;  // key = member name without ".np
 
 namespace detail {
 
+// [at, at + len) lies inside a buffer of `size` bytes (without overflow: offsets come from the file).
+inline bool fits(std::uint64_t at, std::uint64_t len, std::size_t size) { return at <= size && len <= size - at; }
+
 inline std::uint32_t u32(std::string_view b, std::size_t at) {
   std::uint32_t v = 0;
   for (int k = 3; k >= 0; --k) v = (v << 8) | static_cast<unsigned char>(b[at + static_cast<std::size_t>(k)]);
@@ -327,24 +342,26 @@ inline Archive load_npz(const std::filesystem::path& path) {
   std::uint64_t entries = u16(b, eocd + 10), cd_offset = u32(b, eocd + 16);
   if ((entries == 0xffff || cd_offset == 0xffffffffu) && eocd >= 20 && u32(b, eocd - 20) == 0x07064b50) {
     const std::uint64_t z64 = u64(b, eocd - 20 + 8);
-    if (z64 + 56 > b.size() || u32(b, z64) != 0x06064b50) throw DataError(file + ": corrupt zip64 end-of-directory record");
+    if (!fits(z64, 56, b.size()) || u32(b, z64) != 0x06064b50) throw DataError(file + ": corrupt zip64 end-of-directory record");
     entries = u64(b, z64 + 32);
     cd_offset = u64(b, z64 + 48);
   }
   Archive out;
-  std::size_t p = cd_offset;
+  std::uint64_t p = cd_offset;
   for (std::uint64_t e = 0; e < entries; ++e) {
-    if (p + 46 > b.size() || u32(b, p) != 0x02014b50) throw DataError(file + ": corrupt zip central directory");
+    if (!fits(p, 46, b.size()) || u32(b, p) != 0x02014b50) throw DataError(file + ": corrupt zip central directory");
     const std::uint16_t method = u16(b, p + 10);
     const std::uint32_t crc_expected = u32(b, p + 16);
     std::uint64_t csize = u32(b, p + 20), usize = u32(b, p + 24), local = u32(b, p + 42);
     const std::size_t name_len = u16(b, p + 28), extra_len = u16(b, p + 30), comment_len = u16(b, p + 32);
-    if (p + 46 + name_len + extra_len > b.size()) throw DataError(file + ": corrupt zip central directory");
+    if (!fits(p + 46, name_len + extra_len, b.size())) throw DataError(file + ": corrupt zip central directory");
     const std::string name(b.substr(p + 46, name_len));
     // zip64 extra field (id 1): the 0xffffffff fields follow in order usize, csize, offset.
-    for (std::size_t x = p + 46 + name_len; x + 4 <= p + 46 + name_len + extra_len;) {
+    const std::uint64_t extra_end = p + 46 + name_len + extra_len;
+    for (std::uint64_t x = p + 46 + name_len; x + 4 <= extra_end;) {
       const std::uint16_t id = u16(b, x), len = u16(b, x + 2);
-      std::size_t q = x + 4;
+      if (x + 4 + len > extra_end) throw DataError(file + ": corrupt zip extra field of '" + name + "'");
+      std::uint64_t q = x + 4;
       if (id == 1) {
         if (usize == 0xffffffffu && q + 8 <= x + 4 + len) usize = u64(b, q), q += 8;
         if (csize == 0xffffffffu && q + 8 <= x + 4 + len) csize = u64(b, q), q += 8;
@@ -355,9 +372,9 @@ inline Archive load_npz(const std::filesystem::path& path) {
     p += 46 + name_len + extra_len + comment_len;
     const std::string key = name.ends_with(".npy") ? name.substr(0, name.size() - 4) : name;
     const std::string where = file + ": array '" + key + "'";
-    if (local + 30 > b.size() || u32(b, local) != 0x04034b50) throw DataError(where + ": corrupt zip local header");
-    const std::size_t data = local + 30 + u16(b, local + 26) + u16(b, local + 28);
-    if (data + csize > b.size()) throw DataError(where + ": truncated member");
+    if (!fits(local, 30, b.size()) || u32(b, local) != 0x04034b50) throw DataError(where + ": corrupt zip local header");
+    const std::uint64_t data = local + 30 + u16(b, local + 26) + u16(b, local + 28);
+    if (!fits(data, csize, b.size())) throw DataError(where + ": truncated member");
     // Deflate expands at most ~1032:1: a larger stated size is corrupt, not a reason to allocate it.
     if ((method == 0 && usize != csize) || usize > 1032 * csize + 1024)
       throw DataError(where + ": member sizes do not match (corrupt archive)");

@@ -139,9 +139,9 @@ inline void convert_qlearning(TransitionDataset& d, std::size_t max_episode_step
       episode_step = 0;
       continue;
     }
+    if (d.terminals(i) != 0.0f) episode_step = 0;  // as d4rl: reset, then counted: the next row is step 1
     keep.push_back(i);
     ++episode_step;
-    if (d.terminals(i) != 0.0f) episode_step = 0;
   }
   const std::size_t k = keep.size(), od = d.obs_dim(), ad = d.act_dim();
   TransitionDataset out;

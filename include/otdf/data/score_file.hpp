@@ -22,6 +22,7 @@
 #include "otdf/core/eigen.hpp"
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <variant>
 #include <vector>
@@ -95,6 +96,8 @@ inline ScoreFile read_score_hdf5(const std::filesystem::path& path) {
   if (f.has_attribute("/", "target_rows")) s.target_rows = f.attribute_number<std::int64_t>("/", "target_rows");
   if (f.has_attribute("/", "target_hash")) s.target_hash = f.attribute_string("/", "target_hash");
   if (f.has_attribute("/", "otdf_version")) s.version = f.attribute_string("/", "otdf_version");
+  for (const char* key : {"rule", "next_obs"})  // the settings training checks (check_scores_match)
+    if (f.has_attribute("/", key)) s.settings[key] = f.attribute_string("/", key);
   if (s.cost.size() != s.source_rows)
     throw DataError("'" + path.string() + "': 'cost' has " + std::to_string(s.cost.size()) +
                     " rows but source_rows = " + std::to_string(s.source_rows));
@@ -167,6 +170,8 @@ inline ScoreFile read_score_npz(const std::filesystem::path& path) {
   if (z.count("target_rows")) s.target_rows = one("target_rows");
   if (z.count("target_hash")) s.target_hash = z.at("target_hash").text(file + ": array 'target_hash'");
   if (z.count("otdf_version")) s.version = z.at("otdf_version").text(file + ": array 'otdf_version'");
+  for (const std::string key : {"rule", "next_obs"})
+    if (z.count("settings/" + key)) s.settings[key] = z.at("settings/" + key).text(file + ": array 'settings/" + key + "'");
   if (s.cost.size() != s.source_rows)
     throw DataError(file + ": 'cost' has " + std::to_string(s.cost.size()) + " rows but source_rows = " +
                     std::to_string(s.source_rows));
@@ -233,15 +238,38 @@ inline bool is_score_file(const std::filesystem::path& path) {
   }
 }
 
-// Refuses scores computed for other source data: row count and feature hash must match.
+// Besides the source data, what scores may be required to match: the target data they were
+// computed against and the scoring rule ("otdf" / "uotdf"). Empty fields are not checked.
+struct ScoreTarget {
+  std::optional<std::int64_t> rows;
+  std::string hash;
+  std::string rule;
+};
+
+// Refuses scores computed for other source data (row count and feature hash must match), and
+// for another target or rule where `target` names them.
 inline void check_scores_match(const ScoreFile& s, std::int64_t rows, const std::string& hash,
-                               const std::string& score_path) {
+                               const std::string& score_path, const ScoreTarget& target = {}) {
+  const std::string file = "score file '" + score_path + "'";
   if (s.source_rows != rows)
-    throw DataError("score file '" + score_path + "' was computed for " + std::to_string(s.source_rows) +
+    throw DataError(file + " was computed for " + std::to_string(s.source_rows) +
                     " source rows, but the source dataset has " + std::to_string(rows));
   if (s.source_hash != hash)
-    throw DataError("score file '" + score_path + "' was computed for other source data (content hash " +
-                    s.source_hash + ", this source has " + hash + ")");
+    throw DataError(file + " was computed for other source data (content hash " + s.source_hash +
+                    ", this source has " + hash + ")");
+  if (target.rows && s.target_rows != 0 && s.target_rows != *target.rows)  // 0: a file without target_rows
+    throw DataError(file + " was computed against " + std::to_string(s.target_rows) +
+                    " target rows, but the target dataset has " + std::to_string(*target.rows));
+  if (!target.hash.empty() && !s.target_hash.empty() && s.target_hash != target.hash)
+    throw DataError(file + " was computed against other target data (content hash " + s.target_hash +
+                    ", this target has " + target.hash + ")");
+  if (!target.rule.empty()) {
+    const auto it = s.settings.find("rule");
+    const std::string* rule = it == s.settings.end() ? nullptr : std::get_if<std::string>(&it->second);
+    if (rule && *rule != target.rule)
+      throw DataError(file + " holds '" + *rule + "' scores, but '" + target.rule + "' scores are needed (otdf score --rule " +
+                      target.rule + ")");
+  }
 }
 
 }  // namespace otdf::data

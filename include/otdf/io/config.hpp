@@ -437,14 +437,20 @@ inline void validate(const TrainConfig& c) {
   need(c.gamma >= 0 && c.gamma < 1, "gamma", "must be in [0, 1)");
   need(c.tau > 0 && c.tau <= 1, "tau", "must be in (0, 1]");
   need(c.lam > 0 && c.lam < 1, "lam", "must be in (0, 1)");
-  need(c.temp >= 0, "temp", "must be >= 0");
+  need(std::isfinite(c.temp) && c.temp >= 0, "temp", "must be finite and >= 0");
   need(c.hidden_sizes >= 1 && c.hidden_sizes <= 65536, "hidden_sizes", "must be in [1, 65536]");
-  need(c.steps >= 1 && c.steps <= 1000000000000LL, "steps", "must be in [1, 1e12] (the run's gradient steps)");
+  // Below 1e12: checkpoint file names hold 12 digits (run_dir.hpp).
+  need(c.steps >= 1 && c.steps < 1000000000000LL, "steps", "must be in [1, 1e12) (the run's gradient steps)");
   need(c.max_step >= 1 && c.max_step <= 1000000000000LL, "max_step", "must be in [1, 1e12] (the cosine actor-LR horizon)");
   one_of("actor_weighting", c.actor_weighting, enum_choices<rl::ActorWeighting>());
   need(c.eval_freq >= 1, "eval_freq", "must be >= 1");
   need(c.proportion > 0 && c.proportion <= 1, "proportion", "must be in (0, 1]");
-  if (c.reg_weight) need(*c.reg_weight >= 0, "reg_weight", "must be >= 0");
+  if (c.algo == "uotdf") {  // its filter is UOTDF's threshold clamp: a top fraction would be dropped silently
+    need(c.proportion == TrainConfig{}.proportion, "proportion",
+         "(--proportion) is not used by algo uotdf (its filter keeps scores above a threshold); leave it at its default");
+    need(c.weight == TrainConfig{}.weight, "weight", "(--no-weight) is not used by algo uotdf (it clamps its weights to [1, 5])");
+  }
+  if (c.reg_weight) need(std::isfinite(*c.reg_weight) && *c.reg_weight >= 0, "reg_weight", "must be finite and >= 0");
   need(c.eval_episodes >= 1 && c.eval_episodes <= 100000, "eval_episodes", "must be in [1, 100000]");
   need(c.vae_steps >= 0, "vae_steps", "must be >= 0");
   need(c.vae_lr > 0 && c.vae_lr < 1, "vae_lr", "must be in (0, 1)");

@@ -128,8 +128,16 @@ class CsvLog {
       if (old.header != header_)
         throw DataError("'" + path_.string() + "' has columns '" + join_csv_line(old.header) + "', expected '" +
                         join_csv_line(header_) + "'");
-      for (auto& r : old.rows)
-        if (std::stoll(r.at(0)) <= keep_through_step) kept.rows.push_back(std::move(r));
+      for (std::size_t i = 0; i < old.rows.size(); ++i) {
+        auto& r = old.rows[i];
+        long long step = 0;
+        const std::string& cell = r.at(0);
+        const auto [end, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), step);
+        if (ec != std::errc() || end != cell.data() + cell.size())
+          throw DataError("'" + path_.string() + "' row " + std::to_string(i + 1) + ": step '" + cell +
+                          "' is not an integer");
+        if (step <= keep_through_step) kept.rows.push_back(std::move(r));
+      }
     }
     rewrite(kept);
     fd_ = ::open(path_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);

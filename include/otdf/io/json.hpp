@@ -129,9 +129,11 @@ inline RunSummary summary_from_json(const json& j, const std::string& where = "s
   return s;
 }
 
-inline void write_json(const json& j, const std::filesystem::path& path) {
-  write_file_atomically(path, j.dump(2) + "\n");
-}
+// Indented JSON text. Paths and names come from the user and may not be UTF-8 (a Latin-1 file
+// name): such bytes become U+FFFD instead of an exception after the work is done.
+inline std::string json_text(const json& j) { return j.dump(2, ' ', false, json::error_handler_t::replace); }
+
+inline void write_json(const json& j, const std::filesystem::path& path) { write_file_atomically(path, json_text(j) + "\n"); }
 
 inline json read_json(const std::filesystem::path& path) {
   std::ifstream in(path);

@@ -229,8 +229,8 @@ ScoreResult scores_with(const ConstMatrixRef<double>& xs, const ConstMatrixRef<d
   const Index chunk = opt.chunk > 0 ? std::min(static_cast<Index>(opt.chunk), n) : n;  // one chunk past n rows
   const ChunkRange mine = dist.local_chunks(chunk_count(n, chunk));
   ScoreResult r;
-  r.score.resize(n);
   agreed(dist, [&] {
+    r.score.resize(n);  // inside: a rank out of memory fails every rank instead of hanging them
     long long done = 0;
     for (Index k = mine.first; k < mine.last; ++k) {  // one solver for all chunks (Sinkhorn: one kernel buffer)
       const Index r0 = k * chunk, rows = std::min(chunk, n - r0);
