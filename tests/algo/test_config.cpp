@@ -151,6 +151,15 @@ TEST_CASE("unknown keys, wrong types and out-of-range values name the key") {
   CHECK(range_error([](TrainConfig& c) { c.shift = "wind"; }).find("'shift'") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.algo = "bc"; }).find("'algo'") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.backbone = "awac"; }).find("'backbone'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.reg_weight = INFINITY; }).find("'reg_weight' must be finite") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.temp = INFINITY; }).find("'temp' must be finite") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.steps = 1000000000000LL; }).find("'steps'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.steps = 999999999999LL; }).empty());
+  // uotdf's filter has no top fraction and clamps its weights: changing them would be ignored
+  CHECK(range_error([](TrainConfig& c) { c.algo = "uotdf"; }).empty());
+  CHECK(range_error([](TrainConfig& c) { c.algo = "uotdf", c.proportion = 0.5; }).find("'proportion'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.algo = "uotdf", c.weight = false; }).find("'weight'") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.algo = "otdf", c.proportion = 0.5, c.weight = false; }).empty());
 }
 
 TEST_CASE("a run's config.yaml that lost its keys is damaged, not the defaults") {
@@ -322,7 +331,26 @@ TEST_CASE("progress log: resume truncates after the checkpoint step and drops a 
   CHECK(std::isnan(t.numbers("score")[0]));
   CHECK_THROWS_AS((void)t.numbers("missing"), otdf::DataError);
   CHECK_THROWS_AS(CsvLog(path, {"step", "other"}, 10), otdf::DataError);
+  {  // a step cell that is not an integer names the file and the row
+    std::ofstream f(path, std::ios::app);
+    f << "x40,4.0,1\n";
+  }
+  try {
+    CsvLog log(path, header, 20);
+    FAIL("a bad step cell was accepted");
+  } catch (const otdf::DataError& e) {
+    CHECK(std::string(e.what()).find("progress.csv' row 5: step 'x40' is not an integer") != std::string::npos);
+  }
   fs::remove_all(dir);
+}
+
+TEST_CASE("JSON text of user strings that are not UTF-8: replaced, not an exception") {
+  otdf::io::json j;
+  j["source_file"] = std::string("/data/caf\xe9.hdf5");  // Latin-1
+  std::string text;
+  CHECK_NOTHROW(text = otdf::io::json_text(j));
+  CHECK(text.find("caf\xef\xbf\xbd.hdf5") != std::string::npos);  // U+FFFD
+  CHECK(otdf::io::json::parse(text).at("source_file").get<std::string>() == "/data/caf\xef\xbf\xbd.hdf5");
 }
 
 TEST_CASE("summary.json round trip keeps every field; NaN is null") {

@@ -153,6 +153,27 @@ pid_t dead_pid() {
 }
 }  // namespace
 
+TEST_CASE("AtomicFile: a symlink with the temp file's name is replaced, never written through") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("otdf_test_atomic_link_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path victim = dir / "victim.txt", out = dir / "out.txt";
+  std::ofstream(victim) << "keep me";
+  fs::create_symlink(victim, fs::path(out.string() + ".tmp." + std::to_string(::getpid())));
+  {
+    otdf::AtomicFile f(out);
+    f.write_all(std::string_view("new content"));
+    f.commit();
+  }
+  std::ifstream v(victim), o(out);
+  const std::string victim_text((std::istreambuf_iterator<char>(v)), {}), out_text((std::istreambuf_iterator<char>(o)), {});
+  CHECK(victim_text == "keep me");
+  CHECK(out_text == "new content");
+  CHECK(!fs::is_symlink(out));
+  fs::remove_all(dir);
+}
+
 TEST_CASE("AtomicFile: write_all publishes exactly the bytes; failures keep the old file") {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("otdf_test_atomic_write_" + std::to_string(::getpid()));

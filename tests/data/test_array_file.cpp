@@ -6,6 +6,7 @@
 
 #include "../error_of.hpp"
 
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -190,6 +191,19 @@ TEST_CASE("zip offsets near 2^64 are corrupt archives, not reads out of bounds")
   put_le(b, eocd - 20, 0x07064b50, 4);
   put_le(b, eocd - 20 + 8, 0xfffffffffffffff8ULL, 8);
   CHECK(load_error(b).find("corrupt zip64 end-of-directory record") != std::string::npos);
+}
+
+TEST_CASE("integer reads of float members hold integers in range") {
+  const std::vector<double> ok = {3, -2, 9007199254740992.0};
+  CHECK(npy::make_array(ok.data(), {3}).values<std::int64_t>("x") == std::vector<std::int64_t>{3, -2, 9007199254740992LL});
+  for (const double bad : {std::nan(""), 2.5, 1e19, -1e19, static_cast<double>(INFINITY)}) {
+    const std::vector<double> v = {1, bad};
+    CHECK_MESSAGE(error_of([&] { (void)npy::make_array(v.data(), {2}).values<std::int64_t>("array 'rows'"); })
+                      .find("array 'rows' element 1 is not an integer") != std::string::npos, bad);
+  }
+  const std::vector<double> neg = {-1};
+  CHECK(error_of([&] { (void)npy::make_array(neg.data(), {1}).values<std::uint32_t>("u"); }).find("not an integer") !=
+        std::string::npos);
 }
 
 TEST_CASE(".npy shapes must be tuples, as numpy writes them") {
