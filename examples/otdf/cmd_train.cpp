@@ -355,8 +355,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
                   (run / run_files::checkpoints).string());
     interval.save(ck);  // after the check: losses a backbone does not have are NaN by design
     ck.save(checkpoint_path(run, step));
-    const auto cks = list_checkpoints(run);
-    for (std::size_t i = 2; i < cks.size(); ++i) fs::remove(cks[i].second);
+    prune_checkpoints(run);
   };
   auto evaluate_and_save = [&](long long step) {
     const Evaluation e = evaluate_agent(agent, c, c.eval_episodes, !quiet);

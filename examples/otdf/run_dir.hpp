@@ -21,6 +21,7 @@
 #include <utility>
 #include <vector>
 
+#include "run_checkpoints.hpp"
 #include "run_files.hpp"
 #include "otdf/core/eigen.hpp"
 #include "otdf/core/error.hpp"
@@ -37,29 +38,6 @@
 namespace otdf::cli {
 
 namespace fs = std::filesystem;
-
-// ---- checkpoints -------------------------------------------------------------------------
-inline fs::path checkpoint_path(const fs::path& run, long long step) {
-  char name[40];
-  std::snprintf(name, sizeof name, "step-%012lld.ckpt", step);
-  return run / run_files::checkpoints / name;
-}
-
-// Checkpoints of a run, highest step first.
-inline std::vector<std::pair<long long, fs::path>> list_checkpoints(const fs::path& run) {
-  std::vector<std::pair<long long, fs::path>> out;
-  const fs::path dir = run / run_files::checkpoints;
-  if (!fs::is_directory(dir)) return out;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string n = e.path().filename().string();
-    long long step = -1;
-    if (n.size() == 22 && n.rfind("step-", 0) == 0 && n.ends_with(".ckpt") &&
-        std::sscanf(n.c_str(), "step-%12lld.ckpt", &step) == 1)
-      out.emplace_back(step, e.path());
-  }
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  return out;
-}
 
 // ---- existing runs ---------------------------------------------------------------------------
 // The validated config of an existing run directory (`otdf eval --run`, otdf.load_policy).
