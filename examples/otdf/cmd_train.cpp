@@ -301,17 +301,26 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
   // Resume from the newest checkpoint that loads.
   long long start = -1;
   LossMeans losses;
+  bool loaded_in_part = false;  // a checkpoint that read but failed inside agent.load
   for (const auto& [step, path] : list_checkpoints(run)) {
+    std::optional<nn::Checkpoint> ck;
     try {
-      const nn::Checkpoint ck = nn::Checkpoint::load(path);
-      agent.load(ck);
-      losses.load(ck);
+      ck = nn::Checkpoint::load(path);
+      agent.load(*ck);
+      losses.load(*ck);
       start = step;
       break;
     } catch (const Error& e) {
+      loaded_in_part = loaded_in_part || ck.has_value();
       std::fprintf(stderr, "otdf train: skipping checkpoint %s (%s)\n", path.c_str(), e.what());
     }
   }
+  // A fresh start from an agent that a failed load left half overwritten would not be the run's
+  // start; checkpoints that read but do not fit (another otdf version) are the user's to move.
+  if (start < 0 && loaded_in_part)
+    throw DataError("no checkpoint in '" + (run / run_files::checkpoints).string() +
+                    "' loads into this agent (written by another version or configuration?); move them away to "
+                    "start the run over");
   if (start < 0) refuse_restart_over_progress(run);
   double wall_before = 0, train_before = 0;
   io::CsvLog log(run / run_files::progress, progress_columns(), start);

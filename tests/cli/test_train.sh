@@ -122,6 +122,18 @@ expect_exit 1 "--resume on changed source data" "$bin" train "${changing[@]}" --
 check "... is refused, naming the file" grep -q "source data '$work/src_changing.hdf5' is not what the run in .* started on" "$work/err.txt"
 check "... and the run's scores are those of its data" $py -c "import h5py, json; f = h5py.File('$work/changing/scores.hdf5'); h = f.attrs['source_hash']; h = h.decode() if isinstance(h, bytes) else h; assert h == json.load(open('$work/changing/summary.json'))['source_hash']"
 
+# checkpoints that read but do not fit the agent (another configuration's): refused, not a
+# fresh start from a half-loaded agent
+expect_exit 0 "a run to damage" "$bin" train "${common[@]}" --out "$work/misfit" --seed 8
+sed 's/^hidden_sizes: 16$/hidden_sizes: 24/' "$work/tiny.yaml" > "$work/wide.yaml"
+expect_exit 0 "a run with wider networks" "$bin" train --source "$work/src.hdf5" --target "$work/tar.hdf5" --env halfcheetah \
+  --shift kinematic --config "$work/wide.yaml" --threads 1 --quiet --out "$work/wide" --seed 8
+rm "$work/misfit/checkpoints/"* && cp "$work/wide/checkpoints/"* "$work/misfit/checkpoints/"
+head -n 2 "$work/misfit/progress.csv" > "$work/p.csv" && mv "$work/p.csv" "$work/misfit/progress.csv"  # up to step 0
+$py -c "import json; p = '$work/misfit/summary.json'; s = json.load(open(p)); s['finished'] = False; json.dump(s, open(p, 'w'))"
+expect_exit 1 "--resume with checkpoints of another configuration" "$bin" train "${common[@]}" --out "$work/misfit" --seed 8 --resume
+check "... is refused" grep -q "no checkpoint in .* loads into this agent" "$work/err.txt"
+
 # 4. baselines
 expect_exit 0 "iql-star runs without scores" "$bin" train "${common[@]}" --out "$work/star" --algo iql-star
 check "iql-star keeps every source sample and has no constraint" $py - "$work/star/progress.csv" "$work/star/config.yaml" <<'PY'
