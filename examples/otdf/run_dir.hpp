@@ -7,7 +7,7 @@
 // RUN_DIR/
 //   config.yaml           fully resolved configuration (written before training starts)
 //   progress.csv          one row per evaluation (step 0 and every eval_freq steps)
-//   checkpoints/step-<12 digits>.ckpt   complete training state (the last two are kept)
+//   checkpoints/step-<12 digits>.ckpt   complete training state (the newest, and the newest older one that loads)
 //   scores.hdf5           OT scores computed by train when --scores is not given
 //   summary.json          final/best normalized target score, speed, hashes (updated at every
 //                         evaluation; "finished": true at the end)
