@@ -143,7 +143,13 @@ int run_score(const ScoreArgs& a) {
     if (ranks->is_root() && !a.quiet)
       std::fprintf(stderr, "otdf score: %d MPI ranks, %d thread(s) each\n", ranks->processes(),
                    resolve_threads(a.threads));
-    return score_on(a, *ranks);
+    // Reported while MPI is up: once a failing rank has finalised and exited, mpirun may stop
+    // this one before an error printed after MPI_Finalize (main's) got out.
+    try {
+      return score_on(a, *ranks);
+    } catch (const std::exception& e) {
+      return report_error(e);
+    }
   }
   return score_on(a, serial_distribution());
 }

@@ -2,7 +2,11 @@
 // The `otdf` program: one file per subcommand, each adding itself to the CLI11 app and
 // returning the function that runs it once the command line is parsed.
 #include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
 #include <functional>
+
+#include "otdf/core/error.hpp"
 
 namespace otdf::cli {
 
@@ -12,6 +16,12 @@ struct Command {
   CLI::App* app;
   Runner run;
 };
+
+// "otdf: error: ..." on stderr; the exit status: 2 for bad usage (InvalidArgument), else 1.
+inline int report_error(const std::exception& e) {
+  std::fprintf(stderr, "otdf: error: %s\n", e.what());
+  return dynamic_cast<const InvalidArgument*>(&e) ? 2 : 1;
+}
 
 Command add_score_command(CLI::App& parent);
 #ifdef OTDF_HAVE_MUJOCO

@@ -47,12 +47,8 @@ int main(int argc, char** argv) {
   try {
     for (auto& c : commands)
       if (c.app->parsed()) return c.run();
-  } catch (const otdf::InvalidArgument& e) {
-    std::fprintf(stderr, "otdf: error: %s\n", e.what());
-    return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "otdf: error: %s\n", e.what());
-    return 1;
+    return otdf::cli::report_error(e);
   }
   return 2;
 }

@@ -8,6 +8,9 @@ check() {  # check NAME CONDITION...
   local name=$1; shift
   if "$@"; then echo "ok   - $name"; else echo "FAIL - $name"; fail=1; fi
 }
+check_err() {  # check_err NAME PATTERN: $work/err.txt matches PATTERN (grep); shows err.txt when not
+  if grep -q -- "$2" "$work/err.txt"; then echo "ok   - $1"; else echo "FAIL - $1"; sed 's/^/     | /' "$work/err.txt"; fail=1; fi
+}
 expect_exit() {  # expect_exit CODE NAME CMD...: stdout/stderr land in $work/out.txt, err.txt
   local code=$1 name=$2; shift 2
   "$@" > "$work/out.txt" 2> "$work/err.txt"

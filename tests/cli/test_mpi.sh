@@ -63,18 +63,18 @@ check "global mode: the same scores" $py -c "import h5py; a, b = (h5py.File(p)['
 
 # 3. failures: no file, non-zero exit, the cause named
 expect_exit 1 "bad input on every rank" "${mpi[@]}" -np 2 "$bin" score --source "$work/nan.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5"
-check "bad input: key and row named" grep -q "'observations'.*row 3" "$work/err.txt"
+check_err "bad input: key and row named" "'observations'.*row 3"
 # MPMD: rank 1 gets an unreadable source (no 'actions'), rank 0 a good one.
 expect_exit 1 "one rank fails to read its input" "${mpi[@]}" -np 1 "$bin" score "${args[@]}" --out "$work/bad.hdf5" \
   : -np 1 "$bin" score --source "$work/nokey.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5" --quiet
-check "rank 0 names the failing rank and its cause" grep -q "rank 1 of 2 failed: .*missing dataset 'actions'" "$work/err.txt"
+check_err "rank 0 names the failing rank and its cause" "rank 1 of 2 failed: .*missing dataset 'actions'"
 expect_exit 2 "one rank with an invalid value (exit 2 = bad usage on every rank)" "${mpi[@]}" -np 1 "$bin" score "${args[@]}" --out "$work/bad.hdf5" \
   : -np 1 "$bin" score "${args[@]}" --out "$work/bad.hdf5" --epsilon -1
-check "the invalid value is named" grep -q "rank 1 of 2 failed: --epsilon must be finite" "$work/err.txt"
+check_err "the invalid value is named" "rank 1 of 2 failed: --epsilon must be finite"
 # MPMD: rank 1 reads another source of the same shape (a node-local copy that differs).
 expect_exit 1 "one rank reads other data" "${mpi[@]}" -np 1 "$bin" score "${args[@]}" --out "$work/bad.hdf5" \
   : -np 1 "$bin" score --source "$work/src_other.hdf5" --target "$work/tar.hdf5" --chunk 500 --quiet --out "$work/bad.hdf5"
-check "... found before any chunk, naming the rank" grep -q "rank 1 of 2 was given other source and target data" "$work/err.txt"
+check_err "... found before any chunk, naming the rank" "rank 1 of 2 was given other source and target data"
 expect_exit 2 "unknown flag under mpirun" "${mpi[@]}" -np 2 "$bin" score "${args[@]}" --out "$work/bad.hdf5" --bogus
 check "no partial output file" test ! -e "$work/bad.hdf5"
 check "no temp files left" bash -c "! ls -a '$work' | grep -q tmp"
