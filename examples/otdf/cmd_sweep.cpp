@@ -395,7 +395,14 @@ std::string slurm_script(const SweepPlan& plan, const std::vector<std::size_t>& 
   t += "stop() {  # $1: the signal; train checkpoints on SIGTERM and exits\n";
   t += "  echo \"== $1: stopping otdf train (checkpoint, then requeue)\"\n";
   t += "  [ -n \"$pid\" ] && kill -TERM \"$pid\" 2> /dev/null && wait \"$pid\"\n";
-  t += "  if [ \"$1\" = USR1 ] && ! scontrol requeue \"${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\"; then\n";
+  t += "  [ \"$1\" = USR1 ] || exit 0  # TERM: preemption or scancel; Slurm requeues a preempted task\n";
+  // A second time limit without a single checkpoint (scoring and pre-training alone outlast
+  // it) would requeue forever.
+  t += "  if [ \"${SLURM_RESTART_COUNT:-0}\" -ge 1 ] && ! ls \"$runs/$cell/checkpoints/\"*.ckpt > /dev/null 2>&1; then\n";
+  t += "    echo \"== no checkpoint again before the time limit: not requeued (give the plan a longer slurm time)\"\n";
+  t += "    exit 1\n";
+  t += "  fi\n";
+  t += "  if ! scontrol requeue \"${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\"; then\n";
   t += "    echo \"== scontrol requeue failed: the cell stays unfinished (submit the sweep again to continue it)\"\n";
   t += "    exit 1\n";
   t += "  fi\n";

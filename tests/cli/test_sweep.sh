@@ -178,6 +178,13 @@ check "... says so" grep -q "cannot run 'sbatch'.*Slurm installed" "$work/err.tx
 mkdir -p "$work/fakebin"
 printf '#!/bin/sh\necho "$@" >> "%s/scontrol.calls"\n' "$work" > "$work/fakebin/scontrol"
 chmod +x "$work/fakebin/scontrol"
+mkdir -p "$work/nockpt/c/checkpoints" "$work/withckpt/c/checkpoints" && touch "$work/withckpt/c/checkpoints/step-000000000100.ckpt"
+check "job script: a second time limit without a checkpoint is not requeued" bash -c "PATH='$work/fakebin':\$PATH; $stop_fn
+pid=; runs='$work/nockpt' cell=c SLURM_RESTART_COUNT=1 SLURM_ARRAY_JOB_ID=9 SLURM_ARRAY_TASK_ID=0; (stop USR1) > '$work/stop.txt'; [ \$? = 1 ] && grep -q 'not requeued' '$work/stop.txt'"
+check "... the first one is" bash -c "PATH='$work/fakebin':\$PATH; $stop_fn
+pid=; runs='$work/nockpt' cell=c SLURM_ARRAY_JOB_ID=9 SLURM_ARRAY_TASK_ID=7; (stop USR1) > /dev/null && grep -qx 'requeue 9_7' '$work/scontrol.calls'"
+check "... and so is one with a checkpoint" bash -c "PATH='$work/fakebin':\$PATH; $stop_fn
+pid=; runs='$work/withckpt' cell=c SLURM_RESTART_COUNT=3 SLURM_ARRAY_JOB_ID=9 SLURM_ARRAY_TASK_ID=8; (stop USR1) > /dev/null && grep -qx 'requeue 9_8' '$work/scontrol.calls'"
 sed "s|^runs=.*|runs='$work/byhand'|; s|^sweep=.*|sweep='$work/runs/.sweep'|" "$work/job.sh" > "$work/byhand.sh"
 mkdir -p "$work/byhand"
 sed -i "s|^\"\$otdf\" train --resume --quiet --config \"\$sweep/cells/\$cell.yaml\"|& --steps 4000 --eval-every 2000|" "$work/byhand.sh"
