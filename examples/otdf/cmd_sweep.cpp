@@ -129,15 +129,6 @@ void check_inputs(const SweepPlan& plan) {
   }
 }
 
-// A run made from an earlier version of the plan is neither resumed nor counted as finished:
-// found before anything starts (otdf train --resume would refuse it cell by cell).
-void refuse_runs_off_plan(const SweepPlan& plan) {
-  for (const auto& cell : plan.cells)
-    if (const CellProgress p = read_progress(run_dir(plan, cell), cell.config); p.state == CellState::differs)
-      throw InvalidArgument("plan '" + plan.file.string() + "' cell '" + cell.name + "': the run in '" +
-                            run_dir(plan, cell).string() + "' was made with other settings: " + p.problem);
-}
-
 // Writes OUT/.sweep/cells/*.yaml from the plan (every time: the plan is what counts; a run
 // whose stored config differs is refused by `otdf train --resume` and reported as failed).
 void write_cell_configs(const SweepPlan& plan) {
@@ -153,11 +144,19 @@ std::vector<std::string> train_argv(const std::string& exe, const SweepPlan& pla
           run_dir(plan, cell).string()};
 }
 
-std::vector<std::size_t> unfinished_cells(const SweepPlan& plan) {
+// The cells still to run (every one not finished), from one look at the run directories. A
+// run made from an earlier version of the plan is neither resumed nor counted as finished:
+// refused before anything starts (otdf train --resume would refuse it cell by cell).
+std::vector<std::size_t> cells_to_run(const SweepPlan& plan) {
   std::vector<std::size_t> todo;
-  for (std::size_t i = 0; i < plan.cells.size(); ++i)
-    if (read_progress(run_dir(plan, plan.cells[i]), plan.cells[i].config).state != CellState::finished)
-      todo.push_back(i);
+  for (std::size_t i = 0; i < plan.cells.size(); ++i) {
+    const SweepCell& cell = plan.cells[i];
+    const CellProgress p = read_progress(run_dir(plan, cell), cell.config);
+    if (p.state == CellState::differs)
+      throw InvalidArgument("plan '" + plan.file.string() + "' cell '" + cell.name + "': the run in '" +
+                            run_dir(plan, cell).string() + "' was made with other settings: " + p.problem);
+    if (p.state != CellState::finished) todo.push_back(i);
+  }
   return todo;
 }
 
@@ -249,9 +248,8 @@ std::string exit_text(int status) {
 
 // Runs the unfinished cells, at most `jobs` at a time. SIGINT/SIGTERM stop new starts and are
 // passed on as SIGTERM to the running cells (which checkpoint and exit).
-int run_local(const SweepPlan& plan, long long jobs, bool quiet) {
+int run_local(const SweepPlan& plan, const std::vector<std::size_t>& todo, long long jobs, bool quiet) {
   const std::string exe = self_exe();
-  const std::vector<std::size_t> todo = unfinished_cells(plan);
   if (!quiet)
     std::printf("otdf sweep: %zu of %zu cells to run (%zu finished), %lld at a time; logs in %s\n", todo.size(),
                 plan.cells.size(), plan.cells.size() - todo.size(), jobs, (sweep_dir(plan) / "logs").c_str());
@@ -420,18 +418,17 @@ std::string slurm_script(const SweepPlan& plan, const std::vector<std::size_t>& 
 }
 
 // What --slurm needs of the plan, checked before anything is written.
-void check_slurm_plan(const SweepPlan& plan) {
+void check_slurm_plan(const SweepPlan& plan, const std::vector<std::size_t>& todo) {
   if (plan.out.string().find_first_of(" \t\n%'\"\\") != std::string::npos)
     throw InvalidArgument("plan '" + plan.file.string() + "': --slurm needs an 'out' path without spaces, quotes, '\\' or '%' (it goes into #SBATCH --output), got '" + plan.out.string() + "'");
-  for (std::size_t i : unfinished_cells(plan))
+  for (std::size_t i : todo)
     if (plan.cells[i].config.threads == 0)
       throw InvalidArgument("plan '" + plan.file.string() + "' cell '" + plan.cells[i].name +
                             "': threads 0 (all cores) would make --cpus-per-task, and so the result, depend on the "
                             "node; give --slurm a number (train: {threads: N})");
 }
 
-int run_slurm(const SweepPlan& plan, bool dry_run) {
-  const std::vector<std::size_t> todo = unfinished_cells(plan);
+int run_slurm(const SweepPlan& plan, const std::vector<std::size_t>& todo, bool dry_run) {
   if (todo.empty()) {
     std::printf("otdf sweep: all %zu cells finished; nothing to submit\n", plan.cells.size());
     return 0;
@@ -493,11 +490,11 @@ int run_sweep(const SweepArgs& a) {
   if (a.status) return show_status(plan);
   if (a.finished) return list_finished(plan);
   check_inputs(plan);
-  refuse_runs_off_plan(plan);
-  if (a.slurm) check_slurm_plan(plan);
+  const std::vector<std::size_t> todo = cells_to_run(plan);
+  if (a.slurm) check_slurm_plan(plan, todo);
   write_cell_configs(plan);
-  if (a.slurm) return run_slurm(plan, a.dry_run);
-  return run_local(plan, a.jobs, a.quiet);
+  if (a.slurm) return run_slurm(plan, todo, a.dry_run);
+  return run_local(plan, todo, a.jobs, a.quiet);
 }
 
 }  // namespace

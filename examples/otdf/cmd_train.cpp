@@ -153,23 +153,25 @@ std::unique_ptr<RunLock> create_run_dir(const fs::path& run, const io::TrainConf
 }
 
 // What a score file must also match: the run's target data and the rule of its algo.
+ot::ScoreRule score_rule(const io::TrainConfig& c) { return c.algo == "uotdf" ? ot::ScoreRule::uotdf : ot::ScoreRule::otdf; }
+
 data::ScoreTarget scores_target(const io::TrainConfig& c, const RunData& d) {
   const auto mode = data::parse_next_obs(c.next_obs);
   return {static_cast<std::int64_t>(data::feature_rows(d.target, mode)), d.target_hash,
-          c.algo == "uotdf" ? "uotdf" : "otdf"};
+          std::string(to_string(score_rule(c)))};
 }
 
 // OT scores of the source data: the given file (checked against the data) or
 // RUN_DIR/scores.hdf5, computed with the official defaults (UOTDF's for algo uotdf) and reused
 // on resume.
 
+// `given`: the scores of --scores, loaded and checked before the run directory was made.
 std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const fs::path& run, bool quiet,
-                               bool accept_foreign, std::string& file) {
+                               std::optional<std::vector<double>> given, std::string& file) {
   const auto mode = data::parse_next_obs(c.next_obs);
-  if (!c.scores.empty()) {
+  if (given) {
     file = c.scores;
-    return algo::load_training_scores(c.scores, d.source, mode, accept_foreign, nullptr,  // warned at the pre-check
-                                      scores_target(c, d));
+    return std::move(*given);
   }
   file = (run / run_files::scores).string();
   if (fs::exists(file)) {
@@ -179,7 +181,7 @@ std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const
       std::fprintf(stderr, "otdf train: recomputing %s (%s)\n", file.c_str(), e.what());
     }
   }
-  ScoreSettings settings = ScoreSettings::defaults(c.algo == "uotdf" ? ot::ScoreRule::uotdf : ot::ScoreRule::otdf);
+  ScoreSettings settings = ScoreSettings::defaults(score_rule(c));
   settings.threads = static_cast<int>(c.threads);
   const auto result = score_and_write(settings, d.source, d.target, mode, c.source, c.target, file, quiet);
   return {result.score.data(), result.score.data() + result.score.size()};
@@ -191,13 +193,14 @@ std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const
 void refuse_changed_data(const fs::path& run, const io::TrainConfig& c, const RunData& d) {
   if (!fs::is_regular_file(run / run_files::summary)) return;  // stopped before step 0: nothing trained yet
   const io::RunSummary s = io::read_summary(run / run_files::summary);
-  const std::pair<const char*, std::pair<const std::string*, const std::string*>> pairs[] = {
-      {"source", {&s.source_hash, &d.source_hash}}, {"target", {&s.target_hash, &d.target_hash}}};
-  for (const auto& [which, h] : pairs)
-    if (!h.first->empty() && !h.second->empty() && *h.first != *h.second)
-      throw DataError("--resume: the " + std::string(which) + " data '" + (which[0] == 's' ? c.source : c.target) +
-                      "' is not what the run in '" + run.string() + "' started on (feature hash " + *h.first +
-                      ", now " + *h.second + "); restore that file, or start a new run with another --out");
+  auto same = [&](const char* which, const std::string& file, const std::string& then, const std::string& now) {
+    if (!then.empty() && !now.empty() && then != now)
+      throw DataError("--resume: the " + std::string(which) + " data '" + file + "' is not what the run in '" +
+                      run.string() + "' started on (feature hash " + then + ", now " + now +
+                      "); restore that file, or start a new run with another --out");
+  };
+  same("source", c.source, s.source_hash, d.source_hash);
+  same("target", c.target, s.target_hash, d.target_hash);
   const long long now = resolve_threads(static_cast<int>(c.threads));
   if (c.threads == 0 && !s.finished && s.threads > 0 && s.threads != now)  // an explicit change warns in resolve_config
     std::fprintf(stderr, "otdf train: warning: the run started with %lld threads, this process has %lld (threads %lld); "
@@ -525,8 +528,9 @@ int run_train(const TrainArgs& a) {
   const RunData d = load_run_data(c);
   if (resuming) refuse_changed_data(run, c, d);
   // Refuse a score file from other data before anything is created.
+  std::optional<std::vector<double>> given_scores;
   if (!c.scores.empty())
-    (void)algo::load_training_scores(c.scores, d.source, data::parse_next_obs(c.next_obs), a.accept_foreign_scores,
+    given_scores = algo::load_training_scores(c.scores, d.source, data::parse_next_obs(c.next_obs), a.accept_foreign_scores,
                                      [](const std::string& m) { std::fprintf(stderr, "otdf train: warning: %s\n", m.c_str()); },
                                      scores_target(c, d));
   // One process per run for its whole lifetime; a new run is published with its lock held.
@@ -563,7 +567,7 @@ int run_train(const TrainArgs& a) {
   try {
     std::vector<double> scores;
     if (c.algo == "otdf" || c.algo == "uotdf")
-      scores = run_scores(c, d, run, a.quiet, a.accept_foreign_scores, summary.scores_file);
+      scores = run_scores(c, d, run, a.quiet, std::move(given_scores), summary.scores_file);
     stop_if_requested("data loading and scoring");
     return with_agent_type(c, [&](auto type) {
       using Agent = typename decltype(type)::type;

@@ -32,7 +32,7 @@ ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& 
     return std::pair{data::transition_features(source, mode), data::transition_features(target, mode)};
   });
   const RowMatrix<double>&xs = features.first, &xt = features.second;
-  const Index chunk = s.chunk > 0 ? static_cast<Index>(s.chunk) : xs.rows();
+  const Index chunk = ot::chunk_rows(xs.rows(), s.chunk);
   const Index local_rows = ot::rows_in(dist.local_chunks(ot::chunk_count(xs.rows(), chunk)), xs.rows(), chunk);
   Progress progress("score", static_cast<long long>(local_rows), !quiet && dist.is_root());
   auto result = compute_scores(s, xs, xt, [&](long long rows_done) { progress.update(rows_done); }, dist);

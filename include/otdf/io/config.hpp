@@ -439,7 +439,7 @@ inline void validate(const TrainConfig& c) {
   need(c.lam > 0 && c.lam < 1, "lam", "must be in (0, 1)");
   need(std::isfinite(c.temp) && c.temp >= 0, "temp", "must be finite and >= 0");
   need(c.hidden_sizes >= 1 && c.hidden_sizes <= 65536, "hidden_sizes", "must be in [1, 65536]");
-  // Below 1e12: checkpoint file names hold 12 digits (run_dir.hpp).
+  // Below 1e12: checkpoint file names hold 12 digits (examples/otdf/run_checkpoints.hpp).
   need(c.steps >= 1 && c.steps < 1000000000000LL, "steps", "must be in [1, 1e12) (the run's gradient steps)");
   need(c.max_step >= 1 && c.max_step <= 1000000000000LL, "max_step", "must be in [1, 1e12] (the cosine actor-LR horizon)");
   one_of("actor_weighting", c.actor_weighting, enum_choices<rl::ActorWeighting>());

@@ -226,7 +226,7 @@ template <class Cost, class Solver, ChunkDistribution Dist>
 ScoreResult scores_with(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt, const Cost& cost, Solver& solver,
                         const ScoreOptions& opt, const ScoreProgress& progress, const Dist& dist) {
   const Index n = xs.rows();
-  const Index chunk = opt.chunk > 0 ? std::min(static_cast<Index>(opt.chunk), n) : n;  // one chunk past n rows
+  const Index chunk = chunk_rows(n, opt.chunk);
   const ChunkRange mine = dist.local_chunks(chunk_count(n, chunk));
   ScoreResult r;
   agreed(dist, [&] {

@@ -31,6 +31,10 @@ struct ChunkRange {
   Index first = 0, last = 0;
 };
 
+// Rows per solve for ScoreOptions::chunk over n rows: `chunk`, at most n; 0 = all n (the
+// global mode).
+inline Index chunk_rows(Index n, long long chunk) { return chunk > 0 ? std::min(static_cast<Index>(chunk), n) : n; }
+
 // Chunks of `chunk` rows (the last one shorter, never an empty one) covering n rows.
 inline Index chunk_count(Index n, Index chunk) { return chunk > 0 ? n / chunk + (n % chunk != 0 ? 1 : 0) : 0; }
 
