@@ -56,21 +56,26 @@ RowMatrix<T> abs_product(const GemmOperand<T>& a, const GemmOperand<T>& b, const
 struct Shape {
   Index m, n, k;
 };
-constexpr Shape kShapes[] = {{1, 1, 1}, {5, 7, 3}, {12, 32, 256}, {13, 33, 257}, {37, 70, 530}, {130, 45, 17}, {250, 100, 300}};
+// (5, 3100, 20) spans two column blocks of B (nc: 3072 floats / 1536 doubles on avx512).
+constexpr Shape kShapes[] = {{1, 1, 1},       {5, 7, 3},       {12, 32, 256},  {13, 33, 257},  {37, 70, 530},
+                             {130, 45, 17},   {250, 100, 300}, {5, 3100, 20},  {264, 40, 30}};
 
 template <class T>
 void check_isa_path() {
   Rng rng(21);
   for (const Shape sh : kShapes)
-    for (int layout = 0; layout < 4; ++layout) {
+    for (int layout = 0; layout < 8; ++layout) {
       CAPTURE(sh.m);
       CAPTURE(sh.n);
       CAPTURE(sh.k);
       CAPTURE(layout);
-      const RowMatrix<T> a = uniform_matrix<T>(sh.m, sh.k, rng), at = a.transpose();
-      const RowMatrix<T> b = uniform_matrix<T>(sh.k, sh.n, rng), bt = b.transpose();
-      const auto A = layout & 1 ? operand<T>(at).transposed() : operand<T>(a);
-      const auto B = layout & 2 ? operand<T>(bt).transposed() : operand<T>(b);
+      // layout bit 4: A and B are blocks of wider matrices (leading dimension > width), so
+      // the in-place reading of A's rows must follow the stride
+      const Index pad = layout & 4 ? 3 : 0;
+      const RowMatrix<T> a_store = uniform_matrix<T>(sh.m, sh.k + pad, rng), at_store = uniform_matrix<T>(sh.k, sh.m + pad, rng);
+      const RowMatrix<T> b_store = uniform_matrix<T>(sh.k, sh.n + pad, rng), bt_store = uniform_matrix<T>(sh.n, sh.k + pad, rng);
+      const auto A = layout & 1 ? operand<T>(at_store.leftCols(sh.m)).transposed() : operand<T>(a_store.leftCols(sh.k));
+      const auto B = layout & 2 ? operand<T>(bt_store.leftCols(sh.k)).transposed() : operand<T>(b_store.leftCols(sh.n));
       const RowMatrix<T> c0 = uniform_matrix<T>(sh.m, sh.n, rng);
 
       GemmContext<T> ctx;
@@ -93,6 +98,15 @@ void check_isa_path() {
         RowMatrix<T> over = RowMatrix<T>::Constant(sh.m, sh.n, std::numeric_limits<T>::quiet_NaN());
         gemm(ctx, A, B, over, false, 1);
         CHECK(over == fma_chain(A, B, RowMatrix<T>::Zero(sh.m, sh.n).eval()));
+        // B packed once (PackedOperand): the same bits, on one thread and split over three
+        PackedOperand<T> packed;
+        packed.pack(B);
+        RowMatrix<T> from_packed = c0;
+        gemm(ctx, A, packed, from_packed, true, 1);
+        CHECK(from_packed == c);
+        from_packed = over;
+        gemm(ctx, A, packed, from_packed, false, 3, 0.0);
+        CHECK(from_packed == over);
       }
     }
 }

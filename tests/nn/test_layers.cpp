@@ -2,6 +2,8 @@
 // double, freezing, determinism and the no-reallocation property of the workspaces.
 #include <doctest/doctest.h>
 
+#include <omp.h>
+
 #include <cmath>
 
 #include "gradcheck.hpp"
@@ -128,6 +130,41 @@ TEST_CASE("a frozen MLP computes input gradients but no weight gradients") {
   ws.input = x;
   CHECK((net.forward(ws) - net.forward(x)).norm() == 0.0);
   CHECK((net.input_gradient(r, ws) - dx_frozen).norm() == 0.0);
+}
+
+TEST_CASE("packed weights give the same outputs and input gradients, and must be the network's own") {
+  for (const bool threads : {false, true}) {
+    CAPTURE(threads);
+    Rng rng(6);
+    MLP<float> net({29, 750, 750, 6}, rng, Activation::Tanh), other({29, 750, 750, 6}, rng, Activation::Tanh);
+    const RowMatrix<float> x = random_matrix(390, 29, rng).cast<float>();
+    const RowMatrix<float> r = random_matrix(390, 6, rng).cast<float>();
+    MlpWorkspace<float> plain, packed_ws;
+    plain.input = x;
+    packed_ws.input = x;
+    const RowMatrix<float> y = net.forward(plain), dx = net.input_gradient(r, plain);
+    MlpPackedWeights<float> packed;
+    if (threads) {
+      net.pack_weights(packed, true);  // a team packs the blocks
+    } else {
+      const int before = omp_get_max_threads();
+      omp_set_num_threads(1);
+      net.pack_weights(packed, true);
+      omp_set_num_threads(before);
+    }
+    CHECK(net.forward(packed_ws, &packed) == y);
+    CHECK(net.input_gradient(r, packed_ws, &packed) == dx);
+    // the packing reads the weights when made: packed again after a change, it follows them
+    net.layer(1).weight()(3, 4) += 0.5f;
+    net.pack_weights(packed, false);
+    const RowMatrix<float> y_changed = net.forward(plain);
+    CHECK(net.forward(packed_ws, &packed) == y_changed);
+    CHECK(y_changed != y);
+    // packed without gradients, or for another network: refused
+    CHECK_THROWS_AS(net.input_gradient(r, packed_ws, &packed), InvalidArgument);
+    other.pack_weights(packed, true);
+    CHECK_THROWS_AS(net.forward(packed_ws, &packed), InvalidArgument);
+  }
 }
 
 TEST_CASE("same seed gives bit-identical networks and outputs") {

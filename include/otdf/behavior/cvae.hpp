@@ -172,7 +172,12 @@ class CVAE {
     const Eigen::Index B = check_batch(states, actions);
     const int M = cfg_.samples;
     otdf::detail::require(eps.rows() == B * M && eps.cols() == L_, "CVAE::log_prob: noise must be (B*M) x latent_dim");
+
     const bool grad = d_actions != nullptr;
+    const int nt = resolve_threads(cfg_.threads);
+    // The decoder's weights packed once per call for all tiles (each tile's products packed
+    // their own copy before: 12 packings of each 750 x 750 weight per call with 6 tiles).
+    decoder_.pack_weights(dec_packed_, grad, nt);
 
     otdf::ensure_shape(enc_ws_.input, B, S_ + A_);
     enc_ws_.input.leftCols(S_) = states;
@@ -184,7 +189,6 @@ class CVAE {
       otdf::ensure_shape(dhead_lp_, B, 2 * L_);
       otdf::ensure_shape(da_direct_, B, A_);
     }
-    const int nt = resolve_threads(cfg_.threads);
     const Eigen::Index n_tiles = tile_count(B, nt);
     if (static_cast<Eigen::Index>(tiles_.size()) != n_tiles) tiles_.resize(static_cast<std::size_t>(n_tiles));
     // Each tile has its own workspace and runs sequential products, so its result does not
@@ -267,7 +271,7 @@ class CVAE {
         in.row(r).head(S_) = states.row(i);
         in.row(r).tail(L_) = mu_.row(i).array() + std_.row(i).array() * eps.row(i * M + k).array();
       }
-    const RowMatrix<T>& out = decoder_.forward(tile.ws);
+    const RowMatrix<T>& out = decoder_.forward(tile.ws, &dec_packed_);
 
     const T var = static_cast<T>(cfg_.beta / 4.0);
     const T inv_var = T(1) / var;
@@ -307,7 +311,7 @@ class CVAE {
       }
     }
     if (!grad) return;
-    const RowMatrix<T>& dx = decoder_.input_gradient(tile.dout, tile.ws);
+    const RowMatrix<T>& dx = decoder_.input_gradient(tile.dout, tile.ws, &dec_packed_);
     for (Eigen::Index i = i0; i < i1; ++i) {
       const Eigen::Index r0 = (i - i0) * M;
       auto dmu = dhead_lp_.row(i).head(L_);
@@ -334,6 +338,7 @@ class CVAE {
   RowMatrix<T> mu_, log_std_, std_, mask_, z_, dout_, dhead_, eps_train_, batch_s_, batch_a_;
   // log_prob workspaces (written by disjoint rows from the tile threads)
   nn::MlpWorkspace<T> enc_ws_;
+  nn::MlpPackedWeights<T> dec_packed_;
   std::vector<Tile> tiles_;
   Vector<T> value_;
   RowMatrix<T> dhead_lp_, da_direct_, eps_lp_;

@@ -164,20 +164,23 @@ inline constexpr bool kGemmOverwrites = simd::kernel_isa != simd::KernelIsa::por
 
 // C (m x n, row-major, leading dimension ldc) += alpha * A B (accumulate = false and
 // kGemmOverwrites: C = alpha * A B), one thread.
+// whole_b: B already packed whole (PackedOperand; the packed kernels only), b gives its shape.
 template <class T>
 void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eigen::Index ldc, T alpha,
-                     PackingBuffers<T>& buf, bool accumulate = true) {
+                     PackingBuffers<T>& buf, bool accumulate = true, const T* whole_b = nullptr) {
   if (a.rows == 0 || b.cols == 0 || a.cols == 0) return;
 #if defined(OTDF_PORTABLE) && OTDF_PORTABLE
   (void)accumulate;
+  (void)whole_b;
   gemm_portable(a, b, c, ldc, alpha, buf);
 #elif defined(OTDF_SIMD_KERNELS)
   using G = IsaGemm<T>;
-  T* pb = buf.packed_b(G::b_size(b.cols, a.cols));
+  T* pb = whole_b ? nullptr : buf.packed_b(G::b_size(b.cols, a.cols));
   T* pa = buf.packed_a(G::a_size(a.rows, a.cols));
-  G::run(a, b, c, ldc, alpha, pa, pb, accumulate);
+  G::run(a, b, c, ldc, alpha, pa, pb, accumulate, whole_b);
 #else
   (void)accumulate;
+  (void)whole_b;
   constexpr int R = Eigen::RowMajor, C = Eigen::ColMajor;
   if (a.row_major && b.row_major) gemm_kernel<T, R, R>(a, b, c, ldc, alpha, buf);
   else if (a.row_major) gemm_kernel<T, R, C>(a, b, c, ldc, alpha, buf);
@@ -186,7 +189,51 @@ void gemm_sequential(const GemmOperand<T>& a, const GemmOperand<T>& b, T* c, Eig
 #endif
 }
 
+// All of B packed up front for a PackedOperand (packed kernels only; other builds multiply
+// from B itself and pack nothing).
+template <class T>
+struct WholeB {
+#if defined(OTDF_SIMD_KERNELS)
+  static Eigen::Index size(const GemmOperand<T>& b) { return IsaGemm<T>::whole_b_size(b.cols, b.rows); }
+  static Eigen::Index blocks(const GemmOperand<T>& b) { return IsaGemm<T>::whole_b_blocks(b.cols, b.rows); }
+  static void pack_block(const GemmOperand<T>& b, Eigen::Index i, T* out) { IsaGemm<T>::pack_whole_b_block(b, i, out); }
+#else
+  static Eigen::Index size(const GemmOperand<T>&) { return 0; }
+  static Eigen::Index blocks(const GemmOperand<T>&) { return 0; }
+  static void pack_block(const GemmOperand<T>&, Eigen::Index, T*) {}
+#endif
+};
+
 }  // namespace gemm_impl
+
+// The B operand of many products packed once: a frozen layer's weights, shared by the row
+// tiles and threads that multiply with them (each product would otherwise pack its own copy,
+// 10 % of the CVAE path's time). Products with it give the same bits as with the plain operand.
+// It reads B when packed, not later: pack again after B changes. Packing goes in blocks
+// (pack_block(0 .. blocks())), so several operands can be packed by a team of threads.
+template <class T>
+class PackedOperand {
+ public:
+  // Shapes the storage for b and keeps a view of it; then pack_block(i) for every i < blocks().
+  void prepare(const GemmOperand<T>& b) {
+    view_ = b;
+    const Eigen::Index n = gemm_impl::WholeB<T>::size(b);
+    if (panels_.size() < n) panels_.resize(n);
+  }
+  [[nodiscard]] Eigen::Index blocks() const { return gemm_impl::WholeB<T>::blocks(view_); }
+  void pack_block(Eigen::Index i) { gemm_impl::WholeB<T>::pack_block(view_, i, panels_.data()); }
+  void pack(const GemmOperand<T>& b) {
+    prepare(b);
+    for (Eigen::Index i = 0; i < blocks(); ++i) pack_block(i);
+  }
+  [[nodiscard]] const GemmOperand<T>& view() const { return view_; }
+  // The packed panels (null in builds without packed kernels: products then read view()).
+  [[nodiscard]] const T* panels() const { return panels_.size() ? panels_.data() : nullptr; }
+
+ private:
+  GemmOperand<T> view_{nullptr, 0, 0, 0, true};
+  Vector<T> panels_;
+};
 
 // Threads a product may use: all OpenMP threads outside a parallel region, one inside.
 inline int gemm_threads() { return omp_in_parallel() ? 1 : std::max(1, omp_get_max_threads()); }
@@ -198,27 +245,20 @@ inline int gemm_threads() { return omp_in_parallel() ? 1 : std::max(1, omp_get_m
 // 230 x 750 x 750 encoder products (1.3e8) use up to 4 threads.
 inline constexpr double kGemmMinWorkPerThread = 3.2e7;
 
-// C = A B (accumulate = false) or C += A B, C row-major with C's shape = (A.rows, B.cols).
-// Threads used: threads_for_work(threads, m·n·k, min_work_per_thread) — a function of the
-// shapes and the requested count only, so results depend only on these.
-template <class T, class DC>
-void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b, DC& c, bool accumulate,
-          int threads = gemm_threads(), double min_work_per_thread = kGemmMinWorkPerThread) {
-  static_assert(DC::IsRowMajor, "gemm: C must be row-major");
-  eigen_assert(a.cols == b.rows && c.rows() == a.rows && c.cols() == b.cols);
-  const Eigen::Index m = a.rows, n = b.cols, k = a.cols;
-  if (!accumulate && (!gemm_impl::kGemmOverwrites || k == 0)) c.setZero();
-  T* cdata = c.data();
-  const Eigen::Index ldc = c.outerStride();
-  // Small products are not worth a parallel region (its fork/join costs more than they do).
-  const double work = static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k);
+namespace gemm_impl {
+
+// Runs part(lo, hi, t) on thread t's slice [lo, hi) of the rows (split_rows) or columns of an
+// m x n product with `work` multiply-adds: threads_for_work(threads, work, min_work_per_thread)
+// threads, so the split depends only on the shapes and the requested count.
+template <class T, class Part>
+void split_product(GemmContext<T>& ctx, Eigen::Index m, Eigen::Index n, double work, bool split_rows, int threads,
+                   double min_work_per_thread, Part&& part) {
   const int nt = threads_for_work(threads, work, min_work_per_thread);
   ctx.reserve_threads(nt);
   if (nt == 1) {
-    gemm_impl::gemm_sequential(a, b, cdata, ldc, T(1), ctx.thread(0), accumulate);
+    part(Eigen::Index{0}, split_rows ? m : n, 0);
     return;
   }
-  const bool split_rows = m >= n;
   const Eigen::Index extent = split_rows ? m : n;
   // Slices in multiples of 16 (a SIMD register of floats) keep the kernels on full panels.
   const Eigen::Index unit = 16;
@@ -229,13 +269,53 @@ void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b,
     const int used = omp_get_num_threads();
     const Eigen::Index u0 = units * t / used, u1 = units * (t + 1) / used;
     const Eigen::Index lo = std::min(extent, u0 * unit), hi = std::min(extent, u1 * unit);
-    if (hi > lo) {
-      if (split_rows)
-        gemm_impl::gemm_sequential(a.row_block(lo, hi - lo), b, cdata + lo * ldc, ldc, T(1), ctx.thread(t), accumulate);
-      else
-        gemm_impl::gemm_sequential(a, b.col_block(lo, hi - lo), cdata + lo, ldc, T(1), ctx.thread(t), accumulate);
-    }
+    if (hi > lo) part(lo, hi, t);
   }
+}
+
+template <class T, class DC>
+double prepare_product(const GemmOperand<T>& a, const GemmOperand<T>& b, DC& c, bool accumulate) {
+  static_assert(DC::IsRowMajor, "gemm: C must be row-major");
+  eigen_assert(a.cols == b.rows && c.rows() == a.rows && c.cols() == b.cols);
+  if (!accumulate && (!kGemmOverwrites || a.cols == 0)) c.setZero();
+  return static_cast<double>(a.rows) * static_cast<double>(b.cols) * static_cast<double>(a.cols);
+}
+
+}  // namespace gemm_impl
+
+// C = A B (accumulate = false) or C += A B, C row-major with C's shape = (A.rows, B.cols).
+// Threads used: threads_for_work(threads, m·n·k, min_work_per_thread) — a function of the
+// shapes and the requested count only, so results depend only on these.
+template <class T, class DC>
+void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const GemmOperand<T>& b, DC& c, bool accumulate,
+          int threads = gemm_threads(), double min_work_per_thread = kGemmMinWorkPerThread) {
+  const double work = gemm_impl::prepare_product(a, b, c, accumulate);
+  T* cdata = c.data();
+  const Eigen::Index ldc = c.outerStride();
+  const bool split_rows = a.rows >= b.cols;
+  gemm_impl::split_product(ctx, a.rows, b.cols, work, split_rows, threads, min_work_per_thread,
+                           [&](Eigen::Index lo, Eigen::Index hi, int t) {
+                             if (split_rows)
+                               gemm_impl::gemm_sequential(a.row_block(lo, hi - lo), b, cdata + lo * ldc, ldc, T(1),
+                                                          ctx.thread(t), accumulate);
+                             else
+                               gemm_impl::gemm_sequential(a, b.col_block(lo, hi - lo), cdata + lo, ldc, T(1),
+                                                          ctx.thread(t), accumulate);
+                           });
+}
+
+// The same with B packed once (PackedOperand): threads split the rows of C and share the panels.
+template <class T, class DC>
+void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const PackedOperand<T>& b, DC& c, bool accumulate,
+          int threads = gemm_threads(), double min_work_per_thread = kGemmMinWorkPerThread) {
+  const double work = gemm_impl::prepare_product(a, b.view(), c, accumulate);
+  T* cdata = c.data();
+  const Eigen::Index ldc = c.outerStride();
+  gemm_impl::split_product(ctx, a.rows, b.view().cols, work, true, threads, min_work_per_thread,
+                           [&](Eigen::Index lo, Eigen::Index hi, int t) {
+                             gemm_impl::gemm_sequential(a.row_block(lo, hi - lo), b.view(), cdata + lo * ldc, ldc,
+                                                        T(1), ctx.thread(t), accumulate, b.panels());
+                           });
 }
 
 }  // namespace otdf::nn

@@ -38,17 +38,23 @@ class Linear {
   RowVector<T>& bias_grad() { return bias_grad_; }
   [[nodiscard]] const RowVector<T>& bias_grad() const { return bias_grad_; }
 
+  // The B operands of the forward (W^T) and input-gradient (W) products, e.g. to pack once
+  // (PackedOperand) for the overloads below that take them packed.
+  [[nodiscard]] GemmOperand<T> forward_operand() const { return operand<T>(weight_).transposed(); }
+  [[nodiscard]] GemmOperand<T> input_grad_operand() const { return operand<T>(weight_); }
+
   // y <- x W^T (the bias is added by the caller, fused with the activation).
   template <class Y>
   void matmul(const ConstMatrixRef<T>& x, Y& y, GemmContext<T>& ctx) const {
-    gemm(ctx, operand<T>(x), operand<T>(weight_).transposed(), y, false);
+    gemm(ctx, operand<T>(x), forward_operand(), y, false);
   }
   // y <- x W^T + b: the bias initialises y and the product accumulates onto it (one pass
-  // over y fewer than zero-fill + product + bias add).
-  template <class Y>
-  void affine(const ConstMatrixRef<T>& x, Y& y, GemmContext<T>& ctx) const {
+  // over y fewer than zero-fill + product + bias add). wt: forward_operand() or its packing.
+  template <class Y, class WT = GemmOperand<T>>
+  void affine(const ConstMatrixRef<T>& x, Y& y, GemmContext<T>& ctx, const WT* wt = nullptr) const {
     y.rowwise() = bias_;
-    gemm(ctx, operand<T>(x), operand<T>(weight_).transposed(), y, true);
+    if (wt) gemm(ctx, operand<T>(x), *wt, y, true);
+    else gemm(ctx, operand<T>(x), forward_operand(), y, true);
   }
   // y <- x W^T + b (convenience; allocates its packing buffers).
   void forward(const ConstMatrixRef<T>& x, RowMatrix<T>& y) const {
@@ -62,10 +68,11 @@ class Linear {
     gemm(ctx, operand<T>(dy).transposed(), operand<T>(x), weight_grad_, true);
     for (Eigen::Index r = 0; r < dy.rows(); ++r) bias_grad_ += dy.row(r);  // contiguous rows
   }
-  // dx <- dy W.
-  template <class DX>
-  void input_grad(const ConstMatrixRef<T>& dy, DX& dx, GemmContext<T>& ctx) const {
-    gemm(ctx, operand<T>(dy), operand<T>(weight_), dx, false);
+  // dx <- dy W. w: input_grad_operand() or its packing.
+  template <class DX, class W = GemmOperand<T>>
+  void input_grad(const ConstMatrixRef<T>& dy, DX& dx, GemmContext<T>& ctx, const W* w = nullptr) const {
+    if (w) gemm(ctx, operand<T>(dy), *w, dx, false);
+    else gemm(ctx, operand<T>(dy), input_grad_operand(), dx, false);
   }
 
   ParameterList<T> parameters() {

@@ -10,7 +10,9 @@
 //    gradients, so several threads can evaluate one frozen network on different row tiles.
 // Workspaces are resized only when the batch shape changes, so a training loop with a fixed
 // batch size allocates nothing after its first step.
+#include <algorithm>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "otdf/core/error.hpp"
@@ -29,6 +31,15 @@ struct MlpWorkspace {
   std::vector<RowMatrix<T>> grad;    // dL/d(pre-activation) of each layer
   RowMatrix<T> input_grad;           // dL/d(input)
   GemmContext<T> gemm;            // per-thread packing buffers of the products
+};
+
+// A network's weights packed for its products (PackedOperand per layer and direction): one
+// packing shared by every tile and thread of a frozen evaluation. Valid until the weights change.
+template <class T = float>
+struct MlpPackedWeights {
+  std::vector<PackedOperand<T>> forward;     // W^T of each layer
+  std::vector<PackedOperand<T>> input_grad;  // W of each layer (empty unless packed for gradients)
+  std::vector<std::pair<PackedOperand<T>*, Eigen::Index>> blocks;  // scratch of pack_weights
 };
 
 template <class T = float>
@@ -80,20 +91,46 @@ class MLP {
   }
 
   // ---- caller-owned workspace (frozen evaluation, reentrant) ------------------------
-  const RowMatrix<T>& forward(Workspace& ws) const {
+  // packed (optional): this network's weights from pack_weights, the same results.
+  const RowMatrix<T>& forward(Workspace& ws, const MlpPackedWeights<T>* packed = nullptr) const {
     check_input(ws.input.cols());
+    check_packed(packed, false);
     prepare(ws, ws.input.rows());
     const RowMatrix<T>* x = &ws.input;
     for (std::size_t l = 0; l < layers_.size(); ++l) {
-      layers_[l].affine(*x, ws.out[l], ws.gemm);
+      layers_[l].affine(*x, ws.out[l], ws.gemm, packed ? &packed->forward[l] : nullptr);
       apply_activation(activation(l), ws.out[l]);
       x = &ws.out[l];
     }
     return ws.out.back();
   }
-  const RowMatrix<T>& input_gradient(const ConstMatrixRef<T>& dout, Workspace& ws) const {
-    backward_impl(dout, ws, true, nullptr);
+  const RowMatrix<T>& input_gradient(const ConstMatrixRef<T>& dout, Workspace& ws,
+                                     const MlpPackedWeights<T>* packed = nullptr) const {
+    check_packed(packed, true);
+    backward_impl(dout, ws, true, nullptr, packed);
     return ws.input_grad;
+  }
+  // Packs the weights for forward (and input_gradient if asked) on up to `threads` threads
+  // (default: all OpenMP threads outside a parallel region); storage is reused.
+  void pack_weights(MlpPackedWeights<T>& p, bool for_input_gradient, int threads = gemm_threads()) const {
+    p.forward.resize(layers_.size());
+    p.input_grad.resize(for_input_gradient ? layers_.size() : 0);
+    p.blocks.clear();
+    const auto add = [&](PackedOperand<T>& op, const GemmOperand<T>& b) {
+      op.prepare(b);
+      for (Eigen::Index i = 0; i < op.blocks(); ++i) p.blocks.emplace_back(&op, i);
+    };
+    for (std::size_t l = 0; l < layers_.size(); ++l) {
+      add(p.forward[l], layers_[l].forward_operand());
+      if (for_input_gradient) add(p.input_grad[l], layers_[l].input_grad_operand());
+    }
+    // The blocks are independent: shared out over the threads.
+    const auto n = static_cast<std::ptrdiff_t>(p.blocks.size());
+#pragma omp parallel for num_threads(std::max(1, threads)) schedule(dynamic, 1) if (n > 1)
+    for (std::ptrdiff_t i = 0; i < n; ++i) {
+      const auto& [op, block] = p.blocks[static_cast<std::size_t>(i)];
+      op->pack_block(block);
+    }
   }
 
   // ---- parameters ---------------------------------------------------------------------
@@ -128,9 +165,19 @@ class MLP {
     for (std::size_t l = 0; l < layers_.size(); ++l) ensure_shape(ws.out[l], rows, layers_[l].out_features());
   }
 
+  void check_packed(const MlpPackedWeights<T>* p, bool for_input_gradient) const {
+    if (!p) return;
+    const auto& ops = for_input_gradient ? p->input_grad : p->forward;
+    bool ok = ops.size() == layers_.size();
+    for (std::size_t l = 0; ok && l < layers_.size(); ++l)
+      ok = ops[l].view().data == layers_[l].weight().data();
+    if (!ok)
+      throw InvalidArgument(std::string("MLP: packed weights are not this network's") +
+                            (for_input_gradient ? " (pack_weights(p, true) for input_gradient)" : ""));
+  }
   // Weight gradients go to `sink` (this network's own layers) unless it is null.
   void backward_impl(const ConstMatrixRef<T>& dout, Workspace& ws, bool want_input_grad,
-                     std::vector<Linear<T>>* sink) const {
+                     std::vector<Linear<T>>* sink, const MlpPackedWeights<T>* packed = nullptr) const {
     const std::size_t L = layers_.size();
     const Eigen::Index rows = ws.out.back().rows();
     if (dout.rows() != rows || dout.cols() != out_features())
@@ -141,11 +188,12 @@ class MLP {
       activation_backward(activation(l), ws.grad[l], ws.out[l]);
       const RowMatrix<T>& x = l ? ws.out[l - 1] : ws.input;
       if (sink) (*sink)[l].accumulate_grad(ws.grad[l], x, ws.gemm);
+      const PackedOperand<T>* w = packed ? &packed->input_grad[l] : nullptr;
       if (l) {
-        layers_[l].input_grad(ws.grad[l], ws.grad[l - 1], ws.gemm);
+        layers_[l].input_grad(ws.grad[l], ws.grad[l - 1], ws.gemm, w);
       } else if (want_input_grad) {
         ensure_shape(ws.input_grad, rows, in_features());
-        layers_[0].input_grad(ws.grad[0], ws.input_grad, ws.gemm);
+        layers_[0].input_grad(ws.grad[0], ws.input_grad, ws.gemm, w);
       }
     }
   }

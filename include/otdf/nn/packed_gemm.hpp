@@ -30,22 +30,24 @@ struct PackedGemm {
   // kc x nr of B (one micro-panel) fits L1; mc x kc of A fits L2 next to it.
   static constexpr Index kc = KC, mc = MR * MC_PANELS, nc = nr * NC_PANELS;
 
-  // c[0..MR) x [0..nr) = (overwrite ? 0 : c) + a_panel (kc x MR) * b_panel (kc x nr).
+  // c[0..MR) x [0..nr) = (overwrite ? 0 : c) + A (MR x k) * b_panel (kc x nr), A either a
+  // packed panel (k-major) or MR rows of a row-major matrix in place (leading dimension lda).
   // Not inlined: inside run() GCC spilled a B packet of the AVX2 tile to the stack (one more
   // load per FMA pair, 72% -> 50% of the FMA peak); a call per k-block costs nothing.
-  [[gnu::noinline]] static void micro(Index k, const T* a, const T* b, T* c, Index ldc, bool overwrite) {
+  template <bool PackedA>
+  [[gnu::noinline]] static void micro(Index k, const T* a, Index lda, const T* b, T* c, Index ldc, bool overwrite) {
     V acc[MR][NV];
 #pragma GCC unroll 16
     for (int r = 0; r < MR; ++r)
 #pragma GCC unroll 4
       for (int v = 0; v < NV; ++v) acc[r][v] = overwrite ? P::zero() : P::load(c + r * ldc + v * P::size);
-    for (Index q = 0; q < k; ++q, a += MR, b += nr) {
+    for (Index q = 0; q < k; ++q, a += PackedA ? MR : 1, b += nr) {
       V bv[NV];
 #pragma GCC unroll 4
       for (int v = 0; v < NV; ++v) bv[v] = P::load(b + v * P::size);
 #pragma GCC unroll 16
       for (int r = 0; r < MR; ++r) {
-        const V ar = P::set1(a[r]);
+        const V ar = P::set1(PackedA ? a[r] : a[r * lda]);
 #pragma GCC unroll 4
         for (int v = 0; v < NV; ++v) acc[r][v] = P::fmadd(ar, bv[v], acc[r][v]);
       }
@@ -57,10 +59,12 @@ struct PackedGemm {
   }
 
   // A partial tile (rows < MR or cols < nr) goes through a full tile in a local buffer.
-  static void edge(Index k, const T* a, const T* b, T* c, Index ldc, Index rows, Index cols, bool overwrite) {
+  template <bool PackedA>
+  static void edge(Index k, const T* a, Index lda, const T* b, T* c, Index ldc, Index rows, Index cols,
+                   bool overwrite) {
     alignas(64) T tile[MR * nr] = {};
     for (Index r = 0; r < rows; ++r) std::copy_n(c + r * ldc, cols, tile + r * nr);
-    micro(k, a, b, tile, nr, overwrite);
+    micro<PackedA>(k, a, lda, b, tile, nr, overwrite);
     for (Index r = 0; r < rows; ++r) std::copy_n(tile + r * nr, cols, c + r * ldc);
   }
 
@@ -111,32 +115,60 @@ struct PackedGemm {
   static Index a_size(Index m, Index k) { return round_up(std::min(m, mc), MR) * std::min(k, kc); }
   static Index b_size(Index n, Index k) { return round_up(std::min(n, nc), nr) * std::min(k, kc); }
 
+  // All of B packed as run() reads it, for many products with one B (a frozen layer's
+  // weights): the block of columns [j0, j0 + nc) and depth [q0, q0 + kc) starts at
+  // whole_b_offset(j0, q0, ...); blocks are numbered j-major, q-minor.
+  static Index whole_b_size(Index n, Index k) { return round_up(n, nr) * k; }
+  static Index whole_b_blocks(Index n, Index k) { return ((n + nc - 1) / nc) * ((k + kc - 1) / kc); }
+  static Index whole_b_offset(Index j0, Index q0, Index ncur, Index k) { return j0 * k + round_up(ncur, nr) * q0; }
+  template <class Op>
+  static void pack_whole_b_block(const Op& b, Index block, T* out) {
+    const Index n = b.cols, k = b.rows, q_blocks = (k + kc - 1) / kc;
+    const Index j0 = block / q_blocks * nc, q0 = block % q_blocks * kc;
+    const Index ncur = std::min(nc, n - j0);
+    pack_b(b, q0, std::min(kc, k - q0), j0, ncur, out + whole_b_offset(j0, q0, ncur, k));
+  }
+
   // C (m x n, leading dimension ldc) = alpha A B (accumulate: +=); pa / pb hold a_size /
   // b_size elements. Overwriting starts the first k-block's chains from +0 instead of loading
   // a zeroed C: the same bits (fma(a, b, +0) = a b rounded, and -0 + +0 = +0), one pass less.
+  // With whole_b (B packed by pack_whole_b_block, b then gives only the shape) pb is unused.
   template <class Op>
-  static void run(const Op& a, const Op& b, T* c, Index ldc, T alpha, T* pa, T* pb, bool accumulate = true) {
+  static void run(const Op& a, const Op& b, T* c, Index ldc, T alpha, T* pa, T* pb, bool accumulate = true,
+                  const T* whole_b = nullptr) {
     const Index m = a.rows, n = b.cols, k = a.cols;
+    // Row blocks of equal panel counts (<= mc rows): every row block re-reads the B block
+    // from L2, better for 4 blocks of 96 or 108 rows than for 120, 120, 120 and 20.
+    const Index panels = (m + MR - 1) / MR, blocks = (panels + MC_PANELS - 1) / MC_PANELS;
+    const Index mstep = (panels + blocks - 1) / blocks * MR;
     for (Index j0 = 0; j0 < n; j0 += nc) {
       const Index ncur = std::min(nc, n - j0);
       for (Index q0 = 0; q0 < k; q0 += kc) {
         const Index kcur = std::min(kc, k - q0);
-        pack_b(b, q0, kcur, j0, ncur, pb);
-        for (Index i0 = 0; i0 < m; i0 += mc) {
-          const Index mcur = std::min(mc, m - i0);
-          pack_a(a, i0, mcur, q0, kcur, alpha, pa);
+        const T* bblock = whole_b ? whole_b + whole_b_offset(j0, q0, ncur, k) : pb;
+        if (!whole_b) pack_b(b, q0, kcur, j0, ncur, pb);
+        for (Index i0 = 0; i0 < m; i0 += mstep) {
+          const Index mcur = std::min(mstep, m - i0);
+          // Full panels of a row-major, unscaled A are read in place (the packing pass was
+          // 5-6 % of a product); the rest is packed.
+          const Index direct = a.row_major && alpha == T(1) ? mcur / MR * MR : 0;
+          if (direct < mcur) pack_a(a, i0 + direct, mcur - direct, q0, kcur, alpha, pa);
           for (Index jr = 0; jr < ncur; jr += nr) {
-            const T* bp = pb + jr * kcur;
+            const T* bp = bblock + jr * kcur;
             const Index cols = std::min(nr, ncur - jr);
             for (Index ir = 0; ir < mcur; ir += MR) {
-              const T* ap = pa + ir * kcur;
               T* cp = c + (i0 + ir) * ldc + j0 + jr;
               const Index rows = std::min<Index>(MR, mcur - ir);
               const bool overwrite = !accumulate && q0 == 0;
-              if (rows == MR && cols == nr)
-                micro(kcur, ap, bp, cp, ldc, overwrite);
-              else
-                edge(kcur, ap, bp, cp, ldc, rows, cols, overwrite);
+              if (ir < direct) {
+                const T* ap = a.data + (i0 + ir) * a.stride + q0;
+                if (cols == nr) micro<false>(kcur, ap, a.stride, bp, cp, ldc, overwrite);
+                else edge<false>(kcur, ap, a.stride, bp, cp, ldc, rows, cols, overwrite);
+              } else {
+                const T* ap = pa + (ir - direct) * kcur;
+                if (rows == MR && cols == nr) micro<true>(kcur, ap, 0, bp, cp, ldc, overwrite);
+                else edge<true>(kcur, ap, 0, bp, cp, ldc, rows, cols, overwrite);
+              }
             }
           }
         }
