@@ -8,6 +8,7 @@
 // that the policy moves toward the goal and that a checkpoint restores the model and the
 // policy exactly; exit status 1 if any check fails.
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -75,11 +76,15 @@ int main(int argc, char** argv) {
   Agent agent(source, target, scores, cfg, /*seed=*/1);
   agent.pretrain_behavior();
   otdf::algo::StepStats last;
-  for (long long t = 0; t < steps; ++t) last = agent.train_step();
+  double log_prob = std::numeric_limits<double>::quiet_NaN();  // of the last actor update (every 2nd step)
+  for (long long t = 0; t < steps; ++t) {
+    last = agent.train_step();
+    if (!std::isnan(last.mean_log_prob)) log_prob = last.mean_log_prob;
+  }
   std::printf("TD3+BC-OTDF with a kernel-density behavior model (%ld points): %lld steps, critic loss %.4g, "
               "mean log beta(pi(s)|s) %.3f\n",
-              static_cast<long>(agent.behavior_model().points()), steps, last.losses.q, last.mean_log_prob);
-  ok = ok && std::isfinite(last.losses.q) && std::isfinite(last.mean_log_prob);  // the constraint was active
+              static_cast<long>(agent.behavior_model().points()), steps, last.losses.q, log_prob);
+  ok = ok && std::isfinite(last.losses.q) && std::isfinite(log_prob);  // the constraint was active
 
   // The target optimum moves x toward 1: a > 0 left of 1, a < 0 right of it.
   otdf::RowMatrix<float> obs(2, 2);

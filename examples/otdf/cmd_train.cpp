@@ -234,20 +234,29 @@ void restore_final_scores(io::RunSummary& s, const io::CsvTable& t) {
   s.steps_per_second = train_s > 0 ? static_cast<double>(s.steps) / train_s : io::RunSummary::nan;
 }
 
-// Running means of the step losses between two evaluations.
+// Running means of the step losses between two evaluations. A loss a step did not compute
+// (NaN: TD3+BC's actor losses and constraint on steps without an actor update) is left out of
+// its mean, which is then over the steps that did.
 struct LossMeans {
   double sum[9] = {};
+  long long count[9] = {};
   long long n = 0;
   void add(const algo::StepStats& s) {
     const double v[9] = {s.losses.q,       s.losses.v,          s.losses.actor,  s.losses.actor_extra,
                          s.losses.alpha,   s.losses.alpha_loss, s.losses.cql_penalty, s.losses.mean_q,
                          s.mean_log_prob};
-    for (int k = 0; k < 9; ++k) sum[k] += v[k];
+    for (int k = 0; k < 9; ++k)
+      if (!std::isnan(v[k])) {
+        sum[k] += v[k];
+        ++count[k];
+      }
     sum_kept += static_cast<double>(s.source_kept);
     ++n;
   }
   double sum_kept = 0;
-  [[nodiscard]] double mean(int k) const { return n ? sum[k] / static_cast<double>(n) : io::RunSummary::nan; }
+  [[nodiscard]] double mean(int k) const {
+    return count[k] ? sum[k] / static_cast<double>(count[k]) : io::RunSummary::nan;
+  }
   [[nodiscard]] double kept() const { return n ? sum_kept / static_cast<double>(n) : io::RunSummary::nan; }
   // A checkpoint between two evaluations carries the sums, so a run stopped there logs the
   // same next row as an uninterrupted one. Absent (evaluation checkpoints): empty.
@@ -257,6 +266,9 @@ struct LossMeans {
     v[9] = sum_kept;
     ck.put("train.loss_sums", v, nn::Shape{10});
     ck.put_scalar("train.loss_count", static_cast<std::int64_t>(n));
+    double c[9];
+    std::copy(count, count + 9, c);
+    ck.put("train.loss_counts", c, nn::Shape{9});
   }
   void load(const nn::Checkpoint& ck) {
     *this = {};
@@ -266,6 +278,14 @@ struct LossMeans {
     std::copy(v, v + 9, sum);
     sum_kept = v[9];
     n = ck.get_scalar<std::int64_t>("train.loss_count");
+    // Checkpoints before the per-loss counts: every step counted for every loss.
+    if (!ck.contains("train.loss_counts")) {
+      std::fill(count, count + 9, n);
+      return;
+    }
+    double c[9];
+    ck.get("train.loss_counts", c, nn::Shape{9});
+    for (int k = 0; k < 9; ++k) count[k] = static_cast<long long>(c[k]);
   }
 };
 

@@ -171,6 +171,7 @@ typename Agent::Config agent_config(const io::TrainConfig& t) {
   a.batch = static_cast<Eigen::Index>(t.batch_size);
   a.reg_weight = t.reg_weight.value_or(algo::default_reg_weight(t.robot, t.shift));
   a.source_next_obs = a.target_next_obs = parse_enum<data::NextObs>(t.next_obs);
+  a.normalize_states = t.normalize_states;
   a.behavior_fit.steps = t.vae_steps;
   a.behavior_fit.batch = static_cast<Eigen::Index>(t.batch_size);
   a.behavior_fit.lr = t.vae_lr;

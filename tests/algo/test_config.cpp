@@ -215,6 +215,22 @@ TEST_CASE("the resolved config round-trips exactly through YAML") {
   CHECK(diff[1] == "reg_weight");
 }
 
+TEST_CASE("normalize_states: off by default (official OTDF), a boolean key that round-trips") {
+  CHECK_FALSE(valid_config().normalize_states);
+  const auto on = parse_config("normalize_states: true\n", "cfg", valid_config(), nullptr);
+  CHECK(on.normalize_states);
+  CHECK(parse_config(to_yaml(on), "roundtrip", {}, nullptr) == on);
+  CHECK(differing_keys(on, valid_config()) == std::vector<std::string>{"normalize_states"});
+  CHECK_THROWS_WITH_AS(parse_config("normalize_states: 2\n", "cfg.yaml", valid_config(), nullptr),
+                       doctest::Contains("normalize_states"), otdf::InvalidArgument);
+  // a run directory written before the key existed loads with it off
+  std::string legacy = to_yaml(valid_config());
+  const auto at = legacy.find("\nnormalize_states:");
+  REQUIRE(at != std::string::npos);
+  legacy.erase(at, legacy.find('\n', at + 1) - at);
+  CHECK_FALSE(parse_config(legacy, "legacy", {}, nullptr).normalize_states);
+}
+
 TEST_CASE("run length (steps) and actor-LR horizon (max_step) are two keys; actor_weighting") {
   const auto dir = temp_dir("steps");
   TrainConfig c = valid_config();

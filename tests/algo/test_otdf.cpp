@@ -375,10 +375,17 @@ TEST_CASE("a user's own behavior model (the minimal skeleton) compiles and train
   a.pretrain_behavior();
   CHECK(a.behavior_model().fits == 3);
   int evaluated = 0;  // TD3+BC updates the actor (and evaluates the constraint) every 2nd step
-  for (int t = 0; t < 4; ++t) {
+  for (int t = 1; t <= 4; ++t) {
     const auto st = a.train_step();
     CHECK(st.source_kept == 12);
-    evaluated += st.mean_log_prob == doctest::Approx(-2 * std::log(2.0));  // the user model's value
+    if (t % 2 == 0) {
+      CHECK(st.mean_log_prob == doctest::Approx(-2 * std::log(2.0)));  // the user model's value
+      CHECK(std::isfinite(st.losses.actor));
+      ++evaluated;
+    } else {  // no actor update: nothing computed, nothing reported (was 0, halving logged means)
+      CHECK(std::isnan(st.mean_log_prob));
+      CHECK(std::isnan(st.losses.actor));
+    }
   }
   CHECK(evaluated == 2);
   nn::Checkpoint ck;

@@ -149,7 +149,9 @@ check "iql uses no source rows" $py -c "import csv,sys; r=list(csv.DictReader(op
 expect_exit 0 "uotdf runs" "$bin" train "${common[@]}" --out "$work/uotdf" --algo uotdf
 for backbone in td3bc cql; do
   expect_exit 0 "OTDF on the $backbone backbone runs" "$bin" train "${common[@]}" --out "$work/$backbone" --backbone $backbone
-  check "... and logs its critic loss" $py -c "import csv,math; r=list(csv.DictReader(open('$work/$backbone/progress.csv'))); assert all(math.isfinite(float(x['q_loss'])) for x in r[1:])"
+  # TD3+BC updates its actor every 2nd step: the means are over the steps that computed them
+  # (they were nan, and mean_log_prob half its value, when the other steps were counted)
+  check "... and logs finite critic, actor and constraint means" $py -c "import csv,math; r=list(csv.DictReader(open('$work/$backbone/progress.csv'))); assert all(math.isfinite(float(x[k])) for x in r[1:] for k in ('q_loss', 'actor_loss', 'actor_extra', 'mean_log_prob')), r"
 done
 
 # 5. scores given explicitly; from other data they are refused

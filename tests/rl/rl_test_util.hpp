@@ -30,17 +30,27 @@ MixedBatch<T> random_batch(Index rows, Index s, Index a, Rng& rng, bool random_w
   return b;
 }
 
-// Copies the current gradients of a parameter list into one flat vector.
-inline Eigen::VectorXd flat_grads(const nn::ParameterList<double>& ps) {
+// get(p) of every parameter of a list (values or gradients) in one flat double vector.
+template <class T, class Get>
+Eigen::VectorXd flatten(const nn::ParameterList<T>& ps, Get get) {
   Eigen::Index n = 0;
   for (const auto& p : ps) n += p.size();
   Eigen::VectorXd g(n);
   n = 0;
   for (const auto& p : ps) {
-    g.segment(n, p.size()) = p.grads().matrix();
+    g.segment(n, p.size()) = get(p).matrix().template cast<double>();
     n += p.size();
   }
   return g;
+}
+// The current gradients of a parameter list.
+inline Eigen::VectorXd flat_grads(const nn::ParameterList<double>& ps) {
+  return flatten(ps, [](const auto& p) { return p.grads(); });
+}
+// The current values of a parameter list.
+template <class T>
+Eigen::VectorXd flat_values(const nn::ParameterList<T>& ps) {
+  return flatten(ps, [](const auto& p) { return p.values(); });
 }
 
 // Largest |analytic - numeric| / (1 + |numeric|) over about `per_tensor` entries of every

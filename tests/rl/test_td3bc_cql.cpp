@@ -2,7 +2,10 @@
 // the unweighted loss, the Backbone concept, determinism and bit-identical resume.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <filesystem>
+#include <string>
+#include <utility>
 #include <unistd.h>
 
 #include "otdf/rl/cql.hpp"
@@ -115,6 +118,93 @@ TEST_CASE("TD3+BC and CQL: unit weights give exactly the unweighted critic loss"
   // and a non-trivial weight changes it
   b.weights[2] = 0.25;
   CHECK(std::abs(cql.critic_loss(b) - cql.critic_loss(unweighted)) > 1e-6);
+}
+
+TEST_CASE("TD3+BC actor loss: lambda = alpha / mean |Q1(s, pi(s))| as in Fujimoto & Gu, recomputed here") {
+  Rng rng(35);
+  TD3BC<double> agent(4, 2, 1.0, small_td3(), rng);
+  const auto b = random_batch<double>(9, 4, 2, rng);
+  NoActorTerm none;
+  const double loss = agent.actor_loss(b, none);
+  // independent evaluation from the networks' forward passes
+  const RowMatrix<double> pi = agent.actor().forward(b.states);
+  const RowMatrix<double> q = agent.q1().forward(b.states, pi);
+  const double lambda = 2.5 / q.cwiseAbs().mean();
+  const double expected = -lambda * q.mean() + (pi - b.actions).squaredNorm() / (9.0 * 2.0);
+  CHECK(loss == doctest::Approx(expected).epsilon(1e-12));
+  CHECK(std::abs(loss - (-q.mean() + (pi - b.actions).squaredNorm() / 18.0)) > 1e-6);  // lambda matters here
+}
+
+TEST_CASE("TD3+BC updates its actor every 2nd step; the target noise is clipped and 0.2 max_action wide") {
+  Rng rng(36), data(37);
+  TD3BC<float> agent(4, 2, 2.0f, small_td3(), rng);
+  const auto before = flat_values(agent.actor().parameters());
+  const auto q_before = flat_values(agent.q1().parameters());
+  const StepLosses s1 = agent.train_step(random_batch<float>(10, 4, 2, data), rng);
+  CHECK(flat_values(agent.actor().parameters()) == before);  // step 1: critic only
+  CHECK(flat_values(agent.q1().parameters()) != q_before);
+  CHECK(std::isnan(s1.actor));
+  const StepLosses s2 = agent.train_step(random_batch<float>(10, 4, 2, data), rng);
+  CHECK(flat_values(agent.actor().parameters()) != before);  // step 2: the actor too
+  CHECK(std::isfinite(s2.actor));
+  agent.draw_target_noise(4000, 2, rng);
+  const RowMatrix<float>& n = agent.target_noise();
+  CHECK(n.cwiseAbs().maxCoeff() <= 0.5f * 2.0f);  // noise_clip x max_action
+  CHECK(n.cwiseAbs().maxCoeff() > 0.9f);          // and the clip is reached (0.4 std: 2.5 sigma)
+  const double sd = std::sqrt(n.cast<double>().array().square().mean());
+  CHECK(sd == doctest::Approx(0.2 * 2.0).epsilon(0.05));  // slightly below 0.4: the clipped tails
+}
+
+TEST_CASE("CQL: the critic's samples come from the actor before its step (CORL's order)") {
+  // Two agents alike but for the actor's learning rate: the first step's critic loss must not
+  // depend on it, since every loss is computed before any optimizer steps.
+  auto first_critic_loss = [](double policy_lr) {
+    Rng rng(38), data(39);
+    CqlConfig c = small_cql();
+    c.policy_lr = policy_lr;
+    CQL<double> agent(3, 2, 1.0, c, rng);
+    const StepLosses s = agent.train_step(random_batch<double>(8, 3, 2, data), rng);
+    return std::pair{s.q, s.cql_penalty};
+  };
+  const auto slow = first_critic_loss(3e-5), fast = first_critic_loss(0.5);
+  CHECK(slow.first == fast.first);
+  CHECK(slow.second == fast.second);
+}
+
+TEST_CASE("backbones refuse batches whose members do not fit") {
+  Rng rng(40);
+  IQL<float> iql(3, 2, 1.0f, IqlConfig{}, rng);
+  TD3BC<float> td3(3, 2, 1.0f, small_td3(), rng);
+  CQL<float> cql(3, 2, 1.0f, small_cql(), rng);
+  const auto good = random_batch<float>(6, 3, 2, rng);
+  const auto refused = [&](const MixedBatch<float>& b, const std::string& member) {
+    for (const std::string who : {"IQL", "TD3BC", "CQL"}) {
+      CAPTURE(who);
+      try {
+        if (who == "IQL") iql.train_step(b, rng);
+        if (who == "TD3BC") td3.train_step(b, rng);
+        if (who == "CQL") cql.train_step(b, rng);
+        FAIL("accepted");
+      } catch (const InvalidArgument& e) {
+        CHECK(std::string(e.what()).find("'" + member + "'") != std::string::npos);
+      }
+    }
+  };
+  auto b = good;
+  b.weights.resize(3);  // fewer weights than rows: read past the end before
+  refused(b, "weights");
+  b = good;
+  b.rewards.resize(5);
+  refused(b, "rewards");
+  b = good;
+  b.not_done.resize(7);
+  refused(b, "not_done");
+  b = good;
+  b.actions.resize(6, 3);
+  refused(b, "actions");
+  b = good;
+  b.weights.resize(0);  // no weights: unweighted, accepted
+  CHECK_NOTHROW(td3.train_step(b, rng));
 }
 
 TEST_CASE_TEMPLATE("backbone determinism (100 steps) and bit-identical resume", B, TD3BC<float>, CQL<float>,

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -78,7 +79,7 @@ struct DatasetConstraint {
   M* model = nullptr;
   Rng* rng = nullptr;
   T reg_weight = 0;
-  T mean_log_prob = 0;
+  T mean_log_prob = std::numeric_limits<T>::quiet_NaN();  // NaN until evaluated (TD3+BC: every 2nd step)
   int threads = 0;  // OpenMP threads of the model's log-likelihood (0: all)
   [[nodiscard]] bool active() const { return reg_weight != T(0); }
   T operator()(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions, RowMatrix<T>& d_actions) {
@@ -269,7 +270,8 @@ StepStats OTDF<B, M, F>::train_step() {
   target_.gather(tar_rows_, {}, batch_, n_src);
   if (c.broadcast_mean_weight) batch_.weights.setConstant(batch_.weights.mean());
 
-  constraint_ = {&model_, &rng_, constrained() ? static_cast<T>(c.reg_weight) : T(0), T(0), model_threads_};
+  constraint_ = {&model_, &rng_, constrained() ? static_cast<T>(c.reg_weight) : T(0),
+                 std::numeric_limits<T>::quiet_NaN(), model_threads_};
   {
     const ThreadScope scope(c.backbone_threads);
     st.losses = backbone_.train_step(batch_, rng_, constraint_);

@@ -80,6 +80,9 @@ struct TrainConfig {
   // IQL actor weighting: batch_mean = what the official code runs (mean(exp_adv) * mean BC, from
   // its (N,1) x (N,) broadcast); per_sample = the IQL paper's mean(exp_adv_i * BC_i).
   std::string actor_weighting = "batch_mean";
+  // CORL-style state normalization (s - mean) / (std + 1e-3): off as in the official OTDF code
+  // (IQL); TD3+BC and CORL's TD3+BC / CQL normalize.
+  bool normalize_states = false;
   long long eval_episodes = 10;
   long long vae_steps = 10000;   // behavior-model pre-training steps on the target data
   double vae_lr = 1e-3;
@@ -256,6 +259,11 @@ inline const std::vector<KeySpec>& key_specs() {
     s.push_back({"weight",
                  [](TrainConfig& c, const YAML::Node& n, const std::string& w) { c.weight = as_bool(n, w, "weight"); },
                  [](const TrainConfig& c, YAML::Emitter& e) { e << c.weight; }});
+    s.push_back({"normalize_states",
+                 [](TrainConfig& c, const YAML::Node& n, const std::string& w) {
+                   c.normalize_states = as_bool(n, w, "normalize_states");
+                 },
+                 [](const TrainConfig& c, YAML::Emitter& e) { e << c.normalize_states; }});
     s.push_back(number_key("eval_episodes", &TrainConfig::eval_episodes));
     s.push_back(number_key("vae_steps", &TrainConfig::vae_steps));
     s.push_back(number_key("vae_lr", &TrainConfig::vae_lr));

@@ -4,7 +4,7 @@
 //   1. alpha:  pi~ ~ pi(.|s) (reparameterized), L_alpha = -mean(log_alpha (log pi~ + H_target)),
 //              H_target = -action_dim; alpha = exp(log_alpha) before its step;
 //   2. policy: L_pi = mean(alpha log pi~ - min(Q1, Q2)(s, pi~)) + extra(s, pi~);
-//   3. critic: a' ~ pi(.|s'), y = r + gamma not_done min(Q1', Q2')(s', a') (no entropy backup),
+//   3. critic (samples from the actor before its step): a' ~ pi(.|s'), y = r + gamma not_done min(Q1', Q2')(s', a') (no entropy backup),
 //              L = sum_j [mean(w (Q_j - y)^2) + alpha_cql mean_i(lse_i^j - Q_j(s_i, a_i))],
 //              lse_i^j = logsumexp over 3 x n_actions entries, all evaluated at s_i:
 //                Q_j(s_i, u) - log(0.5^A)        u ~ U[-1, 1]^A,
@@ -71,6 +71,7 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
 
   template <ActorLossTerm<T> X = NoActorTerm>
   StepLosses train_step(const MixedBatch<T>& b, Rng& rng, X&& extra = {}) {
+    b.check(S_, A_, "CQL::train_step");
     StepLosses out;
     const T alpha_now = alpha();
     actor_opt_.zero_grad();
@@ -83,10 +84,12 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
       out.alpha_loss = static_cast<double>(alpha_loss(logp_));
       alpha_opt_.step();
     }
+    // The critic's samples come from the actor before its update: CORL computes every loss
+    // first and then steps the optimizers.
+    draw_critic_samples(b, rng);
     actor_opt_.step();
 
     q_opt_.zero_grad();
-    draw_critic_samples(b, rng);
     T penalty = 0;
     out.q = static_cast<double>(critic_loss(b, &penalty));
     out.cql_penalty = static_cast<double>(penalty);

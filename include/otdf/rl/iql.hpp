@@ -54,7 +54,7 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
   using Config = IqlConfig;
 
   IQL(Index state_dim, Index action_dim, T max_action, const Config& cfg, Rng& rng)
-      : cfg_(cfg),
+      : cfg_(cfg), S_(state_dim), A_(action_dim),
         actor_(state_dim, action_dim, max_action, rng, cfg.hidden),
         q_(state_dim, action_dim, rng, cfg.hidden),
         q_target_(state_dim, action_dim, rng, cfg.hidden),
@@ -77,6 +77,7 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
 
   template <ActorLossTerm<T> X = NoActorTerm>
   StepLosses train_step(const MixedBatch<T>& b, Rng& rng, X&& extra = {}) {
+    b.check(S_, A_, "IQL::train_step");
     StepLosses out;
     v_opt_.zero_grad();
     out.v = static_cast<double>(value_loss(b));
@@ -179,6 +180,7 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
 
  private:
   Config cfg_;
+  Index S_, A_;
   nn::TanhGaussianPolicy<T> actor_;
   nn::TwinQ<T> q_, q_target_;
   nn::ValueNetwork<T> v_;

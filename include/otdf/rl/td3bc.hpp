@@ -37,7 +37,7 @@ class TD3BC : public nn::StateCheckpoint<TD3BC<T>> {
   using Config = Td3bcConfig;
 
   TD3BC(Index state_dim, Index action_dim, T max_action, const Config& cfg, Rng& rng)
-      : cfg_(cfg), max_action_(max_action),
+      : cfg_(cfg), S_(state_dim), A_(action_dim), max_action_(max_action),
         actor_(state_dim, action_dim, max_action, rng, cfg.hidden),
         actor_target_(state_dim, action_dim, max_action, rng, cfg.hidden),
         q1_(state_dim, action_dim, rng, cfg.hidden),
@@ -62,6 +62,7 @@ class TD3BC : public nn::StateCheckpoint<TD3BC<T>> {
 
   template <ActorLossTerm<T> X = NoActorTerm>
   StepLosses train_step(const MixedBatch<T>& b, Rng& rng, X&& extra = {}) {
+    b.check(S_, A_, "TD3BC::train_step");
     ++steps_;
     StepLosses out;
     q1_opt_.zero_grad();
@@ -168,6 +169,7 @@ class TD3BC : public nn::StateCheckpoint<TD3BC<T>> {
 
  private:
   Config cfg_;
+  Index S_, A_;
   T max_action_;
   nn::DeterministicActor<T> actor_, actor_target_;
   nn::QNetwork<T> q1_, q2_, q1_target_, q2_target_;

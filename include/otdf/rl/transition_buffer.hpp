@@ -28,6 +28,20 @@ struct MixedBatch {
   Vector<T> rewards, not_done, weights;
 
   [[nodiscard]] Index rows() const { return states.rows(); }
+  // Every member has rows() rows (weights: rows() or none) of the given widths; else an
+  // InvalidArgument naming `who` and the member.
+  void check(Index state_dim, Index action_dim, const std::string& who) const {
+    const Index n = rows();
+    const auto need = [&](bool ok, const char* what) {
+      if (!ok) throw InvalidArgument(who + ": batch member '" + what + "' does not fit " + std::to_string(n) + " rows");
+    };
+    need(n > 0 && states.cols() == state_dim, "states");
+    need(actions.rows() == n && actions.cols() == action_dim, "actions");
+    need(next_states.rows() == n && next_states.cols() == state_dim, "next_states");
+    need(rewards.size() == n, "rewards");
+    need(not_done.size() == n, "not_done");
+    need(weights.size() == 0 || weights.size() == n, "weights");
+  }
   void resize(Index rows, Index state_dim, Index action_dim) {
     otdf::ensure_shape(states, rows, state_dim);
     otdf::ensure_shape(actions, rows, action_dim);
