@@ -97,6 +97,7 @@ ScoreJob prepare_score(const ScoreArgs& a, bool writer) {
   if (otdf_rule || a.given("--relative-epsilon")) s.relative_epsilon = a.relative_epsilon;
   if (otdf_rule || a.given("--max-iterations")) s.max_iterations = a.max_iterations;
   if (otdf_rule || a.given("--threshold")) s.threshold = a.threshold;
+  if (!otdf_rule && a.given("--epsilon")) s.taus_follow_epsilon(a.given("--tau-a"), a.given("--tau-b"));
   if (otdf_rule || a.given("--tau-a")) s.tau_a = a.tau_a;
   if (otdf_rule || a.given("--tau-b")) s.tau_b = a.tau_b;
   s.chunk = a.chunk;

@@ -108,6 +108,20 @@ struct ScoreSettings {
     return s;
   }
 
+  // Rule uotdf with an epsilon of the user's: UOTDF's KL weights (0.05, 0.5) stay, so the taus
+  // lambda / (lambda + epsilon) follow the epsilon, unless both taus are given; a relative
+  // epsilon has no fixed value to map them through.
+  void taus_follow_epsilon(bool tau_a_given, bool tau_b_given) {
+    if (tau_a_given && tau_b_given) return;
+    if (relative_epsilon || !epsilon)
+      throw InvalidArgument("--rule uotdf with a relative epsilon needs --tau-a and --tau-b (tau_a, tau_b): "
+                            "UOTDF's KL weights (0.05, 0.5) map to taus lambda / (lambda + epsilon) only through an "
+                            "absolute epsilon");
+    const ot::ScoreOptions u = ot::ScoreOptions::uotdf_defaults(*epsilon);
+    tau_a = u.tau_a;
+    tau_b = u.tau_b;
+  }
+
   // Checks with flag names, before any data is read.
   void validate() const {
     auto need = [](bool ok, const std::string& msg) {

@@ -142,7 +142,9 @@ decltype(auto) with_agent_type(const io::TrainConfig& c, F&& f) {
 
 // The filter rule of the config's algo preset (otdf: proportion and weight from the config).
 inline algo::PresetRule rule_config(const io::TrainConfig& t) {
-  return algo::preset_rule(parse_enum<algo::Algo>(t.algo), ot::TopFractionFilter{t.proportion, t.weight});
+  ot::ThresholdClampFilter uotdf;
+  uotdf.batch_mean_weight = t.q_weighting != "per_sample";  // default: UOTDF's own loss
+  return algo::preset_rule(parse_enum<algo::Algo>(t.algo), ot::TopFractionFilter{t.proportion, t.weight}, uotdf);
 }
 
 // Backbone hyper-parameters from the official key names; a backbone takes the ones its
@@ -172,6 +174,7 @@ typename Agent::Config agent_config(const io::TrainConfig& t) {
   a.reg_weight = t.reg_weight.value_or(algo::default_reg_weight(t.robot, t.shift));
   a.source_next_obs = a.target_next_obs = parse_enum<data::NextObs>(t.next_obs);
   a.normalize_states = t.normalize_states;
+  a.broadcast_mean_weight = t.q_weighting == "batch_mean";
   a.behavior_fit.steps = t.vae_steps;
   a.behavior_fit.batch = static_cast<Eigen::Index>(t.batch_size);
   a.behavior_fit.lr = t.vae_lr;

@@ -80,6 +80,7 @@ cli::ScoreSettings score_settings(const std::string& rule, const std::optional<s
                                                : cli::parse_scale_flag(pyb::str(scale).cast<std::string>());
   if (epsilon) s.epsilon = epsilon;
   if (relative_epsilon) s.relative_epsilon = *relative_epsilon;
+  if (epsilon && s.rule == ot::ScoreRule::uotdf) s.taus_follow_epsilon(tau_a.has_value(), tau_b.has_value());
   if (max_iterations) s.max_iterations = *max_iterations;
   if (threshold) s.threshold = *threshold;
   if (tau_a) s.tau_a = *tau_a;

@@ -4,6 +4,8 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <filesystem>
 #include <numeric>
 #include <span>
@@ -158,12 +160,57 @@ TEST_CASE("OTDF configurations: unweighted, xi = 1, IQL (target only), IQL* (no 
   }
 }
 
-TEST_CASE("UOTDF batch: keeps source rows with weight > 1, clamps at 5, target weight 1") {
+TEST_CASE("UOTDF batch as UOTDF's code: every sampled row stays, weight mask * min(score, 5), the Q loss on the mean weight") {
   using U = UOTDF<rl::IQL<float>, behavior::GaussianBehavior<float>>;
   const auto src = random_dataset(400, 3, 2, 7), tar = random_dataset(100, 3, 2, 8);
   const auto scores = random_scores(400, 9, 0.0, 8.0);  // mean-normalized marginals in [0, 8)
-  U agent(src, tar, scores, small_config<U>(), 3);
-  for (int step = 0; step < 3; ++step) {
+  // UOTDF's per-row weights of a batch: source rows first (batch order), then the target's 1s
+  const auto official_weights = [&](const std::vector<Index>& sampled, Index target_rows) {
+    std::vector<double> w;
+    for (auto r : sampled) {
+      const double sc = scores[static_cast<std::size_t>(r)];
+      w.push_back(sc > 1.0 ? std::min(sc, 5.0) : 0.0);  // (src_weight * mask).clamp(max = 5)
+    }
+    w.insert(w.end(), static_cast<std::size_t>(target_rows), 1.0);
+    return w;
+  };
+  SUBCASE("default: the official loss, mean(w) * mean(err^2) over all 2B rows") {
+    U agent(src, tar, scores, small_config<U>(), 3);
+    for (int step = 0; step < 3; ++step) {
+      const auto st = agent.train_step();
+      const auto sampled = agent.last_source_rows();
+      const auto& b = agent.last_batch();
+      const Index B = static_cast<Index>(sampled.size());
+      CHECK(b.rows() == 2 * B);  // rejected rows are not dropped
+      CHECK(st.batch_rows == 2 * B);
+      const auto w = official_weights({sampled.begin(), sampled.end()}, B);
+      double mean = 0;
+      Index positive = 0;
+      for (std::size_t r = 0; r < w.size(); ++r) {
+        mean += w[r];
+        positive += r < static_cast<std::size_t>(B) && w[r] > 0;
+      }
+      mean /= static_cast<double>(w.size());  // the zeros of rejected rows included (9/8, not 9/6, in [0.5,2,3,0.8])
+      CHECK(st.source_kept == positive);
+      for (Index r = 0; r < b.rows(); ++r) CHECK(b.weights[r] == doctest::Approx(mean).epsilon(1e-6));
+    }
+  }
+  SUBCASE("per-sample weighting (the evident intent), rejected rows still in the batch with weight 0") {
+    auto c = small_config<U>();
+    c.rule.batch_mean_weight = false;
+    U agent(src, tar, scores, c, 3);
+    agent.train_step();
+    const auto sampled = agent.last_source_rows();
+    const auto& b = agent.last_batch();
+    const auto w = official_weights({sampled.begin(), sampled.end()}, static_cast<Index>(sampled.size()));
+    REQUIRE(b.rows() == static_cast<Index>(w.size()));
+    for (Index r = 0; r < b.rows(); ++r) CHECK(b.weights[r] == static_cast<float>(w[static_cast<std::size_t>(r)]));
+  }
+  SUBCASE("keep_rejected = false: only the rows above the threshold, per sample") {
+    auto c = small_config<U>();
+    c.rule.batch_mean_weight = false;
+    c.rule.keep_rejected = false;
+    U agent(src, tar, scores, c, 3);
     const auto st = agent.train_step();
     const auto sampled = agent.last_source_rows();
     std::size_t expect_kept = 0;
@@ -171,6 +218,7 @@ TEST_CASE("UOTDF batch: keeps source rows with weight > 1, clamps at 5, target w
     CHECK(st.source_kept == static_cast<Index>(expect_kept));
     const auto kept = agent.last_kept_rows();
     const auto& b = agent.last_batch();
+    CHECK(b.rows() == static_cast<Index>(expect_kept + sampled.size()));
     for (std::size_t j = 0; j < kept.size(); ++j) {
       const double sc = scores[static_cast<std::size_t>(kept[j])];
       CHECK(sc > 1.0);
@@ -178,17 +226,13 @@ TEST_CASE("UOTDF batch: keeps source rows with weight > 1, clamps at 5, target w
     }
     for (Index r = st.source_kept; r < b.rows(); ++r) CHECK(b.weights[r] == 1.0f);
   }
-  SUBCASE("the official broadcasting quirk: every row gets the batch's mean weight") {
+  SUBCASE("bad input: non-finite scores and rule settings are refused") {
+    auto bad = scores;
+    bad[17] = std::numeric_limits<double>::quiet_NaN();
+    CHECK_THROWS_WITH_AS(U(src, tar, bad, small_config<U>(), 3), doctest::Contains("score 17 is NaN"), DataError);
     auto c = small_config<U>();
-    c.agent.broadcast_mean_weight = true;
-    U quirk(src, tar, scores, c, 3);
-    quirk.train_step();
-    const auto kept = quirk.last_kept_rows();
-    double sum = static_cast<double>(quirk.last_batch().rows() - static_cast<Index>(kept.size()));  // target: 1
-    for (auto r : kept) sum += std::min(scores[static_cast<std::size_t>(r)], 5.0);
-    const double mean = sum / static_cast<double>(quirk.last_batch().rows());
-    for (Index r = 0; r < quirk.last_batch().rows(); ++r)
-      CHECK(quirk.last_batch().weights[r] == doctest::Approx(mean).epsilon(1e-6));
+    c.rule.clamp = 0;
+    CHECK_THROWS_WITH_AS(U(src, tar, scores, c, 3), doctest::Contains("clamp"), InvalidArgument);
   }
 }
 

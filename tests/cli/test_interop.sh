@@ -76,6 +76,21 @@ expect_exit 1 "a foreign file with another row count is refused even with the fl
 check "... naming both counts" grep -q "has 399 scores but the source dataset has 400 transitions" "$work/err.txt"
 expect_exit 1 "a foreign file with a NaN is refused" "${train[@]}" --scores "$work/nan.npy" --accept-foreign-scores --out "$work/nan"
 check "... naming the row" grep -q "'cost' row 7 is NaN" "$work/err.txt"
+# UOTDF's own solver writes raw plan marginals (about 1/n each); its training divides them by
+# their mean, and so does otdf for a foreign file under --algo uotdf (before: no row passed the
+# threshold 1 and nothing said so)
+$py -c "import numpy as np; r=np.random.default_rng(3).uniform(0.2, 1.8, 400); np.save('$work/raw_marginals.npy', r / r.sum())"
+$py -c "import numpy as np; r=np.load('$work/raw_marginals.npy'); np.save('$work/mean_one.npy', r / r.mean())"
+expect_exit 0 "uotdf: raw UOTDF marginals (foreign) train" "${train[@]}" --algo uotdf --scores "$work/raw_marginals.npy" \
+  --accept-foreign-scores --out "$work/uotdf_raw"
+check "... divided by their mean, saying so" grep -q "divided by its mean 0.0025" "$work/err.txt"
+check "... so source rows pass the threshold" $py -c "import csv; r=list(csv.DictReader(open('$work/uotdf_raw/progress.csv'))); assert all(float(x['source_kept']) > 0 for x in r[1:]), r"
+expect_exit 0 "uotdf: the same scores already normalized" "${train[@]}" --algo uotdf --scores "$work/mean_one.npy" \
+  --accept-foreign-scores --out "$work/uotdf_one"
+check "... train identically (the division by the mean is idempotent up to rounding)" $py -c "
+import csv
+a = list(csv.DictReader(open('$work/uotdf_raw/progress.csv'))); b = list(csv.DictReader(open('$work/uotdf_one/progress.csv')))
+assert [x['source_kept'] for x in a] == [x['source_kept'] for x in b], (a, b)"
 expect_exit 0 "train --scores .npz (with provenance) needs no flag; --json" "${train[@]}" --scores "$work/s.npz" --out "$work/npz_run" --json
 cp "$work/out.txt" "$work/train.json"
 check "train --json: one JSON document equal to summary.json" $py - "$work/train.json" "$work/npz_run/summary.json" <<'PY'

@@ -48,6 +48,15 @@ for cost in sqeuclidean euclidean; do
 done
 expect_exit 0 "--rule uotdf" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_uotdf.hdf5" --rule uotdf --quiet
 check "uotdf scores average 1" $py -c "import h5py,numpy as np; c=h5py.File('$work/s_uotdf.hdf5')['cost'][()]; assert abs(c.mean()-1)<1e-9 and np.all(np.isfinite(c))"
+check "uotdf taus from the KL weights at epsilon 0.01" $py -c "import h5py; a=h5py.File('$work/s_uotdf.hdf5').attrs; assert abs(a['tau_a']-0.05/0.06)<1e-15 and abs(a['tau_b']-0.5/0.51)<1e-15, dict(a)"
+# another epsilon keeps UOTDF's KL weights: the taus follow it (they stayed at epsilon 0.01's)
+expect_exit 0 "--rule uotdf --epsilon 0.05" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_uotdf_eps.hdf5" --rule uotdf --epsilon 0.05 --quiet
+check "... taus lambda / (lambda + 0.05)" $py -c "import h5py; a=h5py.File('$work/s_uotdf_eps.hdf5').attrs; assert abs(a['tau_a']-0.5)<1e-15 and abs(a['tau_b']-0.5/0.55)<1e-15, dict(a)"
+expect_exit 0 "... unless both taus are given" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_uotdf_tau.hdf5" --rule uotdf --epsilon 0.05 --tau-a 0.9 --tau-b 0.95 --quiet
+check "... which stay" $py -c "import h5py; a=h5py.File('$work/s_uotdf_tau.hdf5').attrs; assert a['tau_a']==0.9 and a['tau_b']==0.95, dict(a)"
+expect_exit 2 "--rule uotdf with a relative epsilon and no taus is refused" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_uotdf_rel.hdf5" --rule uotdf --epsilon 0.05 --relative-epsilon --quiet
+check_err "... saying why" "only through an absolute epsilon"
+check "... writing nothing" test ! -e "$work/s_uotdf_rel.hdf5"
 expect_exit 0 "--next-obs shifted drops the last row" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_shift.hdf5" --next-obs shifted --quiet
 check "shifted has N-1 rows" $py -c "import h5py; assert h5py.File('$work/s_shift.hdf5')['cost'].shape == (2299,)"
 

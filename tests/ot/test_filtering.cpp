@@ -1,5 +1,7 @@
 #include <doctest/doctest.h>
 
+#include <limits>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -64,9 +66,17 @@ TEST_CASE("top_k breaks ties by position") {
 TEST_CASE("ThresholdClampFilter: UOTDF mask (> 1) and clamp at 5") {
   const std::vector<double> s = {0.5, 1.0, 1.5, 7.0, 4.0};
   BatchSelection sel;
-  ThresholdClampFilter{}.select(s, sel);
+  ThresholdClampFilter{}.select(s, sel);  // as UOTDF: every row stays, (score * mask).clamp(max = 5)
+  CHECK(sel.kept == std::vector<int>{0, 1, 2, 3, 4});
+  CHECK(sel.weights == std::vector<double>{0.0, 0.0, 1.5, 5.0, 4.0});
+  CHECK(ThresholdClampFilter{}.uses_batch_mean_weight());  // and its Q loss takes the mean weight
+  ThresholdClampFilter drop;
+  drop.keep_rejected = false;
+  drop.select(s, sel);
   CHECK(sel.kept == std::vector<int>{2, 3, 4});
   CHECK(sel.weights == std::vector<double>{1.5, 5.0, 4.0});
+  drop.threshold = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_AS(drop.validate(), otdf::InvalidArgument);
 }
 
 TEST_CASE("percentile_filter") {

@@ -164,8 +164,10 @@ TEST_CASE("sinkhorn: error bookkeeping and stopping follow ott's fixed-point loo
   CHECK(stop.converged());
   CHECK(stop.error < thr);
   CHECK(stop.errors[2] >= thr);
-  CHECK(!full.converged());  // threshold 0 is never reached
-  CHECK(full.converged() == (full.error < 0.0));
+  CHECK(!full.converged());  // threshold 0 is never reached: every iteration runs
+  CHECK(std::isfinite(full.error));
+  CHECK(full.error > 0.0);
+  CHECK(full.error == full.errors.back());
 }
 
 TEST_CASE("sinkhorn: the entropic cost converges to the exact OT cost as epsilon shrinks") {
@@ -242,7 +244,34 @@ TEST_CASE("sinkhorn: kernel path == log path, online == dense, float kernel stor
   CHECK(rel_diff(sinkhorn(pd, small).plan(), plan) < 1e-14);
   auto single = with_path(exact100, SinkhornPath::kernel);
   single.kernel_precision = KernelPrecision::single;
-  CHECK(rel_diff(sinkhorn(pd, single).plan(), plan) < 1e-5);
+  const auto in_float = sinkhorn(pd, single);
+  CHECK(in_float.float_kernel);
+  CHECK(rel_diff(in_float.plan(), plan) < 1e-5);
+}
+
+TEST_CASE("sinkhorn: a float kernel is used only where float holds every entry (no silent subnormals)") {
+  // UOTDF's settings: absolute epsilon 0.01 on max-scaled costs, so max C~/eps = 100 and
+  // K entries down to exp(-100) = 3.7e-44, a subnormal float with 1-2 % relative error.
+  otdf::Rng rng(34);
+  const Mat x = gaussian(60, 3, rng), y = gaussian(50, 3, rng);
+  GeometryOptions go;
+  go.epsilon = Epsilon::absolute(0.01);
+  const PointCloud<> geom(x, y, go);
+  REQUIRE(geom.max_scaled_cost() / geom.epsilon() > 90);
+  const LinearProblem prob(geom, Vec(), Vec(), tau_from_kl_weight(0.05, 0.01), tau_from_kl_weight(0.5, 0.01));
+  SinkhornOptions dbl = with_path(exact100, SinkhornPath::automatic), sgl = dbl;
+  sgl.kernel_precision = KernelPrecision::single;
+  const auto d = sinkhorn(prob, dbl), s = sinkhorn(prob, sgl);
+  REQUIRE(d.path == SinkhornPath::kernel);
+  CHECK(s.path == SinkhornPath::kernel);
+  CHECK_FALSE(s.float_kernel);  // K stays double: the same solve, bit for bit
+  CHECK(s.plan() == d.plan());
+  // with OTDF's (relative) epsilon every entry is a normal float: the float kernel is taken
+  const PointCloud<> otdf_geom(x, y);
+  REQUIRE(otdf_geom.max_scaled_cost() / otdf_geom.epsilon() < 71);
+  const auto f = sinkhorn(LinearProblem(otdf_geom), sgl);
+  CHECK(f.float_kernel);
+  CHECK(rel_diff(f.plan(), sinkhorn(LinearProblem(otdf_geom), dbl).plan()) < 1e-5);
 }
 
 TEST_CASE("sinkhorn: a reused workspace changes nothing") {

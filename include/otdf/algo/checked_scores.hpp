@@ -26,6 +26,22 @@ inline std::vector<double> finite_scores(const Eigen::VectorXd& cost, const std:
   return {cost.data(), cost.data() + cost.size()};
 }
 
+// UOTDF's scores are plan marginals over their mean (so they average 1 and the threshold 1
+// keeps the above-average rows). UOTDF's own solver writes the raw marginals (about 1/n each)
+// and its training divides by the mean when it loads them; a foreign file is treated the same
+// (dividing scores that already average 1 changes nothing).
+inline void mean_normalize_uotdf(std::vector<double>& scores, const std::string& file,
+                                 const std::function<void(const std::string&)>& warn) {
+  double sum = 0;
+  for (double s : scores) sum += s;
+  const double mean = sum / static_cast<double>(scores.size());
+  if (!(mean > 0) || !std::isfinite(mean))
+    throw DataError(file + ": UOTDF scores must have a positive mean (plan marginals), got " + std::to_string(mean));
+  for (double& s : scores) s /= mean;
+  if (warn && std::abs(mean - 1.0) > 1e-6)
+    warn(file + ": divided by its mean " + std::to_string(mean) + " as UOTDF's training does (algo uotdf)");
+}
+
 // `target`: also the target data and rule the scores must have been computed for.
 inline std::vector<double> load_checked_scores(const std::filesystem::path& path, const data::TransitionView& source,
                                                data::NextObs mode = data::NextObs::stored,
@@ -79,7 +95,9 @@ inline std::vector<double> load_training_scores(const std::filesystem::path& pat
     warn(file + " is a foreign score file: only its row count (" + std::to_string(rows) +
          ") could be checked; its rows must be in the order of d4rl.qlearning_dataset of this source file and "
          "computed from the same data (" + std::string(accept_foreign_flag) + ")");
-  return finite_scores(cost, path);
+  std::vector<double> scores = finite_scores(cost, path);
+  if (target.rule == "uotdf") mean_normalize_uotdf(scores, file, warn);
+  return scores;
 }
 
 }  // namespace otdf::algo

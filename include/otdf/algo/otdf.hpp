@@ -49,8 +49,9 @@ namespace otdf::algo {
 struct AgentConfig {
   Index batch = 128;          // per domain
   double reg_weight = 0.5;    // lambda of the dataset constraint (algo::default_reg_weight per task)
-  // Reproduces the official UOTDF broadcasting quirk: every row gets the batch's mean weight
-  // (its (2B,1,1) weight times (2B,1) errors averages to mean(w) * mean(err^2)). Off: per sample.
+  // Every row gets the batch's mean weight, so the Q loss is mean(w) * mean(err^2) (the
+  // official UOTDF broadcasting, which its rule asks for by itself: ThresholdClampFilter::
+  // batch_mean_weight). Off, and the rule not asking: per sample.
   bool broadcast_mean_weight = false;
   double max_action = 1.0;
   data::NextObs source_next_obs = data::NextObs::stored;
@@ -95,9 +96,9 @@ struct DatasetConstraint {
 // What one step did, for logging.
 struct StepStats {
   rl::StepLosses losses;
-  Index source_kept = 0;            // source rows in the step's batch
-  Index batch_rows = 0;             // source_kept + target rows
-  double mean_source_weight = 0;    // over the kept source rows (0 when none)
+  Index source_kept = 0;            // source rows with a positive weight (in the Q loss)
+  Index batch_rows = 0;             // rows of the step's batch (UOTDF: 2 batch, rejected rows included)
+  double mean_source_weight = 0;    // over those source rows (0 when none)
   double mean_log_prob = rl::StepLosses::none;  // mean log beta_hat(pi~(s)|s) when constrained
 };
 
@@ -224,6 +225,11 @@ OTDF<B, M, F>::OTDF(const data::TransitionDataset& source, const data::Transitio
   if (uses_scores_ && static_cast<Index>(scores_.size()) != source_.size())
     throw DataError("OT scores: " + std::to_string(scores_.size()) + " values for " + std::to_string(source_.size()) +
                     " source transitions");
+  if (uses_scores_)
+    for (std::size_t i = 0; i < scores_.size(); ++i)
+      if (!std::isfinite(scores_[i]))
+        throw DataError("OT scores: score " + std::to_string(i) + " is " + (std::isnan(scores_[i]) ? "NaN" : "infinite") +
+                        " (the batch filter needs finite scores)");
   if (cfg_.agent.normalize_states) {
     std::vector<const rl::TransitionBuffer<T>*> bufs{&target_};
     if (uses_source_) bufs.push_back(&source_);
@@ -268,7 +274,8 @@ StepStats OTDF<B, M, F>::train_step() {
   batch_.resize(n_src + c.batch, target_.state_dim(), target_.action_dim());
   if (n_src) source_.gather(kept_rows_, kept_weights_, batch_, 0);
   target_.gather(tar_rows_, {}, batch_, n_src);
-  if (c.broadcast_mean_weight) batch_.weights.setConstant(batch_.weights.mean());
+  if (c.broadcast_mean_weight || ot::rule_batch_mean_weight(cfg_.rule))
+    batch_.weights.setConstant(batch_.weights.mean());
 
   constraint_ = {&model_, &rng_, constrained() ? static_cast<T>(c.reg_weight) : T(0),
                  std::numeric_limits<T>::quiet_NaN(), model_threads_};
@@ -277,11 +284,17 @@ StepStats OTDF<B, M, F>::train_step() {
     st.losses = backbone_.train_step(batch_, rng_, constraint_);
   }
   if (constraint_.active()) st.mean_log_prob = static_cast<double>(constraint_.mean_log_prob);
-  st.source_kept = n_src;
-  st.batch_rows = batch_.rows();
+  // Kept: the source rows in the Q loss (UOTDF's rejected rows stay in the batch with weight 0).
   double wsum = 0;
-  for (double w : kept_weights_) wsum += w;
-  st.mean_source_weight = n_src ? wsum / static_cast<double>(n_src) : 0.0;
+  Index weighted = 0;
+  for (double w : kept_weights_)
+    if (w > 0) {
+      wsum += w;
+      ++weighted;
+    }
+  st.source_kept = weighted;
+  st.batch_rows = batch_.rows();
+  st.mean_source_weight = weighted ? wsum / static_cast<double>(weighted) : 0.0;
   ++steps_;
   return st;
 }

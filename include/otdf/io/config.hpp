@@ -83,6 +83,10 @@ struct TrainConfig {
   // CORL-style state normalization (s - mean) / (std + 1e-3): off as in the official OTDF code
   // (IQL); TD3+BC and CORL's TD3+BC / CQL normalize.
   bool normalize_states = false;
+  // The Q loss's source weights: default = the algo's official form (uotdf: batch_mean, the
+  // mean weight on every row as UOTDF's broadcasting gives; otherwise per_sample), per_sample =
+  // mean(w_i err_i^2), batch_mean = mean(w) * mean(err^2).
+  std::string q_weighting = "default";
   long long eval_episodes = 10;
   long long vae_steps = 10000;   // behavior-model pre-training steps on the target data
   double vae_lr = 1e-3;
@@ -259,6 +263,7 @@ inline const std::vector<KeySpec>& key_specs() {
     s.push_back({"weight",
                  [](TrainConfig& c, const YAML::Node& n, const std::string& w) { c.weight = as_bool(n, w, "weight"); },
                  [](const TrainConfig& c, YAML::Emitter& e) { e << c.weight; }});
+    s.push_back(string_key("q_weighting", &TrainConfig::q_weighting));
     s.push_back({"normalize_states",
                  [](TrainConfig& c, const YAML::Node& n, const std::string& w) {
                    c.normalize_states = as_bool(n, w, "normalize_states");
@@ -451,6 +456,7 @@ inline void validate(const TrainConfig& c) {
   need(c.steps >= 1 && c.steps < 1000000000000LL, "steps", "must be in [1, 1e12) (the run's gradient steps)");
   need(c.max_step >= 1 && c.max_step <= 1000000000000LL, "max_step", "must be in [1, 1e12] (the cosine actor-LR horizon)");
   one_of("actor_weighting", c.actor_weighting, enum_choices<rl::ActorWeighting>());
+  one_of("q_weighting", c.q_weighting, {"default", "per_sample", "batch_mean"});
   need(c.eval_freq >= 1, "eval_freq", "must be >= 1");
   need(c.proportion > 0 && c.proportion <= 1, "proportion", "must be in (0, 1]");
   if (c.algo == "uotdf") {  // its filter is UOTDF's threshold clamp: a top fraction would be dropped silently

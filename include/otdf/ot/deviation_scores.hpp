@@ -67,14 +67,17 @@ struct ScoreOptions {
   long long mask_dims = 0;
 
   // UOTDF's published settings (with uotdf_cost() and uotdf_solver()): max-cost scaling,
-  // absolute epsilon 0.01, KL weights lambda_src 0.05 and lambda_tar 0.5 as ott taus.
-  static ScoreOptions uotdf_defaults() {
+  // absolute epsilon 0.01, KL weights lambda_src 0.05 and lambda_tar 0.5 as ott taus
+  // tau = lambda / (lambda + epsilon). Another absolute epsilon keeps the KL weights (the taus
+  // follow it, as UOTDF's code computes them from its epsilon).
+  static constexpr double uotdf_kl_source = 0.05, uotdf_kl_target = 0.5;
+  static ScoreOptions uotdf_defaults(double absolute_epsilon = 0.01) {
     ScoreOptions o;
     o.rule = ScoreRule::uotdf;
-    o.epsilon = 0.01;
+    o.epsilon = absolute_epsilon;
     o.relative_epsilon = false;
-    o.tau_a = tau_from_kl_weight(0.05, 0.01);
-    o.tau_b = tau_from_kl_weight(0.5, 0.01);
+    o.tau_a = tau_from_kl_weight(uotdf_kl_source, absolute_epsilon);
+    o.tau_b = tau_from_kl_weight(uotdf_kl_target, absolute_epsilon);
     return o;
   }
 

@@ -64,6 +64,15 @@ constexpr bool rule_needs_scores(const R& r) {
   else return rule_uses_source(r);
 }
 
+// Whether rule r's Q loss uses the batch's mean weight on every row (optional member
+// uses_batch_mean_weight(), default false): UOTDF's official broadcasting (algo/otdf.hpp).
+template <BatchFilterRule R>
+constexpr bool rule_batch_mean_weight(const R& r) {
+  if constexpr (requires { { r.uses_batch_mean_weight() } -> std::convertible_to<bool>; })
+    return r.uses_batch_mean_weight();
+  else return false;
+}
+
 // c' = (c - max c) / (max c - min c), in [-1, 0]; the closest sample gets 0. A batch whose
 // scores are all equal has no ordering: every sample gets 0 (the official code divides by 0).
 inline void normalize_batch(std::span<const double> c, std::span<double> out) {
@@ -134,18 +143,33 @@ struct KeepAll {
   }
 };
 
-// UOTDF: scores are mean-normalized plan marginals; keep samples whose weight exceeds the
-// threshold (1), weight = min(score, clamp) per sample (the intended per-sample weighting).
+// UOTDF (its algo/OTDF.py train): scores are mean-normalized plan marginals; a sampled source
+// row weighs min(score, clamp) when its score exceeds the threshold (1), else 0 (mask, then
+// clamp). As there, every row stays in the batch: a rejected row leaves the Q loss but still
+// trains the value function and the policy and enters the dataset constraint
+// (keep_rejected = false drops it instead, a smaller batch). batch_mean_weight: the official
+// Q loss mean(w) * mean(err^2) over the whole batch (its (2B,1,1) weights broadcast against
+// (2B,1) errors); false: per sample, mean(w_i err_i^2), the evident intent.
 struct ThresholdClampFilter {
   double threshold = 1.0;
   double clamp = 5.0;
+  bool keep_rejected = true;
+  bool batch_mean_weight = true;
+
+  void validate() const {
+    otdf::detail::require(std::isfinite(threshold), "UOTDF threshold must be finite");
+    otdf::detail::require(clamp > 0 && std::isfinite(clamp),
+                          "UOTDF clamp must be finite and > 0, got " + std::to_string(clamp));
+  }
+  [[nodiscard]] constexpr bool uses_batch_mean_weight() const { return batch_mean_weight; }
   void select(std::span<const double> scores, BatchSelection& out) const {
     out.clear();
-    for (std::size_t i = 0; i < scores.size(); ++i)
-      if (scores[i] > threshold) {
-        out.kept.push_back(static_cast<int>(i));
-        out.weights.push_back(std::min(scores[i], clamp));
-      }
+    for (std::size_t i = 0; i < scores.size(); ++i) {
+      const bool kept = scores[i] > threshold;
+      if (!kept && !keep_rejected) continue;
+      out.kept.push_back(static_cast<int>(i));
+      out.weights.push_back(kept ? std::min(scores[i], clamp) : 0.0);
+    }
   }
 };
 
@@ -177,6 +201,9 @@ struct FilterRuleVariant {
   [[nodiscard]] bool needs_scores() const {
     return std::visit([](const auto& r) { return rule_needs_scores(r); }, rule);
   }
+  [[nodiscard]] bool uses_batch_mean_weight() const {
+    return std::visit([](const auto& r) { return rule_batch_mean_weight(r); }, rule);
+  }
   void validate() const {
     std::visit(
         [](const auto& r) {
@@ -198,6 +225,7 @@ static_assert(BatchFilterRule<FilterRuleVariant<TopFractionFilter, KeepAll>>);
 static_assert(rule_needs_scores(TopFractionFilter{}) && rule_uses_source(TopFractionFilter{}));
 static_assert(!rule_needs_scores(KeepAll{}) && rule_uses_source(KeepAll{}));
 static_assert(!rule_needs_scores(TargetOnly{}) && !rule_uses_source(TargetOnly{}));
+static_assert(rule_batch_mean_weight(ThresholdClampFilter{}) && !rule_batch_mean_weight(TopFractionFilter{}));
 
 // Dataset-level filter: the rows whose score is at or above the q-th percentile (q in
 // [0, 100], linear interpolation between order statistics as numpy's default).

@@ -125,6 +125,7 @@ struct SinkhornOutput {
   double threshold = 0;                 // the solve's threshold (converged() compares with it)
   Scalar epsilon = 0;                   // ε used
   SinkhornPath path = SinkhornPath::log;  // path actually used (kernel or log)
+  bool float_kernel = false;            // the kernel path stored K in float (KernelPrecision::single, float-safe)
   const G* geometry = nullptr;          // the solved geometry (must outlive this output)
   int threads = 0;
   // Σ_j P_ij·C_ij (unscaled C) from inside the solve when SinkhornOptions::row_costs was set
@@ -847,7 +848,12 @@ SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& 
       if (done && opt.row_costs && sw.kernel.stored()) out.row_costs = sw.row_costs(geom.inv_scale());
       return done;
     };
-    if (opt.kernel_precision == KernelPrecision::single && !std::is_same_v<S, float>) {
+    // A float K only where float holds every entry with the same margin as the compute type:
+    // beyond it (max C̃/ε > ≈ 71, e.g. UOTDF's absolute ε = 0.01) entries would be subnormal
+    // floats, silently losing their precision, so K stays in the compute type.
+    out.float_kernel = opt.kernel_precision == KernelPrecision::single && !std::is_same_v<S, float> &&
+                       detail::kernel_is_safe<float>(geom.max_scaled_cost(), geom.min_scaled_cost(), geom.epsilon());
+    if (out.float_kernel) {
       detail::KernelSweep<G, float> sw(prob, team, opt.kernel_memory_budget_bytes,
                                        workspace ? &workspace->kernel<float>() : nullptr);
       ok = solve(sw);
@@ -907,15 +913,14 @@ class Sinkhorn {
   }
   // True when this solve is best run on an online geometry (no stored cost): the automatic
   // path takes the kernel path there, whose stored K replaces the cost matrix. The geometry
-  // statistics decide it exactly as sinkhorn() will (kernel_is_safe in the kernel's storage
-  // type); the log path reads C̃ every iteration and wants it stored.
+  // statistics decide it exactly as sinkhorn() will (kernel_is_safe in the compute type); the
+  // log path reads C̃ every iteration and wants it stored.
   template <Geometry G>
   [[nodiscard]] bool prefers_online(const G& online) const {
     if (opt_.path == SinkhornPath::log) return false;
     if (opt_.path == SinkhornPath::kernel) return true;
-    const double mx = online.max_scaled_cost(), mn = online.min_scaled_cost(), eps = online.epsilon();
-    return opt_.kernel_precision == KernelPrecision::single ? detail::kernel_is_safe<float>(mx, mn, eps)
-                                                            : detail::kernel_is_safe<double>(mx, mn, eps);
+    return detail::kernel_is_safe<typename G::scalar_type>(online.max_scaled_cost(), online.min_scaled_cost(),
+                                                           online.epsilon());
   }
 
   [[nodiscard]] const SinkhornOptions& options() const { return opt_; }
