@@ -142,8 +142,9 @@ decltype(auto) with_agent_type(const io::TrainConfig& c, F&& f) {
 
 // The filter rule of the config's algo preset (otdf: proportion and weight from the config).
 inline algo::PresetRule rule_config(const io::TrainConfig& t) {
-  ot::ThresholdClampFilter uotdf;
-  uotdf.batch_mean_weight = t.q_weighting != "per_sample";  // default: UOTDF's own loss
+  ot::ThresholdClampFilter uotdf;  // default: UOTDF's own batch and loss
+  uotdf.batch_mean_weight = t.q_weighting == "default" || t.q_weighting == "batch_mean";
+  uotdf.keep_rejected = t.q_weighting != "kept_rows";
   return algo::preset_rule(parse_enum<algo::Algo>(t.algo), ot::TopFractionFilter{t.proportion, t.weight}, uotdf);
 }
 

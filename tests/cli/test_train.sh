@@ -147,6 +147,21 @@ check "iql-star computes no scores" test ! -e "$work/star/scores.hdf5"
 expect_exit 0 "iql (target only) runs without --source" "$bin" train --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --config "$work/tiny.yaml" --threads 1 --quiet --out "$work/iql" --algo iql
 check "iql uses no source rows" $py -c "import csv,sys; r=list(csv.DictReader(open('$work/iql/progress.csv'))); assert all(float(x['source_kept'])==0 for x in r[1:])"
 expect_exit 0 "uotdf runs" "$bin" train "${common[@]}" --out "$work/uotdf" --algo uotdf
+# q_weighting reaches the rule: each form trains differently from the same start
+noconfig=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --threads 1 --quiet)
+for q in per_sample kept_rows mean; do
+  { cat "$work/tiny.yaml"; echo "q_weighting: $q"; } > "$work/tiny_$q.yaml"
+done
+for q in per_sample kept_rows; do
+  expect_exit 0 "uotdf with q_weighting: $q runs" "$bin" train "${noconfig[@]}" --config "$work/tiny_$q.yaml" --out "$work/uotdf_$q" --algo uotdf
+done
+check "... and the three forms give three Q losses" $py - "$work" <<'PY'
+import csv, sys
+q = [list(csv.DictReader(open(f"{sys.argv[1]}/{d}/progress.csv")))[1]["q_loss"] for d in ("uotdf", "uotdf_per_sample", "uotdf_kept_rows")]
+assert len(set(q)) == 3, q
+PY
+expect_exit 2 "q_weighting: mean is refused" "$bin" train "${noconfig[@]}" --config "$work/tiny_mean.yaml" --out "$work/uotdf_bad" --algo uotdf
+check_err "... naming the key" "q_weighting"
 for backbone in td3bc cql; do
   expect_exit 0 "OTDF on the $backbone backbone runs" "$bin" train "${common[@]}" --out "$work/$backbone" --backbone $backbone
   # TD3+BC updates its actor every 2nd step: the means are over the steps that computed them

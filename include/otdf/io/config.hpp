@@ -85,7 +85,8 @@ struct TrainConfig {
   bool normalize_states = false;
   // The Q loss's source weights: default = the algo's official form (uotdf: batch_mean, the
   // mean weight on every row as UOTDF's broadcasting gives; otherwise per_sample), per_sample =
-  // mean(w_i err_i^2), batch_mean = mean(w) * mean(err^2).
+  // mean(w_i err_i^2), batch_mean = mean(w) * mean(err^2), kept_rows = per sample with uotdf's
+  // rejected rows dropped from the batch (otdf before session 11; filled in for its run dirs).
   std::string q_weighting = "default";
   long long eval_episodes = 10;
   long long vae_steps = 10000;   // behavior-model pre-training steps on the target data
@@ -404,9 +405,10 @@ inline TrainConfig load_config(const std::filesystem::path& path, TrainConfig ba
                       path.stem().string());
 }
 
-// The config.yaml of an existing run directory. Runs written before `steps` and
-// `actor_weighting` existed used max_step as both run length and LR horizon, and per-sample
-// actor weighting: those values are filled in so such a run resumes exactly as it started.
+// The config.yaml of an existing run directory. Runs written before `steps`,
+// `actor_weighting` and `q_weighting` existed used max_step as both run length and LR horizon,
+// per-sample actor weighting, and (uotdf) per-sample Q weights over the kept rows only: those
+// values are filled in so such a run resumes exactly as it started.
 inline TrainConfig load_run_config(const std::filesystem::path& path, const WarningSink& warn = warn_stderr) {
   const std::string text = read_config_text(path);
   TrainConfig c = parse_config(text, "config '" + path.string() + "'", {}, warn);
@@ -418,6 +420,8 @@ inline TrainConfig load_run_config(const std::filesystem::path& path, const Warn
                       "'); it was not written by a complete otdf train start");
   if (root.IsMap() && !root["steps"]) c.steps = c.max_step;
   if (root.IsMap() && !root["actor_weighting"]) c.actor_weighting = "per_sample";
+  // Runs before q_weighting: uotdf dropped its rejected rows and weighted per sample.
+  if (root.IsMap() && !root["q_weighting"]) c.q_weighting = "kept_rows";
   return c;
 }
 
@@ -456,7 +460,7 @@ inline void validate(const TrainConfig& c) {
   need(c.steps >= 1 && c.steps < 1000000000000LL, "steps", "must be in [1, 1e12) (the run's gradient steps)");
   need(c.max_step >= 1 && c.max_step <= 1000000000000LL, "max_step", "must be in [1, 1e12] (the cosine actor-LR horizon)");
   one_of("actor_weighting", c.actor_weighting, enum_choices<rl::ActorWeighting>());
-  one_of("q_weighting", c.q_weighting, {"default", "per_sample", "batch_mean"});
+  one_of("q_weighting", c.q_weighting, {"default", "per_sample", "batch_mean", "kept_rows"});
   need(c.eval_freq >= 1, "eval_freq", "must be >= 1");
   need(c.proportion > 0 && c.proportion <= 1, "proportion", "must be in (0, 1]");
   if (c.algo == "uotdf") {  // its filter is UOTDF's threshold clamp: a top fraction would be dropped silently
