@@ -104,6 +104,18 @@ def test_score_dicts_features_and_layouts(data_dir):
     assert shifted.shape == (599,)
 
 
+def test_uotdf_taus_follow_an_absolute_epsilon():
+    """UOTDF's KL weights (0.05, 0.5) stay: tau = lambda / (lambda + epsilon) for the epsilon given."""
+    x = np.random.default_rng(1).normal(size=(30, 4))
+    _, log = otdf.score(x, x[:20], rule="uotdf", epsilon=0.05, log=True)
+    assert log["settings"]["tau_a"] == pytest.approx(0.05 / 0.10, rel=1e-15)
+    assert log["settings"]["tau_b"] == pytest.approx(0.5 / 0.55, rel=1e-15)
+    _, log = otdf.score(x, x[:20], rule="uotdf", epsilon=0.05, tau_a=0.9, tau_b=0.95, log=True)
+    assert (log["settings"]["tau_a"], log["settings"]["tau_b"]) == (0.9, 0.95)
+    with pytest.raises(ValueError, match="only through an absolute epsilon"):
+        otdf.score(x, x[:20], rule="uotdf", epsilon=0.05, relative_epsilon=True)
+
+
 def test_score_errors_name_keywords():
     x = np.random.default_rng(0).normal(size=(10, 4))
     with pytest.raises(ValueError, match="^tau_a/tau_b below 1 need solver unbalanced"):
@@ -119,6 +131,7 @@ def test_score_errors_name_keywords():
 
 
 @pytest.mark.parametrize("args,kw", [([], {}), (["--rule", "uotdf"], {"rule": "uotdf"}),
+                                     (["--rule", "uotdf", "--epsilon", "0.05"], {"rule": "uotdf", "epsilon": 0.05}),
                                      (["--solver", "exact", "--chunk", "0"], {"solver": "exact", "chunk": 0})])
 def test_score_equals_the_program(data_dir, otdf_bin, tmp_path, args, kw):
     """The same dispatch and defaults as `otdf score`: bit-identical scores."""
