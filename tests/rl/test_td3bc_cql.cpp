@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <utility>
 #include <unistd.h>
@@ -169,6 +170,27 @@ TEST_CASE("CQL: the critic's samples come from the actor before its step (CORL's
   const auto slow = first_critic_loss(3e-5), fast = first_critic_loss(0.5);
   CHECK(slow.first == fast.first);
   CHECK(slow.second == fast.second);
+}
+
+TEST_CASE("CQL: the entropy temperature learns at the policy's rate unless alpha_lr is given (CORL)") {
+  // Adam's first step moves log_alpha by lr (|m_hat / sqrt(v_hat)| = 1), so |log alpha| after
+  // one step is the temperature's learning rate.
+  auto log_alpha_after_one_step = [](double policy_lr, std::optional<double> alpha_lr) {
+    Rng rng(41), data(42);
+    CqlConfig c = small_cql();
+    c.policy_lr = policy_lr;
+    c.alpha_lr = alpha_lr;
+    CQL<double> agent(3, 2, 1.0, c, rng);
+    agent.train_step(random_batch<double>(8, 3, 2, data), rng);
+    return std::abs(std::log(agent.alpha()));
+  };
+  CHECK(log_alpha_after_one_step(1e-2, std::nullopt) == doctest::Approx(1e-2).epsilon(1e-3));
+  CHECK(log_alpha_after_one_step(2e-3, std::nullopt) == doctest::Approx(2e-3).epsilon(1e-3));
+  CHECK(log_alpha_after_one_step(1e-2, 1e-3) == doctest::Approx(1e-3).epsilon(1e-3));
+  Rng rng(43);
+  CqlConfig bad = small_cql();
+  bad.alpha_lr = 0.0;
+  CHECK_THROWS_WITH_AS(CQL<double>(3, 2, 1.0, bad, rng), doctest::Contains("alpha_lr"), InvalidArgument);
 }
 
 TEST_CASE("backbones refuse batches whose members do not fit") {

@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <string>
 
 #include "otdf/core/error.hpp"
@@ -29,7 +30,7 @@ namespace otdf::rl {
 struct CqlConfig {
   double policy_lr = 3e-5;
   double q_lr = 3e-4;
-  double alpha_lr = 3e-5;     // = policy_lr
+  std::optional<double> alpha_lr;  // unset: policy_lr, as CORL's alpha optimizer
   double gamma = 0.99;
   double tau = 5e-3;
   double cql_alpha = 10.0;    // penalty weight (OTDF rebuttal / CORL medium configs)
@@ -54,9 +55,10 @@ class CQL : public nn::StateCheckpoint<CQL<T>> {
         actor_opt_(actor_.parameters(), nn::AdamConfig{cfg.policy_lr}),
         q_opt_(q_.parameters(), nn::AdamConfig{cfg.q_lr}),
         alpha_opt_(nn::ParameterList<T>{{"log_alpha", &log_alpha_, &log_alpha_grad_, 1, 1}},
-                   nn::AdamConfig{cfg.alpha_lr}),
+                   nn::AdamConfig{cfg.alpha_lr.value_or(cfg.policy_lr)}),
         polyak_{q_target_.parameters(), q_.parameters()} {
     detail::require(cfg.n_actions >= 1 && cfg.cql_temp > 0 && cfg.cql_alpha >= 0, "CQL: invalid config");
+    detail::require(cfg.alpha_lr.value_or(cfg.policy_lr) > 0, "CQL: alpha_lr must be > 0");
     nn::copy_values(q_target_.parameters(), q_.parameters());
   }
   CQL(const CQL&) = delete;
