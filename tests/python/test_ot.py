@@ -104,6 +104,35 @@ def test_score_dicts_features_and_layouts(data_dir):
     assert shifted.shape == (599,)
 
 
+def test_uotdf_score_matches_independent_unbalanced_sinkhorn():
+    """UOTDF's score, recomputed in numpy: z-score source and target together (population std
+    + 1e-6), keep the first half of the columns, Euclidean cost scaled by its max, KL-relaxed
+    Sinkhorn (Chizat et al.: u = (a / Kv)^tau_a, v = (b / K^T u)^tau_b, tau = lambda / (lambda +
+    eps), lambda 0.05 / 0.5, eps 0.01) run to convergence; score = row marginal / its mean."""
+    rng = np.random.default_rng(6)
+    xs, xt = rng.normal(size=(60, 6)), 0.7 * rng.normal(size=(25, 6)) + 0.4
+    s = otdf.score(xs, xt, rule="uotdf", chunk=0, max_iterations=20000, threshold=1e-13)
+    both = np.vstack([xs, xt])
+    mean, sd = both.mean(0), both.std(0) + 1e-6
+    zs, zt = ((xs - mean) / sd)[:, :3], ((xt - mean) / sd)[:, :3]
+    c = np.sqrt(((zs[:, None, :] - zt[None, :, :]) ** 2).sum(-1))
+    eps = 0.01
+    k = np.exp(-(c / c.max()) / eps)
+    a, b = np.full(60, 1 / 60), np.full(25, 1 / 25)
+    tau_a, tau_b = 0.05 / (0.05 + eps), 0.5 / (0.5 + eps)
+    u, v = np.ones(60), np.ones(25)
+    for _ in range(20000):
+        v_old = v
+        v = (b / (k.T @ u)) ** tau_b
+        u = (a / (k @ v)) ** tau_a
+        if np.abs(v - v_old).max() < 1e-15 * v.max():
+            break
+    marginal = u * (k @ v)
+    assert s.shape == (60,) and np.isfinite(s).all()
+    np.testing.assert_allclose(s, marginal / marginal.mean(), rtol=1e-8)
+    assert s.std() > 0.1  # the scores discriminate (the check above is not between constants)
+
+
 def test_uotdf_taus_follow_an_absolute_epsilon():
     """UOTDF's KL weights (0.05, 0.5) stay: tau = lambda / (lambda + epsilon) for the epsilon given."""
     x = np.random.default_rng(1).normal(size=(30, 4))
