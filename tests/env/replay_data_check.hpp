@@ -66,6 +66,10 @@ inline void check_target_files(Robot r) {
         CHECK(t.state_err_median <= 2e-6);
         CHECK(t.state_err_p90 <= 1e-5);
         CHECK(t.reward_err_median <= 1e-5);
+        // Ant's reward needs the predecessor's stale position: an episode's first row in a
+        // medium_expert file (next = obs[i + 1] across episode ends) must not take it from
+        // the previous episode's last row (error up to 1.5e-2 before).
+        if (r == Robot::ant) CHECK(t.reward_err_max <= 1e-4);
         CHECK(t.terminal_mismatches == 0);
         CHECK(t.contact_dims_max == 0.0);
         const ReplayReport s = replay(source, every_kth(ds, 5), 0, name);

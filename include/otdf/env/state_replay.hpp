@@ -32,6 +32,13 @@ struct ReplayReport {
   MujocoWarnings mujoco_warnings;  // over every row (env/mujoco_messages.hpp)
 };
 
+// Ant rewards: a previous row whose replayed step lands within kReplayLinkTolerance (max-abs
+// over state dims) of this row's state is its predecessor; one that misses by
+// kReplayBoundaryError or more ends another episode (a medium_expert boundary row). Replays
+// of the real target data land at 1e-7..1e-6, boundary rows miss by 1..10.
+inline constexpr double kReplayLinkTolerance = 1e-3;
+inline constexpr double kReplayBoundaryError = 1.0;
+
 namespace detail {
 // Linear-interpolation quantile (numpy's default) of unsorted values; 0 for none.
 inline double quantile(std::vector<double> v, double q) {
@@ -114,13 +121,19 @@ inline ReplayReport replay(const GymEnv& prototype, const data::TransitionView& 
     serr.push_back(state_err[k]);
     rep.contact_dims_max = std::max(rep.contact_dims_max, contact[k]);
     if ((term[i] > 0.5f) != (pred_terminal[k] != 0)) ++rep.terminal_mismatches;
-    // Ant: the "before" position is the previous contiguous row's lag, 0 at an episode
-    // start; it is unknown when that row could not be restored. Other robots: always 0.
-    const bool contiguous = needs_predecessor && i > 0 && next.row(i - 1) == obs.row(i);
-    if (contiguous && !exact[k - 1]) {
+    // Ant: the "before" position is the previous row's lag when that row's step leads to
+    // this row, 0 at an episode start. Stored next_observations equal to this row's state do
+    // not prove it: medium_expert files store next = obs[i + 1] even across episode ends, so
+    // the previous row's replayed step must also land here. A step that misses by a lot is
+    // such a boundary (this row starts an episode); one that misses a little, or a previous
+    // row that could not be restored, leaves "before" unknown. Other robots: always 0.
+    const bool linked = needs_predecessor && i > 0 && next.row(i - 1) == obs.row(i);
+    const double link_err = linked ? state_err[k - 1] : 0.0;
+    if (linked && (!exact[k - 1] || (link_err > kReplayLinkTolerance && link_err < kReplayBoundaryError))) {
       ++rep.reward_skipped;
       continue;
     }
+    const bool contiguous = linked && link_err <= kReplayLinkTolerance;
     const double before = contiguous ? lag[k - 1] : 0.0;
     rerr.push_back(std::abs(reward0[k] - before / dt - static_cast<double>(rew[i])));
   }
