@@ -24,6 +24,13 @@ TEST_CASE("normalize_batch maps to [-1, 0] with the best sample at 0") {
   std::vector<double> flat = {2, 2, 2}, o3(3);
   normalize_batch(flat, o3);
   for (double v : o3) CHECK(v == 0.0);
+  // finite scores whose spread overflows a double: still in [-1, 0], not NaN (-inf / inf)
+  const std::vector<double> wide = {1e308, -1e308, 0.0};
+  std::vector<double> ow(3);
+  normalize_batch(wide, ow);
+  CHECK(ow[0] == 0.0);
+  CHECK(ow[1] == -1.0);
+  CHECK(ow[2] == doctest::Approx(-0.5));
 }
 
 TEST_CASE("TopFractionFilter keeps exactly floor(B * xi), the highest-scored ones, weighted exp(c')") {

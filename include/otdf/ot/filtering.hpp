@@ -80,6 +80,11 @@ inline void normalize_batch(std::span<const double> c, std::span<double> out) {
   if (c.empty()) return;
   const auto [lo, hi] = std::minmax_element(c.begin(), c.end());
   const double range = *hi - *lo;
+  if (std::isinf(range)) {  // finite scores whose spread overflows (±1e308): the same ratios in halves
+    const double half = *hi / 2 - *lo / 2;
+    for (std::size_t i = 0; i < c.size(); ++i) out[i] = (c[i] / 2 - *hi / 2) / half;
+    return;
+  }
   for (std::size_t i = 0; i < c.size(); ++i) out[i] = range > 0 ? (c[i] - *hi) / range : 0.0;
 }
 
