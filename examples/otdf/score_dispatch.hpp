@@ -25,6 +25,7 @@
 
 #include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
+#include "otdf/core/parse_number.hpp"
 #include "otdf/core/progress.hpp"
 #include "otdf/data/dataset.hpp"
 #include "otdf/data/features.hpp"
@@ -175,7 +176,7 @@ struct ScoreSettings {
     m["cost_fn"] = std::string(to_string(cost));
     m["solver"] = std::string(to_string(solver));
     m["scale"] = ot::to_string(scale);
-    m["epsilon"] = epsilon ? std::to_string(*epsilon) : std::string("default (0.05 x mean scaled cost)");
+    m["epsilon"] = epsilon ? shortest_text(*epsilon) : std::string("default (0.05 x mean scaled cost)");
     m["relative_epsilon"] = std::string(epsilon ? (relative_epsilon ? "true" : "false") : "true");
     m["max_iterations"] = static_cast<double>(max_iterations);
     m["threshold"] = threshold;

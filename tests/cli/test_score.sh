@@ -52,6 +52,7 @@ check "uotdf taus from the KL weights at epsilon 0.01" $py -c "import h5py; a=h5
 # another epsilon keeps UOTDF's KL weights: the taus follow it (they stayed at epsilon 0.01's)
 expect_exit 0 "--rule uotdf --epsilon 0.05" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_uotdf_eps.hdf5" --rule uotdf --epsilon 0.05 --quiet
 check "... taus lambda / (lambda + 0.05)" $py -c "import h5py; a=h5py.File('$work/s_uotdf_eps.hdf5').attrs; assert abs(a['tau_a']-0.5)<1e-15 and abs(a['tau_b']-0.5/0.55)<1e-15, dict(a)"
+check "... the epsilon attribute reads back as the value given (not 6 fixed decimals)" $py -c "import h5py; a=h5py.File('$work/s_uotdf_eps.hdf5').attrs; e=a['epsilon']; e=e.decode() if isinstance(e, bytes) else e; assert e == '0.05', e"
 expect_exit 0 "... unless both taus are given" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_uotdf_tau.hdf5" --rule uotdf --epsilon 0.05 --tau-a 0.9 --tau-b 0.95 --quiet
 check "... which stay" $py -c "import h5py; a=h5py.File('$work/s_uotdf_tau.hdf5').attrs; assert a['tau_a']==0.9 and a['tau_b']==0.95, dict(a)"
 expect_exit 2 "--rule uotdf with a relative epsilon and no taus is refused" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_uotdf_rel.hdf5" --rule uotdf --epsilon 0.05 --relative-epsilon --quiet

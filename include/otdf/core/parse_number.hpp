@@ -1,6 +1,8 @@
 #pragma once
-// A whole string as a double ("1e6", "0.25", "nan"): nullopt when any character is left over
-// or nothing parses. Shared by the run-config reader and the cost-scale option.
+// Doubles to and from text. parse_whole_double: a whole string as a double ("1e6", "0.25",
+// "nan"), nullopt when any character is left over or nothing parses (the run-config reader,
+// the cost-scale option). shortest_text: the shortest text that reads back as the same double.
+#include <charconv>
 #include <cstddef>
 #include <exception>
 #include <optional>
@@ -18,6 +20,13 @@ inline std::optional<double> parse_whole_double(const std::string& s) {
   }
   if (used == 0 || used != s.size()) return std::nullopt;
   return v;
+}
+
+// 0.0003 rather than 0.000300, 1e-07 rather than 0.000000 (std::to_string's fixed 6 decimals).
+inline std::string shortest_text(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
 }  // namespace otdf

@@ -195,11 +195,7 @@ inline std::string as_string(const YAML::Node& n, const std::string& where, cons
 
 // The shortest text that reads back as the same double (so config.yaml shows 0.0003, and a
 // resumed run gets bit-identical hyper-parameters).
-inline std::string shortest(double v) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+inline std::string shortest(double v) { return shortest_text(v); }
 
 // One table drives loading, saving and the list of known keys, so they cannot disagree.
 struct KeySpec {
