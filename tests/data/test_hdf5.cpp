@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -10,6 +11,7 @@
 
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/core/random.hpp"
+#include "otdf/data/dataset_file.hpp"
 #include "otdf/data/hdf5.hpp"
 
 namespace data_test_hdf5 {
@@ -132,6 +134,59 @@ TEST_CASE("save_d4rl / load_d4rl round trip keeps arrays, flags, extras and attr
   // terminals are written as h5py's bool enum, the D4RL convention
   otdf::h5::File f(path, otdf::h5::File::Mode::read);
   CHECK(f.type_class("terminals") == H5T_ENUM);
+}
+
+TEST_CASE("integer extras: exact up to 2^53 in HDF5 and .npz, with their dtypes; larger ones are refused") {
+  auto d = random_dataset(4, 3, 2, 9);
+  otdf::data::ExtraArray ints;
+  ints.kind = otdf::data::ExtraArray::Kind::int64;
+  ints.shape = {3};
+  ints.numbers = {9007199254740992.0, -9007199254740992.0, 7.0};  // +-2^53: exact in double
+  d.extras["infos/step"] = ints;
+  otdf::data::ExtraArray flags;
+  flags.kind = otdf::data::ExtraArray::Kind::boolean;
+  flags.shape = {4};
+  flags.numbers = {1, 0, 0, 1};
+  d.extras["infos/flag"] = flags;
+  otdf::data::ExtraArray f32;
+  f32.kind = otdf::data::ExtraArray::Kind::float32;
+  f32.shape = {4};
+  f32.numbers = {0.5, 0.25, -1, 2};
+  d.extras["infos/logp"] = f32;
+  for (const char* name : {"ints.hdf5", "ints.npz"}) {
+    CAPTURE(name);
+    const auto path = scratch(name);
+    otdf::data::save_dataset(d, path);
+    const auto e = otdf::data::load_dataset(path);
+    for (const char* key : {"infos/step", "infos/flag", "infos/logp"}) {
+      CAPTURE(key);
+      CHECK(e.extras.at(key).numbers == d.extras.at(key).numbers);
+      CHECK(e.extras.at(key).kind == d.extras.at(key).kind);  // .npz wrote every extra as float64 before
+    }
+  }
+  // 2^53 + 1 would come back as 2^53 through double: refused, naming the file and the key
+  const auto h5 = scratch("int_big.hdf5");
+  {
+    RawFile r(h5);
+    r.standard(4);
+    const std::vector<std::int64_t> big = {1, (std::int64_t(1) << 53) + 1};
+    r.f.write("infos/step", big.data(), {2});
+  }
+  const std::string err = load_error(h5);
+  CHECK(err.find("infos/step") != std::string::npos);
+  CHECK(err.find("2^53") != std::string::npos);
+  const auto npz = scratch("int_big.npz");
+  {
+    otdf::data::npy::Archive z;
+    auto base = random_dataset(4, 3, 2, 9);
+    base.timeouts.reset();
+    otdf::data::save_dataset(base, npz);
+    z = otdf::data::npy::load_npz(npz);
+    const std::vector<std::uint64_t> big = {std::uint64_t(1) << 63};
+    z["infos/step"] = otdf::data::npy::make_array(big.data(), {1});
+    otdf::data::npy::save_npz(z, npz, false);
+  }
+  CHECK_THROWS_WITH_AS(otdf::data::load_dataset(npz), doctest::Contains("infos/step"), otdf::DataError);
 }
 
 TEST_CASE("written files hold no object times, so the same content gives the same bytes") {

@@ -58,6 +58,28 @@ struct Array {
     return out;
   }
 
+  // Elements of an integer array ('i' or 'u') exactly, without passing through double; a 'u'
+  // element above INT64_MAX is an error naming `where`.
+  [[nodiscard]] std::vector<std::int64_t> integers(const std::string& where) const {
+    if (kind != 'i' && kind != 'u') throw DataError(where + " is not an integer array (dtype " + dtype() + ")");
+    std::vector<std::int64_t> out(size());
+    const char* p = bytes.data();
+    for (std::size_t i = 0; i < out.size(); ++i, p += item_size) {
+      if (kind == 'u' && item_size == 8) {
+        std::uint64_t u;
+        std::memcpy(&u, p, sizeof u);
+        if (u > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
+          throw DataError(where + " element " + std::to_string(i) + " (" + std::to_string(u) + ") exceeds int64");
+        out[i] = static_cast<std::int64_t>(u);
+      } else if (item_size == 8) {
+        std::memcpy(&out[i], p, sizeof out[i]);
+      } else {
+        out[i] = static_cast<std::int64_t>(element(p));  // narrower integers are exact in double
+      }
+    }
+    return out;
+  }
+
   // A 'U' array of one element as ASCII text (hashes, names).
   [[nodiscard]] std::string text(const std::string& where) const {
     if (kind != 'U' || size() != 1) throw DataError(where + " must be one text value, found dtype " + dtype());

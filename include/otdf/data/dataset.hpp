@@ -4,9 +4,11 @@
 // xtensor: everything above data/ takes a data::TransitionView (data/transitions.hpp).
 #include "otdf/core/eigen.hpp"
 #include <cstddef>
+#include <cstdint>
 #include <map>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 #include <xtensor/xtensor.hpp>
 
@@ -21,9 +23,24 @@ struct ExtraArray {
   enum class Kind { float32, float64, int64, boolean, string };
   Kind kind = Kind::float64;
   std::vector<std::size_t> shape;  // empty = scalar
-  std::vector<double> numbers;     // row-major values for numeric kinds
+  std::vector<double> numbers;     // row-major values for numeric kinds (integers: |v| <= 2^53, exact)
   std::string text;                // value for Kind::string (scalar strings only)
 };
+
+// Integers of an extra array, which `numbers` holds exactly only up to 2^53 in magnitude:
+// a reader refuses larger ones rather than round them (a load/save would change them).
+inline constexpr std::int64_t kMaxExactInteger = std::int64_t(1) << 53;
+template <class I>
+void require_exact_integers(const std::vector<I>& values, const std::string& where) {
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    const bool exact = std::is_signed_v<I> ? values[i] >= -static_cast<I>(kMaxExactInteger) &&
+                                                 values[i] <= static_cast<I>(kMaxExactInteger)
+                                           : values[i] <= static_cast<I>(kMaxExactInteger);
+    if (!exact)
+      throw DataError(where + " element " + std::to_string(i) + " is the integer " + std::to_string(values[i]) +
+                      ", beyond 2^53: it would not be kept exactly");
+  }
+}
 
 struct TransitionDataset {
   xt::xtensor<float, 2> observations;       // (N, obs_dim)

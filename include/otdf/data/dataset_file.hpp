@@ -4,6 +4,7 @@
 // timeouts and next_observations; what numpy.savez(path, **d4rl_dict) writes). The extension
 // decides: .npz is NumPy, everything else HDF5. Both pass the same checks and the same
 // qlearning conversion when next_observations is absent.
+#include <cstdint>
 #include <filesystem>
 #include <set>
 #include <string>
@@ -46,8 +47,35 @@ inline ExtraArray npz_extra(const npy::Array& a, const std::string& where) {
   e.kind = a.kind == 'b'   ? ExtraArray::Kind::boolean
            : a.kind == 'f' ? (a.item_size == 4 ? ExtraArray::Kind::float32 : ExtraArray::Kind::float64)
                            : ExtraArray::Kind::int64;
+  if (e.kind == ExtraArray::Kind::int64) {  // through int64: doubles would round beyond 2^53 unseen
+    const auto ints = a.integers(where);
+    require_exact_integers(ints, where);
+    e.numbers.assign(ints.begin(), ints.end());
+    return e;
+  }
   e.numbers = a.values<double>(where);
   return e;
+}
+
+// An extra array as a .npy member of its own dtype (float32, float64, int64, bool), as
+// save_d4rl writes it to HDF5: the file format does not change the arrays.
+inline npy::Array npz_member(const ExtraArray& e) {
+  auto as = [&e](auto zero) {
+    std::vector<decltype(zero)> v(e.numbers.begin(), e.numbers.end());
+    return npy::make_array(v.data(), e.shape);
+  };
+  switch (e.kind) {
+    case ExtraArray::Kind::string: return npy::make_text(e.text);
+    case ExtraArray::Kind::float32: return as(float{});
+    case ExtraArray::Kind::int64: return as(std::int64_t{});
+    case ExtraArray::Kind::boolean: {
+      npy::Array a = as(std::uint8_t{});
+      a.kind = 'b';  // numpy's bool: one byte, 0 or 1
+      return a;
+    }
+    case ExtraArray::Kind::float64: break;
+  }
+  return npy::make_array(e.numbers.data(), e.shape);
 }
 
 }  // namespace detail
@@ -94,10 +122,7 @@ inline void save_npz_d4rl(const TransitionDataset& d, const std::filesystem::pat
   z["rewards"] = npy::make_array(d.rewards.data(), {n});
   z["terminals"] = flags(d.terminals);
   if (d.timeouts) z["timeouts"] = flags(*d.timeouts);
-  for (const auto& [key, e] : d.extras) {
-    if (e.kind == ExtraArray::Kind::string) z[key] = npy::make_text(e.text);
-    else z[key] = npy::make_array(e.numbers.data(), e.shape);
-  }
+  for (const auto& [key, e] : d.extras) z[key] = detail::npz_member(e);
   npy::save_npz(z, path, compress);
 }
 

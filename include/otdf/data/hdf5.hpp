@@ -109,6 +109,12 @@ inline ExtraArray read_extra(const h5::File& f, const std::string& key) {
       break;
     default: throw DataError("'" + f.path() + "': dataset '" + key + "' has an unsupported type");
   }
+  if (e.kind == ExtraArray::Kind::int64) {  // through int64: doubles would round beyond 2^53 unseen
+    const auto ints = f.read<std::int64_t>(key);
+    require_exact_integers(ints, "'" + f.path() + "': dataset '" + key + "'");
+    e.numbers.assign(ints.begin(), ints.end());
+    return e;
+  }
   e.numbers = f.read<double>(key);
   return e;
 }
@@ -120,7 +126,13 @@ inline ExtraArray read_root_attribute(const h5::File& f, const std::string& key)
     e.text = f.attribute_string("/", key);
   } catch (const DataError&) {
     e.kind = f.attribute_is_integer("/", key) ? ExtraArray::Kind::int64 : ExtraArray::Kind::float64;
-    e.numbers = f.attribute_numbers<double>("/", key);
+    if (e.kind == ExtraArray::Kind::int64) {
+      const auto ints = f.attribute_numbers<std::int64_t>("/", key);
+      require_exact_integers(ints, "'" + f.path() + "': attribute '" + key + "'");
+      e.numbers.assign(ints.begin(), ints.end());
+    } else {
+      e.numbers = f.attribute_numbers<double>("/", key);
+    }
     e.shape = {e.numbers.size()};
   }
   return e;
