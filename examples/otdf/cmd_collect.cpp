@@ -115,8 +115,14 @@ Command add_collect_command(CLI::App& parent) {
       ->check(CLI::IsMember(enum_choices<collect::Recipe>()));
   app->add_option("--size", args->size, "Rows of the output (exactly)")->required()->check(integer_in(1LL));
   app->add_option("--out", args->out, "Output dataset: D4RL-format HDF5, or .npz with the D4RL keys")->required();
-  app->add_option("--seed", args->seed, "Seed of the SAC run and of the logging")->check(seed_value())->capture_default_str();
-  app->add_option("--sac-steps", args->sac_steps, "SAC training budget in environment steps")->check(integer_in(1LL))->capture_default_str();
+  // The file records the seed as an int64 that must read back exactly (data/dataset.hpp).
+  app->add_option("--seed", args->seed, "Seed of the SAC run and of the logging")
+      ->check(integer_in<std::uint64_t>(0, std::uint64_t(1) << 53))
+      ->capture_default_str();
+  // A SAC run keeps its whole replay buffer in memory: 10^9 steps is far past any recipe.
+  app->add_option("--sac-steps", args->sac_steps, "SAC training budget in environment steps")
+      ->check(integer_in(1LL, 1000000000LL))
+      ->capture_default_str();
   app->add_option("--work", args->work,
                   "Directory caching SAC runs and checkpoints (created if missing; shared by the recipes of one env "
                   "and shift; an interrupted run resumes from it)")

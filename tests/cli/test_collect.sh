@@ -35,6 +35,16 @@ import sys, h5py, numpy as np
 h, z = h5py.File(sys.argv[1], "r"), np.load(sys.argv[2])
 for k in ("observations", "actions", "next_observations", "rewards", "terminals", "timeouts"):
     assert np.array_equal(np.asarray(h[k]), z[k]), k
+# every other array too, with the HDF5 file's dtype (float32 log-probs, int64 seed)
+keys = []
+h.visititems(lambda k, v: keys.append(k) if isinstance(v, h5py.Dataset) else None)
+assert sorted(keys) == sorted(z.files), (keys, z.files)
+for k in keys:
+    if h[k].dtype.kind in "SO":
+        assert str(z[k]) == h[k][()].decode(), k
+        continue
+    assert z[k].dtype == h[k].dtype, (k, z[k].dtype, h[k].dtype)
+    assert np.array_equal(z[k], h[k][()]), k
 PY
 expect_exit 0 "collect replaces its own .npz" "$bin" collect --env halfcheetah --recipe random --size 50 --out "$work/hc-random.npz" --seed 1 --quiet
 echo "not a dataset" > "$work/foreign.npz"
@@ -110,7 +120,7 @@ for name, env, n in [(f"hopper-{r}", "hopper", 1500) for r in
     for s, e in episodes(f):
         assert e - s + 1 <= 1000, (name, s, e)
         # timeouts only at the time limit or where the row budget cut the episode
-        if to[e] and e != n - 1 and not (recipe == "medium-expert"):
+        if to[e] and e != n - 1 and recipe not in ("medium-expert", "medium-replay"):
             assert e - s + 1 == 1000, (name, s, e)
         assert np.array_equal(nxt[s:e], obs[s + 1:e + 1]), name
     # the robot's initial state (Gym reset noise around qpos0) starts every episode
@@ -128,10 +138,18 @@ hop_t = load("hopper-random")["terminals"][()]
 assert hop_t.sum() > 5, "random hopper falls"
 hc = load("hc-random")
 assert list(np.nonzero(hc["timeouts"][()])[0]) == [999, 1999, 2499] and not hc["terminals"][()].any()
-# medium-replay: the SAC run's buffer from step 0 (uniform actions first)
+# medium-replay: whole episodes of the SAC run's buffer up to its medium policy, drawn
+# uniformly (D4RL's mix): uniform-action episodes of the first 1250 steps and policy episodes
 mr = load("hopper-medium-replay")
-assert np.allclose(mr["infos/action_log_probs"][:1000], -3 * np.log(2.0))
+uniform = np.isclose(mr["infos/action_log_probs"][()], -3 * np.log(2.0))
+assert uniform.any() and not uniform.all(), uniform.mean()
 assert mr.attrs["policy_step"] >= 1500
+# statistics count complete episodes only, not the one cut at the row budget
+hc = load("hc-random")
+r = hc["rewards"][()]
+assert hc.attrs["episodes"] == 2, hc.attrs["episodes"]
+assert abs(hc.attrs["data_return"] - (r[:1000].sum() + r[1000:2000].sum()) / 2) < 1e-3, hc.attrs["data_return"]
+assert abs(hc.attrs["data_return"] - hc.attrs["policy_return"]) < 1e-3  # the same episodes
 # medium-expert: medium up to its last complete episode within the first half, then expert
 m, me, ex = load("hopper-medium"), load("hopper-medium-expert"), load("hopper-expert")
 ends = np.nonzero(m["terminals"][:750] | m["timeouts"][:750])[0]
@@ -168,6 +186,12 @@ expect_exit 2 "unknown recipe" "$bin" collect --env hopper --recipe best --size 
 expect_exit 2 "unknown shift" "$bin" collect --env hopper --shift wind --recipe random --size 10 --out "$work/x.hdf5"
 expect_exit 2 "missing --size" "$bin" collect --env hopper --recipe random --out "$work/x.hdf5"
 expect_exit 2 "--size 0" "$bin" collect --env hopper --recipe random --size 0 --out "$work/x.hdf5"
+expect_exit 2 "a seed the file cannot record exactly (above 2^53)" "$bin" collect --env hopper --recipe random --size 10 --out "$work/x.hdf5" --seed 9007199254740993
+check_err "... naming --seed" "--seed"
+expect_exit 0 "the seed 2^53" "$bin" collect --env hopper --recipe random --size 10 --out "$work/seed53.hdf5" --seed 9007199254740992 --quiet
+check "... recorded exactly" $py -c "import h5py; f=h5py.File('$work/seed53.hdf5'); assert f['metadata/seed'][()] == 9007199254740992 == f.attrs['seed'], f['metadata/seed'][()]"
+expect_exit 2 "--sac-steps past any recipe (INT64_MAX overflowed a reserve)" "$bin" collect --env hopper --recipe medium --size 10 --out "$work/x.hdf5" --sac-steps 9223372036854775807
+check_err "... naming --sac-steps" "--sac-steps"
 expect_exit 1 "missing output directory" "$bin" collect --env hopper --recipe random --size 10 --out "$work/no/x.hdf5"
 expect_exit 1 "medium-replay larger than the buffer up to the medium policy" "$bin" collect --env hopper \
   --recipe medium-replay --size 100000 --out "$work/x.hdf5" --work "$work/w" "${small[@]}"

@@ -1,8 +1,10 @@
 // Dataset recipes in code: medium selection, the SAC schedule, episode bookkeeping of the
-// logger, determinism of collect() and the replay-buffer prefix of medium-replay.
+// logger, determinism of collect() and medium-replay's episodes of the replay buffer.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <utility>
 #include <unistd.h>
 
 #include "otdf/collect/d4rl_recipes.hpp"
@@ -33,6 +35,54 @@ TEST_CASE("medium selection: closest to the level up to the first point reaching
   CHECK_THROWS_AS(collect::select_medium(e, 40.5, 4001), InvalidArgument);
   CHECK(collect::medium_level(env::Robot::halfcheetah) >= 40.0);
   CHECK(collect::medium_level(env::Robot::halfcheetah) <= 45.0);
+}
+
+TEST_CASE("medium-replay rows: whole episodes of the buffer up to the medium step, drawn uniformly, in order") {
+  // A buffer of 6 episodes (lengths 3, 5, 2, 4, 6, 1 over rows 0..20), the last still running
+  // at row 21; reward = row, obs[0] = row.
+  rl::OnlineBuffer buf({1, 1, 0, 0});
+  const std::size_t lengths[] = {3, 5, 2, 4, 6, 1};
+  float row = 0;
+  for (std::size_t e = 0; e < 6; ++e)
+    for (std::size_t k = 0; k < lengths[e]; ++k, ++row) {
+      const float a = 0, next = row + 1;
+      buf.add(&row, &a, row, &next, e == 1 && k + 1 == lengths[e], e != 1 && e != 5 && k + 1 == lengths[e], 0.f);
+    }
+  const auto eps = collect::replay_episodes(buf, 21);
+  REQUIRE(eps.size() == 6);
+  CHECK(eps[3] == std::pair<std::size_t, std::size_t>{10, 14});
+  CHECK(eps[5] == std::pair<std::size_t, std::size_t>{20, 21});  // running at the end
+  CHECK(collect::replay_episodes(buf, 12).back() == std::pair<std::size_t, std::size_t>{10, 12});
+
+  int first_episode_drawn = 0, last_rows_drawn = 0;
+  for (std::uint64_t seed = 0; seed < 400; ++seed) {
+    collect::DatasetBuilder out(1, 1, 0, 0);
+    collect::add_replay_episodes(out, buf, 21, 7, Rng(seed));
+    REQUIRE(out.size() == 7);
+    const auto d = out.build();
+    // rows are buffer rows in increasing order; each run of consecutive rows is an episode
+    // (or the cut one), and every episode end carries a terminal or timeout flag
+    std::size_t cuts = 0;
+    for (std::size_t i = 0; i < 7; ++i) {
+      const auto b = static_cast<std::size_t>(d.rewards(i));
+      if (i > 0) CHECK(d.rewards(i) > d.rewards(i - 1));
+      const bool ends = d.terminals(i) != 0 || (*d.timeouts)(i) != 0;
+      const bool next_is_next_row = i + 1 < 7 && d.rewards(i + 1) == d.rewards(i) + 1;
+      const bool buffer_end = std::any_of(eps.begin(), eps.end(), [&](const auto& e) { return e.second == b + 1; });
+      if (i + 1 < 7 && !buffer_end && !out.cut_at(i)) CHECK(next_is_next_row);  // episodes are whole, but the cut one
+      if (out.cut_at(i)) ++cuts;
+      CHECK(ends == (buffer_end || out.cut_at(i) || i == 6));
+      if (b == 20) CHECK(out.cut_at(i));  // the running episode ends with a (cut) timeout
+    }
+    CHECK(cuts <= 2);
+    first_episode_drawn += d.rewards(0) == 0.0f;
+    last_rows_drawn += d.rewards(6) >= 14.0f;
+  }
+  // uniform draws: episode 0 is in about half the files, the late episodes too (a prefix of
+  // the buffer would give 400 and 0)
+  CHECK(first_episode_drawn > 100);
+  CHECK(first_episode_drawn < 300);
+  CHECK(last_rows_drawn > 100);
 }
 
 TEST_CASE("SAC schedule: 5000 random steps, updates from 1000, checkpoints every 5000 on long runs") {
@@ -77,7 +127,7 @@ TEST_CASE("logger: a cut episode ends in a timeout, time-limit episodes are 1000
       CHECK(qpos.numbers[i * nq + k] == doctest::Approx(d.observations(i, k - 1)).epsilon(1e-6));
 }
 
-TEST_CASE("collect: deterministic, seed-dependent, medium-replay is the run's buffer prefix") {
+TEST_CASE("collect: deterministic, seed-dependent, medium-replay holds episodes of the run's buffer") {
   const auto work = std::filesystem::temp_directory_path() / ("otdf_test_collect_" + std::to_string(::getpid()));
   std::filesystem::remove_all(work);
   collect::CollectConfig c;
@@ -98,12 +148,23 @@ TEST_CASE("collect: deterministic, seed-dependent, medium-replay is the run's bu
 
   c.recipe = collect::Recipe::medium_replay;
   const auto r = collect::collect_dataset(c);
+  CHECK(collect::collect_dataset(c).observations == r.observations);
   collect::SacRun<env::GymEnv> run(env::make_env("hopper"), collect::sac_run_config(c));
   run.run();  // loads the stored run
   const auto& buf = run.replay();
   const std::size_t od = 11;
-  for (std::size_t i = 0; i < r.size(); ++i)
-    for (std::size_t k = 0; k < od; ++k) REQUIRE(r.observations(i, k) == buf.observations()[i * od + k]);
+  const auto medium_step = static_cast<std::size_t>(r.root_attributes.at("policy_step").numbers.at(0));
+  // every row is a buffer row before the medium step, in buffer order
+  std::size_t at = 0;
+  for (std::size_t i = 0; i < r.size(); ++i, ++at) {
+    auto same = [&](std::size_t b) {
+      for (std::size_t k = 0; k < od; ++k)
+        if (r.observations(i, k) != buf.observations()[b * od + k]) return false;
+      return true;
+    };
+    while (at < medium_step && !same(at)) ++at;
+    REQUIRE(at < medium_step);
+  }
 
   auto other = c;
   other.recipe = collect::Recipe::medium;

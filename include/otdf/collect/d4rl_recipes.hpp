@@ -19,7 +19,9 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <numeric>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "otdf/core/build_info.hpp"
@@ -160,11 +162,17 @@ class DatasetBuilder {
     qpos_.resize(rows * nq_);
     qvel_.resize(rows * nv_);
     for (auto* v : {&rew_, &term_, &tout_, &logp_}) v->resize(rows);
+    while (!cut_.empty() && cut_.back() >= rows) cut_.pop_back();
   }
-  // A cut episode ends with a timeout (it was truncated, not terminated).
+  // A cut episode ends with a timeout (it was truncated, not terminated); the row is
+  // remembered, so that statistics of complete episodes leave the cut one out.
   void close_last_episode() {
-    if (!rew_.empty() && term_.back() == 0.0f) tout_.back() = 1.0f;
+    if (rew_.empty() || term_.back() != 0.0f || tout_.back() != 0.0f) return;  // it ended on its own
+    tout_.back() = 1.0f;
+    cut_.push_back(size() - 1);
   }
+  // Whether row i ends an episode that close_last_episode cut short.
+  [[nodiscard]] bool cut_at(std::size_t i) const { return std::binary_search(cut_.begin(), cut_.end(), i); }
   // Number of rows up to the end of the last episode that ended on its own.
   [[nodiscard]] std::size_t complete_rows() const { return complete_; }
   void mark_episode_end() { complete_ = size(); }
@@ -197,7 +205,47 @@ class DatasetBuilder {
   std::vector<float> obs_, act_, next_, rew_, term_, tout_, logp_;
   std::vector<double> qpos_, qvel_;
   std::size_t complete_ = 0;
+  std::vector<std::size_t> cut_;  // rows ending a cut episode, increasing
 };
+
+// The episodes of rows [0, end) of a replay buffer as [begin, end) ranges: each ends at a
+// terminal or timeout row, the last one at `end` (an episode still running there).
+inline std::vector<std::pair<std::size_t, std::size_t>> replay_episodes(const rl::OnlineBuffer& r, std::size_t end) {
+  std::vector<std::pair<std::size_t, std::size_t>> eps;
+  std::size_t begin = 0;
+  for (std::size_t i = 0; i < end; ++i)
+    if (r.terminals()[i] != 0 || r.timeouts()[i] != 0 || i + 1 == end) {
+      eps.emplace_back(begin, i + 1);
+      begin = i + 1;
+    }
+  return eps;
+}
+
+// D4RL's medium-replay is the whole replay buffer up to the medium policy (rows [0, end)).
+// `rows` of it are whole episodes drawn uniformly without replacement and kept in buffer
+// order, the episode drawn last cut to fit: the mix of uniform-random, early and near-medium
+// data stays D4RL's at any size (the first `rows` rows would be uniform actions alone for
+// rows <= the 5000 random steps).
+inline void add_replay_episodes(DatasetBuilder& out, const rl::OnlineBuffer& r, std::size_t end, std::size_t rows,
+                                Rng rng) {
+  const auto eps = replay_episodes(r, end);
+  std::vector<std::size_t> order(eps.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::size_t picked = 0, total = 0;
+  for (; picked < order.size() && total < rows; ++picked) {  // a partial Fisher-Yates shuffle
+    std::swap(order[picked], order[picked + rng.below(order.size() - picked)]);
+    total += eps[order[picked]].second - eps[order[picked]].first;
+  }
+  detail::require(total >= rows, "add_replay_episodes: the buffer holds fewer rows than asked");
+  const std::size_t last = order[picked - 1], excess = total - rows;
+  std::vector<std::size_t> chosen(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(picked));
+  std::sort(chosen.begin(), chosen.end());
+  for (std::size_t e : chosen) {
+    const auto [b, f] = eps[e];
+    out.add_replay(r, b, e == last ? f - excess : f);
+    out.close_last_episode();  // a cut, or the episode still running at `end`
+  }
+}
 
 // Logs `rows` transitions of `policy` (a callable (obs, rng, &logp) -> action, returning an
 // Eigen vector) in fresh episodes of `proto`, resetting with rng.
@@ -390,9 +438,9 @@ inline TransitionDataset collect_dataset(const CollectConfig& cfg) {
         throw DataError("the SAC run ended with " + std::to_string(avail) + " transitions (--sac-steps " +
                         std::to_string(cfg.sac_steps) + "); medium-replay --size " + std::to_string(cfg.size) +
                         " needs a larger --sac-steps");
-      const EvalPoint& m = select_medium(evals, level, replay_min_step);
-      out.add_replay(run->replay(), 0, cfg.size);
-      out.close_last_episode();
+      const EvalPoint& m = select_medium(evals, level, replay_min_step);  // at or after step --size
+      add_replay_episodes(out, run->replay(), std::min(avail, static_cast<std::size_t>(m.step)), cfg.size,
+                          base.fork(12));
       policy_step.push_back(static_cast<double>(m.step));
       policy_return.push_back(m.eval_return);
       algorithm = "SAC replay buffer";
@@ -409,13 +457,14 @@ inline TransitionDataset collect_dataset(const CollectConfig& cfg) {
   for (double r : policy_return) normalized.push_back(norm(r));
   double data_ret = 0;
   std::vector<double> ep;
-  // Returns of the complete episodes in the file (replay data: recomputed from the rows).
+  // Returns of the complete episodes in the file (replay data: recomputed from the rows); an
+  // episode cut at the row budget is not one.
   {
     double acc = 0;
     for (std::size_t i = 0; i < d.size(); ++i) {
       acc += static_cast<double>(d.rewards(i));
       if (d.terminals(i) != 0 || (*d.timeouts)(i) != 0) {
-        ep.push_back(acc);
+        if (!out.cut_at(i)) ep.push_back(acc);
         acc = 0;
       }
     }

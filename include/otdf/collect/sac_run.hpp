@@ -69,7 +69,7 @@ class SacRun {
     detail::require(cfg_.total_steps > 0 && cfg_.eval_every > 0 && cfg_.eval_episodes > 0 && cfg_.random_steps >= 0 &&
                         cfg_.update_after >= 0,
                     "SacRun: invalid configuration");
-    replay_.reserve(static_cast<std::size_t>(cfg_.total_steps + 1000));
+    replay_.reserve(reserved_rows(cfg_.total_steps));
   }
 
   // Trains to total_steps, resuming from cfg.dir's state when there is one. Returns false
@@ -133,6 +133,12 @@ class SacRun {
   }
 
  private:
+  // Rows reserved up front: the whole run, but no more than 2^22 (a huge budget then grows the
+  // buffer as it fills, and runs out of memory only if it really gets there).
+  static std::size_t reserved_rows(long long steps) {
+    return static_cast<std::size_t>(std::min<long long>(steps, (1LL << 22) - 1000) + 1000);
+  }
+
   using Clock = std::chrono::steady_clock;
 
   static T max_action(const Env& env) {
@@ -313,7 +319,7 @@ class SacRun {
     evals_.clear();
     for (std::size_t i = 0; i < e.size(); i += 5) evals_.push_back({static_cast<long long>(e[i]), e[i + 1], e[i + 2], e[i + 3], e[i + 4]});
     replay_ = rl::OnlineBuffer(replay_.dims());
-    replay_.reserve(static_cast<std::size_t>(std::max<long long>(cfg_.total_steps, step_) + 1000));
+    replay_.reserve(reserved_rows(std::max<long long>(cfg_.total_steps, step_)));
     std::int64_t begin = 0;
     for (const auto end : segments_) {
       if (end > begin) replay_.load_segment(segment_path(begin));
