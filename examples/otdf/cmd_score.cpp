@@ -77,7 +77,7 @@ io::json score_json(const ScoreArgs& a, const ScoreSettings& s, const ot::ScoreR
 // What the command line asks for, checked, with the input data read.
 struct ScoreJob {
   ScoreSettings settings;
-  data::NextObs mode = data::NextObs::stored;
+  data::TransitionsPlan plan = data::TransitionsPlan::stored;
   bool replaces = false;  // --out exists and is a score file
   data::TransitionDataset source, target;
 };
@@ -104,15 +104,16 @@ ScoreJob prepare_score(const ScoreArgs& a, bool writer) {
   s.threads = a.threads;
   s.kernel_precision = parse_flag<ot::KernelPrecision>("--kernel-precision", a.kernel);
   s.validate();
-  job.mode = data::parse_next_obs(a.next_obs);
+  job.plan = data::parse_transitions_plan(a.next_obs);
   // The output is checked before hours of solving, and never replaces an input or a file
   // that is not a score file (by the process that writes it).
   if (writer)
     job.replaces = check_output_file(
         a.out, {"--out", {{"--source", a.source}, {"--target", a.target}}, data::is_score_file, "score file", a.force});
 
-  job.source = data::load_dataset(a.source);  // D4RL HDF5 or .npz by extension
-  job.target = data::load_dataset(a.target);
+  // D4RL HDF5 or .npz by extension; the plan's qlearning conversions happen here
+  job.source = data::load_dataset(a.source, {.qlearning = data::source_reading(job.plan).qlearning});
+  job.target = data::load_dataset(a.target, {.qlearning = data::target_reading(job.plan).qlearning});
   const auto &source = job.source, &target = job.target;
   if (source.obs_dim() != target.obs_dim() || source.act_dim() != target.act_dim())
     throw DataError("source '" + a.source + "' has (obs " + std::to_string(source.obs_dim()) + ", act " +
@@ -124,7 +125,7 @@ ScoreJob prepare_score(const ScoreArgs& a, bool writer) {
 // Every process of `dist` runs this with the same command line; the root reports and writes.
 int score_on(const ScoreArgs& a, const Distribution& dist) {
   const ScoreJob job = ot::agreed(dist, [&] { return prepare_score(a, dist.is_root()); });
-  const auto result = score_and_write(job.settings, job.source, job.target, job.mode, a.source, a.target, a.out,
+  const auto result = score_and_write(job.settings, job.source, job.target, job.plan, a.source, a.target, a.out,
                                       a.quiet, dist);
   if (!dist.is_root()) return 0;
   if (job.replaces) std::fprintf(stderr, "otdf score: replaced the existing score file %s\n", a.out.c_str());
@@ -194,8 +195,10 @@ Command add_score_command(CLI::App& parent) {
       ->check(integer_in(0LL))
       ->capture_default_str();
   app->add_option("--next-obs", args->next_obs,
-                  "s' from the file's next_observations (stored) or observations[i+1] (shifted, official target loader)")
-      ->check(CLI::IsMember({"stored", "shifted"}))
+                  "s' from the file's next_observations (stored), observations[i+1] (shifted, the official target "
+                  "loader), d4rl.qlearning_dataset for both files (qlearning), or the official code's loaders "
+                  "(official: source qlearning, target shifted)")
+      ->check(CLI::IsMember(enum_choices<data::TransitionsPlan>()))
       ->capture_default_str();
   app->add_option("--rule", args->rule,
                   "Scoring rule: otdf (-sum_j P_ij C_ij) or uotdf (plan row marginal / mean; sets UOTDF's defaults)")

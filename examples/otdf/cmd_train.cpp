@@ -156,7 +156,7 @@ std::unique_ptr<RunLock> create_run_dir(const fs::path& run, const io::TrainConf
 ot::ScoreRule score_rule(const io::TrainConfig& c) { return c.algo == "uotdf" ? ot::ScoreRule::uotdf : ot::ScoreRule::otdf; }
 
 data::ScoreTarget scores_target(const io::TrainConfig& c, const RunData& d) {
-  const auto mode = data::parse_next_obs(c.next_obs);
+  const auto mode = data::target_reading(data::parse_transitions_plan(c.next_obs)).mode;
   return {static_cast<std::int64_t>(data::feature_rows(d.target, mode)), d.target_hash,
           std::string(to_string(score_rule(c)))};
 }
@@ -168,7 +168,8 @@ data::ScoreTarget scores_target(const io::TrainConfig& c, const RunData& d) {
 // `given`: the scores of --scores, loaded and checked before the run directory was made.
 std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const fs::path& run, bool quiet,
                                std::optional<std::vector<double>> given, std::string& file) {
-  const auto mode = data::parse_next_obs(c.next_obs);
+  const auto plan = data::parse_transitions_plan(c.next_obs);
+  const auto mode = data::source_reading(plan).mode;
   if (given) {
     file = c.scores;
     return std::move(*given);
@@ -183,7 +184,7 @@ std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const
   }
   ScoreSettings settings = ScoreSettings::defaults(score_rule(c));
   settings.threads = static_cast<int>(c.threads);
-  const auto result = score_and_write(settings, d.source, d.target, mode, c.source, c.target, file, quiet);
+  const auto result = score_and_write(settings, d.source, d.target, plan, c.source, c.target, file, quiet);
   return {result.score.data(), result.score.data() + result.score.size()};
 }
 
@@ -550,7 +551,7 @@ int run_train(const TrainArgs& a) {
   // Refuse a score file from other data before anything is created.
   std::optional<std::vector<double>> given_scores;
   if (!c.scores.empty())
-    given_scores = algo::load_training_scores(c.scores, d.source, data::parse_next_obs(c.next_obs), a.accept_foreign_scores,
+    given_scores = algo::load_training_scores(c.scores, d.source, data::source_reading(data::parse_transitions_plan(c.next_obs)).mode, a.accept_foreign_scores,
                                      [](const std::string& m) { std::fprintf(stderr, "otdf train: warning: %s\n", m.c_str()); },
                                      scores_target(c, d));
   // One process per run for its whole lifetime; a new run is published with its lock held.

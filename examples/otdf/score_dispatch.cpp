@@ -23,13 +23,14 @@ ot::ScoreResult compute_scores(const ScoreSettings& s, const ConstMatrixRef<doub
 }
 
 ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& source,
-                                const data::TransitionDataset& target, data::NextObs mode,
+                                const data::TransitionDataset& target, data::TransitionsPlan plan,
                                 const std::string& source_file, const std::string& target_file,
                                 const std::string& out_file, bool quiet, const Distribution& dist) {
   s.mask_dims = uotdf_mask_dims(s, source.obs_dim());
   s.validate();
   const auto features = ot::agreed(dist, [&] {  // one process out of memory fails them all
-    return std::pair{data::transition_features(source, mode), data::transition_features(target, mode)};
+    return std::pair{data::transition_features(source, data::source_reading(plan).mode),
+                     data::transition_features(target, data::target_reading(plan).mode)};
   });
   const RowMatrix<double>&xs = features.first, &xt = features.second;
   const Index chunk = ot::chunk_rows(xs.rows(), s.chunk);
@@ -44,7 +45,7 @@ ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& 
     file.cost = result.score;
     file.chunks = result.chunks;
     file.settings = s.describe();
-    file.settings["next_obs"] = std::string(data::to_string(mode));
+    file.settings["next_obs"] = std::string(data::to_string(plan));
     file.settings["source_file"] = source_file;
     file.settings["target_file"] = target_file;
     file.source_rows = xs.rows();

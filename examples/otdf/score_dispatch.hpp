@@ -203,13 +203,14 @@ inline long long uotdf_mask_dims(const ScoreSettings& s, std::size_t obs_dim) {
   return s.rule == ot::ScoreRule::uotdf && obs_dim == 111 ? 13 : s.mask_dims;
 }
 
-// Scores the source transitions against the target ones ([s, a, s'] features, s' per `mode`)
+// Scores the source transitions against the target ones ([s, a, s'] features, s' per `plan`'s
+// NextObs of each domain; its qlearning conversions happened when the files were loaded)
 // with progress on stderr unless quiet, and writes the score file `out_file` atomically (UOTDF:
 // uotdf_mask_dims). Under a distribution, every process calls this with the same data: the
 // root shows the progress of its own chunks and writes the file, and a failure of the write
 // fails every process. Defined in score_dispatch.cpp.
 ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& source,
-                                const data::TransitionDataset& target, data::NextObs mode,
+                                const data::TransitionDataset& target, data::TransitionsPlan plan,
                                 const std::string& source_file, const std::string& target_file,
                                 const std::string& out_file, bool quiet,
                                 const Distribution& dist = serial_distribution());

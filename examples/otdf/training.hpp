@@ -173,7 +173,9 @@ typename Agent::Config agent_config(const io::TrainConfig& t) {
   auto& a = c.agent;
   a.batch = static_cast<Eigen::Index>(t.batch_size);
   a.reg_weight = t.reg_weight.value_or(algo::default_reg_weight(t.robot, t.shift));
-  a.source_next_obs = a.target_next_obs = parse_enum<data::NextObs>(t.next_obs);
+  const auto plan = data::parse_transitions_plan(t.next_obs);  // conversions: at load (run_dir.hpp)
+  a.source_next_obs = data::source_reading(plan).mode;
+  a.target_next_obs = data::target_reading(plan).mode;
   a.normalize_states = t.normalize_states;
   a.broadcast_mean_weight = t.q_weighting == "batch_mean";
   a.behavior_fit.steps = t.vae_steps;
@@ -206,7 +208,7 @@ template <class Agent>
 std::unique_ptr<Agent> load_agent(const io::TrainConfig& c, const RunData& d, const fs::path& checkpoint) {
   const auto cfg = agent_config<Agent>(c);
   std::vector<double> scores(
-      ot::rule_needs_scores(cfg.rule) ? data::feature_rows(d.source, parse_enum<data::NextObs>(c.next_obs)) : 0, 0.0);
+      ot::rule_needs_scores(cfg.rule) ? data::feature_rows(d.source, data::source_reading(data::parse_transitions_plan(c.next_obs)).mode) : 0, 0.0);
   auto agent = std::make_unique<Agent>(d.source, d.target, std::move(scores), cfg, c.seed);  // the rule says whether source is read
   agent->load(checkpoint);
   return agent;

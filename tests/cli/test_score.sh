@@ -60,6 +60,37 @@ check_err "... saying why" "only through an absolute epsilon"
 check "... writing nothing" test ! -e "$work/s_uotdf_rel.hdf5"
 expect_exit 0 "--next-obs shifted drops the last row" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s_shift.hdf5" --next-obs shifted --quiet
 check "shifted has N-1 rows" $py -c "import h5py; assert h5py.File('$work/s_shift.hdf5')['cost'].shape == (2299,)"
+# --next-obs official: the official code's loaders, the source through d4rl.qlearning_dataset
+# (time-limit rows and the last row dropped, s' = observations[i+1], even with
+# next_observations in the file), the target as utils.call_tar_dataset (s' = observations[i+1],
+# last row dropped). The same scores as those files converted by numpy and scored as stored.
+$py - "$work/src.hdf5" "$work/src_to.hdf5" "$work/tar.hdf5" "$work/src_q.hdf5" "$work/tar_s.hdf5" <<'PY'
+import sys, h5py, numpy as np
+src, src_to, tar, src_q, tar_s = sys.argv[1:]
+with h5py.File(src) as f, h5py.File(src_to, "w") as g:
+    for k in f: g[k] = f[k][()]
+    t = np.zeros(f["rewards"].shape[0], bool); t[[499, 999, 1499]] = True
+    g["timeouts"] = t
+def write(path, obs, act, rew, term, nxt):
+    with h5py.File(path, "w") as g:
+        g["observations"], g["actions"], g["rewards"], g["terminals"], g["next_observations"] = obs, act, rew, term, nxt
+with h5py.File(src_to) as f:
+    o, a, r, d, t = (f[k][()] for k in ("observations", "actions", "rewards", "terminals", "timeouts"))
+    keep = [i for i in range(len(o) - 1) if not t[i]]  # d4rl.qlearning_dataset
+    write(src_q, o[keep], a[keep], r[keep], d[keep], o[[i + 1 for i in keep]])
+with h5py.File(tar) as f:
+    o, a, r, d = (f[k][()] for k in ("observations", "actions", "rewards", "terminals"))
+    write(tar_s, o[:-1], a[:-1], r[:-1], d[:-1], o[1:])  # utils.call_tar_dataset
+PY
+expect_exit 0 "--next-obs official" "$bin" score --source "$work/src_to.hdf5" --target "$work/tar.hdf5" --out "$work/s_official.hdf5" --next-obs official --kernel-precision double --quiet
+expect_exit 0 "... against the files converted by numpy" "$bin" score --source "$work/src_q.hdf5" --target "$work/tar_s.hdf5" --out "$work/s_numpy.hdf5" --kernel-precision double --quiet
+check "... the same rows and scores, recorded as official" $py -c "
+import h5py, numpy as np
+a, b = h5py.File('$work/s_official.hdf5'), h5py.File('$work/s_numpy.hdf5')
+assert a['cost'].shape == (2296,) and a.attrs['target_rows'] == 399, (a['cost'].shape, a.attrs['target_rows'])
+assert np.array_equal(a['cost'][()], b['cost'][()])
+n = a.attrs['next_obs']; assert (n.decode() if isinstance(n, bytes) else n) == 'official', n"
+expect_exit 2 "an unknown --next-obs is refused" "$bin" score --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/x.hdf5" --next-obs future --quiet
 
 # 2b. --scale median: stored chunk costs, epsilon and scores against numpy's median (a smaller
 # source, two chunks: the POT reference is the slow part)

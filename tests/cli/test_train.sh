@@ -162,6 +162,21 @@ assert len(set(q)) == 3, q
 PY
 expect_exit 2 "q_weighting: mean is refused" "$bin" train "${noconfig[@]}" --config "$work/tiny_mean.yaml" --out "$work/uotdf_bad" --algo uotdf
 check_err "... naming the key" "q_weighting"
+# next_obs: official reads the data as the official code does: the source through
+# d4rl.qlearning_dataset (its time-limit rows and last row dropped), the target shifted
+$py -c "
+import h5py, numpy as np
+with h5py.File('$work/src.hdf5') as f, h5py.File('$work/src_to.hdf5', 'w') as g:
+    for k in f: g[k] = f[k][()]
+    t = np.zeros(600, bool); t[[199, 399]] = True; g['timeouts'] = t"
+{ cat "$work/tiny.yaml"; echo "next_obs: official"; } > "$work/tiny_official.yaml"
+expect_exit 0 "next_obs: official runs" "$bin" train --source "$work/src_to.hdf5" --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --threads 1 --quiet --config "$work/tiny_official.yaml" --out "$work/official_loaders"
+check "... scoring 597 source rows against 299 target rows" $py -c "
+import h5py; a = h5py.File('$work/official_loaders/scores.hdf5').attrs
+assert (a['source_rows'], a['target_rows']) == (597, 299), (a['source_rows'], a['target_rows'])"
+check "... and training on them (not the stored form's)" $py -c "
+import csv; r = [list(csv.DictReader(open(f'$work/{d}/progress.csv')))[1]['q_loss'] for d in ('a', 'official_loaders')]
+assert r[0] != r[1], r"
 for backbone in td3bc cql; do
   expect_exit 0 "OTDF on the $backbone backbone runs" "$bin" train "${common[@]}" --out "$work/$backbone" --backbone $backbone
   # TD3+BC updates its actor every 2nd step: the means are over the steps that computed them

@@ -99,7 +99,7 @@ inline TransitionDataset load_npz_d4rl(const std::filesystem::path& path, const 
                                              "next_observations"};
   for (const auto& [key, a] : z)
     if (!core.count(key)) d.extras[key] = detail::npz_extra(a, "'" + file + "': array '" + key + "'");
-  if (!has_next) detail::convert_loaded(d, file, options);
+  if (!has_next || options.qlearning) detail::convert_loaded(d, file, options);
   return d;
 }
 

@@ -27,9 +27,43 @@ struct otdf::EnumNames<otdf::data::NextObs> {
 
 namespace otdf::data {
 
+// How both domains' transitions are read: the config key `next_obs` and `otdf score
+// --next-obs`. `stored` / `shifted`: that NextObs for both files. `qlearning`: both files
+// converted as d4rl.qlearning_dataset (s' = observations[i+1]; time-limit rows and the last
+// row dropped), even when they have next_observations. `official`: the official OTDF code's
+// loaders, the source through d4rl.qlearning_dataset and the target shifted
+// (utils.call_tar_dataset), which also bootstraps across the target's episode ends.
+enum class TransitionsPlan { stored, shifted, qlearning, official };
+
+}  // namespace otdf::data
+
+template <>
+struct otdf::EnumNames<otdf::data::TransitionsPlan> {
+  using P = otdf::data::TransitionsPlan;
+  static constexpr const char* parameter = "next_obs";
+  static constexpr std::array<EnumName<P>, 4> names{
+      {{P::stored, "stored"}, {P::shifted, "shifted"}, {P::qlearning, "qlearning"}, {P::official, "official"}}};
+};
+
+namespace otdf::data {
+
 using otdf::to_string;
-// "next_obs must be stored or shifted, got '...'" otherwise.
-inline NextObs parse_next_obs(std::string_view s) { return parse_enum<NextObs>(s); }
+
+// One domain's reading under a plan: convert at load (LoadOptions::qlearning), then s' by `mode`.
+struct DomainReading {
+  bool qlearning = false;
+  NextObs mode = NextObs::stored;
+};
+inline DomainReading source_reading(TransitionsPlan p) {
+  if (p == TransitionsPlan::qlearning || p == TransitionsPlan::official) return {true, NextObs::stored};
+  return {false, p == TransitionsPlan::shifted ? NextObs::shifted : NextObs::stored};
+}
+inline DomainReading target_reading(TransitionsPlan p) {
+  if (p == TransitionsPlan::official) return {false, NextObs::shifted};
+  return source_reading(p);
+}
+// "unknown next_obs 'x' (expected stored, shifted, qlearning or official)" otherwise.
+inline TransitionsPlan parse_transitions_plan(std::string_view s) { return parse_enum<TransitionsPlan>(s); }
 
 // Number of feature rows the dataset yields under `mode`.
 inline std::size_t feature_rows(const TransitionView& d, NextObs mode) {

@@ -28,6 +28,9 @@ struct LoadOptions {
   double warn_magnitude = 1e6;
   // Where such warnings go; empty = stderr ("otdf: warning: ...").
   std::function<void(const std::string&)> warn;
+  // Convert like d4rl.qlearning_dataset even when the file has next_observations (the
+  // official OTDF code reads its source so: data::TransitionsPlan::official).
+  bool qlearning = false;
 };
 
 namespace detail {
@@ -202,9 +205,11 @@ inline void check_loaded(TransitionDataset& d, bool has_next, const std::string&
   if (d.timeouts) detail::require_flags(*d.timeouts, file, "timeouts");
 }
 
-// A file without next_observations becomes transitions like d4rl.qlearning_dataset.
+// A file without next_observations (or any, with LoadOptions::qlearning) becomes
+// transitions like d4rl.qlearning_dataset.
 inline void convert_loaded(TransitionDataset& d, const std::string& file, const LoadOptions& options) {
-  if (d.size() < 2) throw DataError("'" + file + "': a file without 'next_observations' needs at least 2 rows");
+  if (d.size() < 2)
+    throw DataError("'" + file + "': the qlearning conversion (s' = observations[i+1]) needs at least 2 rows");
   convert_qlearning(d, options.max_episode_steps);
   if (d.size() == 0) throw DataError("'" + file + "': no transitions left after the qlearning conversion");
 }
@@ -236,7 +241,7 @@ inline TransitionDataset load_d4rl(const std::filesystem::path& path, const Load
     if (!core.count(key)) d.extras[key] = detail::read_extra(f, key);
   for (const auto& key : f.attribute_names("/")) d.root_attributes[key] = detail::read_root_attribute(f, key);
 
-  if (!has_next) detail::convert_loaded(d, file, options);
+  if (!has_next || options.qlearning) detail::convert_loaded(d, file, options);
   return d;
 }
 

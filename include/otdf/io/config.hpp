@@ -443,7 +443,7 @@ inline void validate(const TrainConfig& c) {
   one_of("shift", c.shift, enum_choices<env::Domain>());
   one_of("algo", c.algo, enum_choices<algo::Algo>());
   one_of("backbone", c.backbone, enum_choices<algo::Backbone>());
-  one_of("next_obs", c.next_obs, enum_choices<data::NextObs>());
+  one_of("next_obs", c.next_obs, enum_choices<data::TransitionsPlan>());
   need(c.batch_size >= 2 && c.batch_size <= 1000000, "batch_size", "must be in [2, 1e6], got " + std::to_string(c.batch_size));
   need(c.actor_lr > 0 && c.actor_lr < 1, "actor_lr", "must be in (0, 1)");
   need(c.critic_lr > 0 && c.critic_lr < 1, "critic_lr", "must be in (0, 1)");
