@@ -112,8 +112,8 @@ ScoreJob prepare_score(const ScoreArgs& a, bool writer) {
         a.out, {"--out", {{"--source", a.source}, {"--target", a.target}}, data::is_score_file, "score file", a.force});
 
   // D4RL HDF5 or .npz by extension; the plan's qlearning conversions happen here
-  job.source = data::load_dataset(a.source, {.qlearning = data::source_reading(job.plan).qlearning});
-  job.target = data::load_dataset(a.target, {.qlearning = data::target_reading(job.plan).qlearning});
+  job.source = data::load_dataset(a.source, data::LoadOptions::with_qlearning(data::source_reading(job.plan).qlearning));
+  job.target = data::load_dataset(a.target, data::LoadOptions::with_qlearning(data::target_reading(job.plan).qlearning));
   const auto &source = job.source, &target = job.target;
   if (source.obs_dim() != target.obs_dim() || source.act_dim() != target.act_dim())
     throw DataError("source '" + a.source + "' has (obs " + std::to_string(source.obs_dim()) + ", act " +

@@ -167,7 +167,8 @@ data::ScoreTarget scores_target(const io::TrainConfig& c, const RunData& d) {
 
 // `given`: the scores of --scores, loaded and checked before the run directory was made.
 std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const fs::path& run, bool quiet,
-                               std::optional<std::vector<double>> given, std::string& file) {
+                               std::optional<std::vector<double>> given, std::string& file,
+                               const std::function<void()>& between_chunks) {
   const auto plan = data::parse_transitions_plan(c.next_obs);
   const auto mode = data::source_reading(plan).mode;
   if (given) {
@@ -184,7 +185,8 @@ std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const
   }
   ScoreSettings settings = ScoreSettings::defaults(score_rule(c));
   settings.threads = static_cast<int>(c.threads);
-  const auto result = score_and_write(settings, d.source, d.target, plan, c.source, c.target, file, quiet);
+  const auto result =
+      score_and_write(settings, d.source, d.target, plan, c.source, c.target, file, quiet, serial_distribution(), between_chunks);
   return {result.score.data(), result.score.data() + result.score.size()};
 }
 
@@ -588,7 +590,10 @@ int run_train(const TrainArgs& a) {
   try {
     std::vector<double> scores;
     if (c.algo == "otdf" || c.algo == "uotdf")
-      scores = run_scores(c, d, run, a.quiet, std::move(given_scores), summary.scores_file);
+      scores = run_scores(c, d, run, a.quiet, std::move(given_scores), summary.scores_file, [&args] {
+        if (args.check_interrupt) args.check_interrupt();  // Python's Ctrl-C
+        stop_if_requested("scoring");                      // SIGTERM / SIGUSR1 between chunks
+      });
     stop_if_requested("data loading and scoring");
     return with_agent_type(c, [&](auto type) {
       using Agent = typename decltype(type)::type;

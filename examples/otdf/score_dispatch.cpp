@@ -25,7 +25,8 @@ ot::ScoreResult compute_scores(const ScoreSettings& s, const ConstMatrixRef<doub
 ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& source,
                                 const data::TransitionDataset& target, data::TransitionsPlan plan,
                                 const std::string& source_file, const std::string& target_file,
-                                const std::string& out_file, bool quiet, const Distribution& dist) {
+                                const std::string& out_file, bool quiet, const Distribution& dist,
+                                const std::function<void()>& between_chunks) {
   s.mask_dims = uotdf_mask_dims(s, source.obs_dim());
   s.validate();
   const auto features = ot::agreed(dist, [&] {  // one process out of memory fails them all
@@ -36,7 +37,10 @@ ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& 
   const Index chunk = ot::chunk_rows(xs.rows(), s.chunk);
   const Index local_rows = ot::rows_in(dist.local_chunks(ot::chunk_count(xs.rows(), chunk)), xs.rows(), chunk);
   Progress progress("score", static_cast<long long>(local_rows), !quiet && dist.is_root());
-  auto result = compute_scores(s, xs, xt, [&](long long rows_done) { progress.update(rows_done); }, dist);
+  auto result = compute_scores(s, xs, xt, [&](long long rows_done) {
+    progress.update(rows_done);
+    if (between_chunks) between_chunks();
+  }, dist);
   progress.finish();
 
   ot::agreed(dist, [&] {

@@ -15,6 +15,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -208,11 +209,14 @@ inline long long uotdf_mask_dims(const ScoreSettings& s, std::size_t obs_dim) {
 // with progress on stderr unless quiet, and writes the score file `out_file` atomically (UOTDF:
 // uotdf_mask_dims). Under a distribution, every process calls this with the same data: the
 // root shows the progress of its own chunks and writes the file, and a failure of the write
-// fails every process. Defined in score_dispatch.cpp.
+// fails every process. `between_chunks` (optional) runs after each chunk and may throw to stop
+// the computation (a Ctrl-C from Python, a stop signal): nothing is written then. Defined in
+// score_dispatch.cpp.
 ot::ScoreResult score_and_write(ScoreSettings s, const data::TransitionDataset& source,
                                 const data::TransitionDataset& target, data::TransitionsPlan plan,
                                 const std::string& source_file, const std::string& target_file,
                                 const std::string& out_file, bool quiet,
-                                const Distribution& dist = serial_distribution());
+                                const Distribution& dist = serial_distribution(),
+                                const std::function<void()>& between_chunks = {});
 
 }  // namespace otdf::cli

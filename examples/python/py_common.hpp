@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <limits>
 #include <string>
 
 #include "otdf/core/eigen.hpp"
@@ -23,6 +24,30 @@ using FloatArray = pyb::array_t<float, pyb::array::c_style | pyb::array::forceca
 inline ConstMatrixMap<double> matrix_view(const DoubleArray& a, const std::string& name) {
   if (a.ndim() != 2) throw pyb::value_error(name + " must be a 2-D array, got " + std::to_string(a.ndim()) + " dimensions");
   return {a.data(), static_cast<Index>(a.shape(0)), static_cast<Index>(a.shape(1))};
+}
+
+// An integer argument as T. pybind11's own conversion answers an out-of-range value with a
+// TypeError that lists the whole signature; this one names the parameter (ValueError).
+template <class T>
+T integer_arg(const pyb::handle& v, const std::string& name) {
+  const auto index = pyb::reinterpret_steal<pyb::object>(PyNumber_Index(v.ptr()));  // int, numpy integers
+  if (!index) {
+    PyErr_Clear();
+    throw pyb::type_error(name + " must be an integer, got " + std::string(Py_TYPE(v.ptr())->tp_name));
+  }
+  const pyb::int_ lo(std::numeric_limits<T>::min()), hi(std::numeric_limits<T>::max());
+  if (index < lo || index > hi)
+    throw pyb::value_error(name + " must be in [" + std::to_string(std::numeric_limits<T>::min()) + ", " +
+                           std::to_string(std::numeric_limits<T>::max()) + "], got " +
+                           pyb::repr(index).cast<std::string>());
+  return index.cast<T>();
+}
+
+// Ctrl-C while the GIL is released: Python only notes the signal, so long native loops call
+// this between units of work; it raises KeyboardInterrupt (pybind11::error_already_set).
+inline void check_signals() {
+  const pyb::gil_scoped_acquire gil;
+  if (PyErr_CheckSignals() != 0) throw pyb::error_already_set();
 }
 
 // Copies of library results as new numpy arrays.

@@ -64,11 +64,6 @@ class Environment {
   bool started_ = false;
 };
 
-void check_signals() {
-  const pyb::gil_scoped_acquire gil;
-  if (PyErr_CheckSignals() != 0) throw pyb::error_already_set();  // Ctrl-C: KeyboardInterrupt
-}
-
 RowMatrix<double> call_python_policy(const pyb::object& fn, const RowMatrix<double>& obs) {
   const pyb::gil_scoped_acquire gil;
   const DoubleArray a = pyb::cast<DoubleArray>(fn(to_numpy_matrix(obs)));

@@ -4,6 +4,8 @@
 #include <mutex>
 #include <string>
 
+#include "otdf/algo/checked_scores.hpp"
+#include "otdf/core/error.hpp"
 #include "otdf/core/parallel.hpp"
 #include "py_common.hpp"
 #include "train_run.hpp"
@@ -17,7 +19,7 @@ namespace {
 
 // Returns the run directory; otdf.train (__init__.py) reads its summary.json.
 std::string train(const std::string& out, const std::string& config_file, const std::string& config_text,
-                  bool resume, bool quiet) {
+                  bool resume, bool quiet, bool accept_foreign_scores) {
   cli::TrainArgs a;
   a.out = out;
   a.config = config_file;
@@ -25,13 +27,20 @@ std::string train(const std::string& out, const std::string& config_file, const 
   a.config_name = "config dict";
   a.resume = resume;
   a.quiet = quiet;
+  a.accept_foreign_scores = accept_foreign_scores;
   a.print_result = false;
-  a.check_interrupt = [] {
-    const pyb::gil_scoped_acquire gil;
-    if (PyErr_CheckSignals() != 0) throw pyb::error_already_set();  // KeyboardInterrupt; the run stays resumable
-  };
-  const pyb::gil_scoped_release release;
-  cli::run_train(a);
+  a.check_interrupt = check_signals;  // KeyboardInterrupt between steps; the run stays resumable
+  try {
+    const pyb::gil_scoped_release release;
+    cli::run_train(a);
+  } catch (const DataError& e) {
+    // The refusal of a foreign score file names the program's flag; here it is the keyword.
+    std::string m = e.what();
+    const std::string flag = algo::accept_foreign_flag;
+    for (auto at = m.find(flag); at != std::string::npos; at = m.find(flag, at))
+      m.replace(at, flag.size(), "accept_foreign_scores=True");
+    throw DataError(m);
+  }
   return fs::absolute(out).lexically_normal().string();
 }
 
@@ -75,7 +84,8 @@ std::shared_ptr<NativePolicy> load_policy(const std::string& run_dir, pyb::objec
 
 void bind_train(pyb::module_& m) {
   using pyb::arg;
-  m.def("_train", &train, arg("out"), arg("config_file"), arg("config_text"), arg("resume"), arg("quiet"));
+  m.def("_train", &train, arg("out"), arg("config_file"), arg("config_text"), arg("resume"), arg("quiet"),
+        arg("accept_foreign_scores") = false);
   pyb::class_<NativePolicy, std::shared_ptr<NativePolicy>>(m, "_Policy")
       .def("act", [](NativePolicy& p, const DoubleArray& obs) {
         const RowMatrix<double> o = matrix_view(obs, "obs");

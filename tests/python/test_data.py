@@ -1,4 +1,7 @@
 """otdf.load_d4rl / otdf.save_d4rl: D4RL dicts of numpy arrays, read back by h5py."""
+import threading
+import time
+
 import numpy as np
 import pytest
 
@@ -43,3 +46,68 @@ def test_errors_name_the_key(tmp_path):
         otdf.load_d4rl(tmp_path / "bad.hdf5")
     with pytest.raises(OSError):
         otdf.load_d4rl(tmp_path / "missing.hdf5")
+
+
+def minimal(n=4, **more):
+    return {"observations": np.zeros((n, 2), np.float32), "actions": np.zeros((n, 1), np.float32),
+            "next_observations": np.zeros((n, 2), np.float32), "rewards": np.zeros(n, np.float32),
+            "terminals": np.zeros(n, bool), **more}
+
+
+def test_integer_extras_exact_or_refused(tmp_path):
+    """Integer extras pass through doubles on the way to the file: up to 2^53 they round-trip
+    exactly; beyond it saving is refused naming the key (2^53 + 1 came back as 2^53, a uint64
+    above INT64_MAX as INT64_MIN), and so is loading such a file (never a cast out of range)."""
+    big = 2**53
+    otdf.save_d4rl(tmp_path / "ok.hdf5", minimal(e=np.array([big, -big, 7]), u=np.array([big], np.uint64)))
+    back = otdf.load_d4rl(tmp_path / "ok.hdf5")
+    assert back["e"].dtype == np.int64 and back["e"].tolist() == [big, -big, 7] and back["u"].tolist() == [big]
+    for value, dtype in ((big + 1, np.int64), (-big - 1, np.int64), (2**63 + 5, np.uint64)):
+        with pytest.raises(ValueError, match=f"key 'e' element 1 is the integer {value}, beyond 2\\^53"):
+            otdf.save_d4rl(tmp_path / "bad.hdf5", minimal(e=np.array([0, value], dtype)))
+    assert not (tmp_path / "bad.hdf5").exists()
+    with h5py.File(tmp_path / "h5py.hdf5", "w") as f:
+        for k, v in minimal().items():
+            f[k] = v
+        f["infos/u"] = np.array([1, 2**63 + 5], np.uint64)
+    with pytest.raises(ValueError, match="dataset 'infos/u' element 1 is the integer .*, beyond 2\\^53"):
+        otdf.load_d4rl(tmp_path / "h5py.hdf5")
+
+
+def test_rewards_and_flags_shapes_and_values(tmp_path):
+    """(N,) or (N, 1) only (a (2, 2) array for N = 4 was flattened), flags 0/1 only (0.5 was
+    saved as True), as the program's loaders require."""
+    otdf.save_d4rl(tmp_path / "col.hdf5", minimal(rewards=np.arange(4.0)[:, None], terminals=np.array([[0], [1], [0], [1]])))
+    back = otdf.load_d4rl(tmp_path / "col.hdf5")
+    assert back["rewards"].tolist() == [0, 1, 2, 3] and back["terminals"].tolist() == [False, True, False, True]
+    with pytest.raises(ValueError, match=r"'rewards' must have shape \(N,\) or \(N, 1\), got \(2, 2\)"):
+        otdf.save_d4rl(tmp_path / "x.hdf5", minimal(rewards=np.zeros((2, 2))))
+    with pytest.raises(ValueError, match=r"'timeouts' must have shape \(N,\) or \(N, 1\), got \(4, 1, 1\)"):
+        otdf.save_d4rl(tmp_path / "x.hdf5", minimal(timeouts=np.zeros((4, 1, 1), bool)))
+    with pytest.raises(ValueError, match="'terminals' must hold 0/1 flags, row 0 holds 0.5"):
+        otdf.save_d4rl(tmp_path / "x.hdf5", minimal(terminals=np.full(4, 0.5)))
+    with pytest.raises(ValueError, match="'timeouts' must hold 0/1 flags, row 2 holds -1.0"):
+        otdf.save_d4rl(tmp_path / "x.hdf5", minimal(timeouts=np.array([0, 1, -1, 0])))
+    assert not (tmp_path / "x.hdf5").exists()
+
+
+def test_load_releases_the_gil(tmp_path):
+    """While otdf.load_d4rl reads in a thread, the main thread keeps running Python code: its
+    longest stall is a small part of the read. Tiny HDF5 chunks make the read slow (HDF5's
+    per-chunk work, outside Python) on a small file."""
+    for n in (25_000, 50_000, 100_000, 200_000, 400_000):  # until the read takes long enough to tell
+        path = tmp_path / f"{n}.hdf5"
+        with h5py.File(path, "w") as f:
+            for k, v in minimal(n).items():
+                f.create_dataset(k, data=v, chunks=(4,) + v.shape[1:])
+        t = threading.Thread(target=otdf.load_d4rl, args=(path,))
+        stamps = [time.perf_counter()]
+        t.start()
+        while t.is_alive():
+            stamps.append(time.perf_counter())
+        t.join()
+        duration, stall = stamps[-1] - stamps[0], float(np.max(np.diff(stamps)))
+        if duration > 0.2:
+            break
+    assert duration > 0.2, duration
+    assert stall < 0.5 * duration, (stall, duration)

@@ -64,3 +64,20 @@ def test_evaluate_batched_and_normalized():
         otdf.evaluate(lambda o: np.zeros((o.shape[0], 2)), env, episodes=3, seed=0)
     with pytest.raises(ZeroDivisionError):
         otdf.evaluate(lambda o: 1 / 0, env, episodes=1, seed=0)
+
+
+def test_integer_arguments_name_the_parameter():
+    """Out of range: ValueError naming the parameter (it was a TypeError listing the signature)."""
+    env = otdf.make_env("hopper", max_episode_steps=5)
+    with pytest.raises(ValueError, match=r"^seed must be in \[0, 18446744073709551615\], got -1$"):
+        env.reset(seed=-1)
+    with pytest.raises(ValueError, match="^seed must be in"):
+        env.reset(seed=2**64)
+    with pytest.raises(TypeError, match="^seed must be an integer, got float$"):
+        env.reset(seed=1.5)
+    np.testing.assert_array_equal(env.reset(seed=np.uint64(2**64 - 1))[0], env.reset(seed=2**64 - 1)[0])
+    policy = lambda o: np.zeros((o.shape[0], 3))  # noqa: E731
+    with pytest.raises(ValueError, match="^seed must be in"):
+        otdf.evaluate(policy, env, episodes=1, seed=-1)
+    with pytest.raises(ValueError, match="^episodes must be in"):
+        otdf.evaluate(policy, env, episodes=2**40)

@@ -1,7 +1,10 @@
 """otdf.sinkhorn / otdf.emd against POT (ot.sinkhorn, ot.emd) and otdf.score against an
 independent numpy + POT implementation of the OTDF score and against the otdf program."""
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -58,6 +61,31 @@ def test_sinkhorn_bad_input():
         otdf.sinkhorn(a, b, M, 0.001, numItermax=2)
 
 
+def test_sinkhorn_refuses_weights_without_mass_bad_weights_and_empty_costs():
+    """As otdf.emd: ValueError naming a or b, never a crash (a vector without positive weight
+    and an empty M crashed the solver) nor a negative / NaN weight read as zero."""
+    _, _, M = problem(4, 3, 0)
+    third = [1 / 3] * 3
+    with pytest.raises(ValueError, match="^sinkhorn: b has no positive weight"):
+        otdf.sinkhorn([0.25] * 4, [0, 0, 0.0], M, 0.1)
+    with pytest.raises(ValueError, match="^sinkhorn: a has no positive weight"):
+        otdf.sinkhorn([0, 0, 0, 0.0], third, M, 0.1)
+    with pytest.raises(ValueError, match=r"^sinkhorn: a\[0\] = -0.25 \(weights must be finite and non-negative\)"):
+        otdf.sinkhorn([-0.25, 0.5, 0.5, 0.25], third, M, 0.1)
+    with pytest.raises(ValueError, match=r"^sinkhorn: b\[1\] = nan"):
+        otdf.sinkhorn([0.25] * 4, [0.5, np.nan, 0.5], M, 0.1)
+    with pytest.raises(ValueError, match=r"^sinkhorn: b\[2\] = inf"):
+        otdf.sinkhorn([0.25] * 4, [0, 0, np.inf], M, 0.1)
+    with pytest.raises(ValueError, match=r"M is empty \(0x3\)"):
+        otdf.sinkhorn([], [], np.zeros((0, 3)), 0.1)
+    with pytest.raises(ValueError, match=r"M is empty \(0x3\)"):
+        otdf.emd([], [], np.zeros((0, 3)))
+    with pytest.raises(ValueError, match=r"^sinkhorn: cost matrix M is empty \(3x0\)"):
+        otdf._core._sinkhorn(np.full(3, 1 / 3), np.zeros(0), np.zeros((3, 0)), 0.1, 10, 1e-9, 0)
+    with pytest.raises(ValueError, match=r"^numItermax must be in \[-2147483648, 2147483647\], got 1099511627776"):
+        otdf.sinkhorn([], [], M, 0.1, numItermax=2**40)
+
+
 def test_emd_matches_pot():
     a, b, M = problem(40, 25, 2)
     P, log = otdf.emd(a, b, M, log=True)
@@ -92,6 +120,22 @@ def test_score_matches_independent_otdf_score():
     np.testing.assert_allclose(s, np.concatenate(ref), rtol=1e-7)
 
 
+def test_score_mappings_like_dicts_and_paths_refused(data_dir, tmp_path):
+    """numpy.load of an .npz and an h5py.File are mappings of the D4RL keys, read like dicts;
+    a path is refused with what to pass instead (it was "could not convert string to float")."""
+    src, tar = otdf.load_d4rl(data_dir / "source.hdf5"), otdf.load_d4rl(data_dir / "target.hdf5")
+    expected = otdf.score(src, tar)
+    np.savez(tmp_path / "source.npz", **{k: src[k] for k in ("observations", "actions", "next_observations")})
+    with np.load(tmp_path / "source.npz") as npz:
+        assert np.array_equal(otdf.score(npz, tar), expected)
+    h5py = pytest.importorskip("h5py")
+    with h5py.File(data_dir / "target.hdf5", "r") as f:
+        assert np.array_equal(otdf.score(src, f), expected)
+    for path in (str(data_dir / "source.hdf5"), data_dir / "source.hdf5"):
+        with pytest.raises(TypeError, match="^source is a path: pass otdf.load_d4rl"):
+            otdf.score(path, tar)
+
+
 def test_score_dicts_features_and_layouts(data_dir):
     src, tar = otdf.load_d4rl(data_dir / "source.hdf5"), otdf.load_d4rl(data_dir / "target.hdf5")
     feats = lambda d: np.concatenate([d["observations"], d["actions"], d["next_observations"]], 1).astype(np.float64)
@@ -111,7 +155,7 @@ def test_uotdf_score_matches_independent_unbalanced_sinkhorn():
     eps), lambda 0.05 / 0.5, eps 0.01) run to convergence; score = row marginal / its mean."""
     rng = np.random.default_rng(6)
     xs, xt = rng.normal(size=(60, 6)), 0.7 * rng.normal(size=(25, 6)) + 0.4
-    s = otdf.score(xs, xt, rule="uotdf", chunk=0, max_iterations=20000, threshold=1e-13)
+    s = otdf.score(xs, xt, rule="uotdf", chunk=0, max_iterations=20000, threshold=1e-13, mask_dims=0)
     both = np.vstack([xs, xt])
     mean, sd = both.mean(0), both.std(0) + 1e-6
     zs, zt = ((xs - mean) / sd)[:, :3], ((xt - mean) / sd)[:, :3]
@@ -136,13 +180,13 @@ def test_uotdf_score_matches_independent_unbalanced_sinkhorn():
 def test_uotdf_taus_follow_an_absolute_epsilon():
     """UOTDF's KL weights (0.05, 0.5) stay: tau = lambda / (lambda + epsilon) for the epsilon given."""
     x = np.random.default_rng(1).normal(size=(30, 4))
-    _, log = otdf.score(x, x[:20], rule="uotdf", epsilon=0.05, log=True)
+    _, log = otdf.score(x, x[:20], rule="uotdf", epsilon=0.05, mask_dims=0, log=True)
     assert log["settings"]["tau_a"] == pytest.approx(0.05 / 0.10, rel=1e-15)
     assert log["settings"]["tau_b"] == pytest.approx(0.5 / 0.55, rel=1e-15)
-    _, log = otdf.score(x, x[:20], rule="uotdf", epsilon=0.05, tau_a=0.9, tau_b=0.95, log=True)
+    _, log = otdf.score(x, x[:20], rule="uotdf", epsilon=0.05, tau_a=0.9, tau_b=0.95, mask_dims=0, log=True)
     assert (log["settings"]["tau_a"], log["settings"]["tau_b"]) == (0.9, 0.95)
     with pytest.raises(ValueError, match="only through an absolute epsilon"):
-        otdf.score(x, x[:20], rule="uotdf", epsilon=0.05, relative_epsilon=True)
+        otdf.score(x, x[:20], rule="uotdf", epsilon=0.05, relative_epsilon=True, mask_dims=0)
 
 
 def test_score_errors_name_keywords():
@@ -157,11 +201,91 @@ def test_score_errors_name_keywords():
         otdf.score(x, x[:, :3])
     with pytest.raises(ValueError, match="missing key 'actions'"):
         otdf.score({"observations": x.astype(np.float32)}, x)
+    # Out of the C type's range: ValueError naming the keyword (was TypeError with the signature).
+    with pytest.raises(ValueError, match=r"^max_iterations must be in \[-2147483648, 2147483647\], got 1099511627776"):
+        otdf.score(x, x, max_iterations=2**40)
+    with pytest.raises(ValueError, match="^threads must be in"):
+        otdf.score(x, x, threads=2**31)
+    with pytest.raises(TypeError, match="^chunk must be an integer, got float"):
+        otdf.score(x, x, chunk=1.5)
+
+
+def dataset(n, obs, act, seed):
+    rng = np.random.default_rng(seed)
+    return {"observations": rng.normal(size=(n, obs)).astype(np.float32),
+            "actions": rng.normal(size=(n, act)).astype(np.float32),
+            "next_observations": rng.normal(size=(n, obs)).astype(np.float32)}
+
+
+def test_score_refuses_dicts_of_other_dims():
+    """(obs 3, act 2) against (obs 2, act 4): the same 8 feature columns, but not the same
+    robot; refused with `otdf score`'s words (it was scored)."""
+    with pytest.raises(ValueError, match=r"^source has \(obs 3, act 2\) dims but target has \(obs 2, act 4\)$"):
+        otdf.score(dataset(20, 3, 2, 0), dataset(10, 2, 4, 1))
+
+
+def test_mask_dims_only_with_rule_uotdf():
+    """mask_dims has no meaning for rule otdf (it was accepted and ignored)."""
+    x = np.random.default_rng(2).normal(size=(20, 6))
+    with pytest.raises(ValueError, match=r"^mask_dims applies to rule='uotdf' only$"):
+        otdf.score(x, x, mask_dims=2)
+    with pytest.raises(ValueError, match="^mask_dims must be >= 0"):
+        otdf.score(x, x, rule="uotdf", mask_dims=-1)
+    # With two matrices the robot is unknown: UOTDF's mask (the Ant's 13 dims) must be said.
+    with pytest.raises(ValueError, match=r"^rule='uotdf' with feature matrices needs mask_dims \(13 for the Ant"):
+        otdf.score(x, x, rule="uotdf")
+    assert not np.array_equal(otdf.score(x, x[:10], rule="uotdf", mask_dims=0),
+                              otdf.score(x, x[:10], rule="uotdf", mask_dims=2))
+
+
+SOURCE_DIR = os.environ.get("OTDF_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
+SHARED = os.environ.get("OTDF_SHARED", os.environ.get("OTDF_SHARED_DEFAULT", os.path.join(SOURCE_DIR, "..", "shared")))
+ANT = os.path.join(SHARED, "data", "otdf-target", "ant_kinematic_medium.hdf5")
+
+
+@pytest.fixture(scope="module")
+def ant_subsets():
+    """400 source and 300 target rows of a real Ant file (obs 111, act 8)."""
+    if not os.path.exists(ANT):
+        pytest.skip(f"no real Ant data ({ANT})")
+    a = otdf.load_d4rl(ANT)
+    keys = ("observations", "actions", "next_observations", "rewards", "terminals")
+    return {k: a[k][:400] for k in keys}, {k: a[k][1000:1300] for k in keys}
+
+
+def features(d):
+    return np.concatenate([d["observations"], d["actions"], d["next_observations"]], 1).astype(np.float64)
+
+
+def test_uotdf_ant_mask_from_a_dict_beside_a_matrix(ant_subsets):
+    """UOTDF keeps the Ant's first 13 feature dims: a source matrix takes the mask from the
+    target dict (it got half the columns, scores unlike `otdf score`'s)."""
+    src, tar = ant_subsets
+    from_dicts = otdf.score(src, tar, rule="uotdf")
+    assert np.array_equal(otdf.score(features(src), tar, rule="uotdf"), from_dicts)
+    assert np.array_equal(otdf.score(src, features(tar), rule="uotdf"), from_dicts)
+    assert np.array_equal(otdf.score(features(src), features(tar), rule="uotdf", mask_dims=13), from_dicts)
+    assert not np.array_equal(otdf.score(features(src), features(tar), rule="uotdf", mask_dims=0), from_dicts)
+
+
+def test_uotdf_ant_equals_the_program(ant_subsets, otdf_bin, tmp_path):
+    src, tar = ant_subsets
+    for name, d in (("s", src), ("t", tar)):
+        otdf.save_d4rl(tmp_path / f"{name}.hdf5", d)
+    subprocess.run([otdf_bin, "score", "--source", str(tmp_path / "s.hdf5"), "--target", str(tmp_path / "t.hdf5"),
+                    "--out", str(tmp_path / "scores.hdf5"), "--rule", "uotdf", "--quiet"], check=True)
+    h5py = pytest.importorskip("h5py")
+    with h5py.File(tmp_path / "scores.hdf5", "r") as f:
+        cli = f["cost"][()]
+    assert np.array_equal(otdf.score(features(src), tar, rule="uotdf"), cli)
 
 
 @pytest.mark.parametrize("args,kw", [([], {}), (["--rule", "uotdf"], {"rule": "uotdf"}),
                                      (["--rule", "uotdf", "--epsilon", "0.05"], {"rule": "uotdf", "epsilon": 0.05}),
-                                     (["--solver", "exact", "--chunk", "0"], {"solver": "exact", "chunk": 0})])
+                                     (["--solver", "exact", "--chunk", "0"], {"solver": "exact", "chunk": 0}),
+                                     # the official loaders: a d4rl.qlearning_dataset source, a shifted target
+                                     (["--next-obs", "official"], {"next_obs": "official"}),
+                                     (["--next-obs", "qlearning"], {"next_obs": "qlearning"})])
 def test_score_equals_the_program(data_dir, otdf_bin, tmp_path, args, kw):
     """The same dispatch and defaults as `otdf score`: bit-identical scores."""
     out = tmp_path / "scores.hdf5"
@@ -195,3 +319,36 @@ def test_score_releases_the_gil():
             break
     assert duration > 0.2, duration
     assert stall < 0.5 * duration, (stall, duration)
+
+
+CTRL_C = """
+import sys, time
+import numpy as np
+import otdf
+rng = np.random.default_rng(0)
+xt = rng.normal(size=(800, 8))
+kw = dict(chunk=1000, threshold=0.0, threads=1)
+for iterations in (500, 1000, 2000, 4000, 8000, 16000):  # one chunk of at least 0.1 s
+    t = time.perf_counter()
+    otdf.score(rng.normal(size=(1000, 8)), xt, max_iterations=iterations, **kw)
+    one = time.perf_counter() - t
+    if one > 0.1:
+        break
+print(one, flush=True)
+otdf.score(rng.normal(size=(40 * 1000, 8)), xt, max_iterations=iterations, **kw)
+print("finished", flush=True)
+"""
+
+
+def test_ctrl_c_interrupts_score():
+    """SIGINT during a 40-chunk solve: KeyboardInterrupt after the chunk in progress, not
+    after all of them (Python only sees the signal once it runs again)."""
+    p = subprocess.Popen([sys.executable, "-c", CTRL_C], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    one = float(p.stdout.readline())
+    time.sleep(1.5 * one)  # inside the second chunk
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=300)
+    waited = time.perf_counter() - sent
+    assert p.returncode != 0 and "KeyboardInterrupt" in err and "finished" not in out, err
+    assert waited < 10 * one, (waited, one)  # the rest of the solve: about 38 x one

@@ -2,6 +2,7 @@
 evaluation reproduces the run's own logged evaluation; Ctrl-C stops a run resumably."""
 import csv
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -65,6 +66,29 @@ def test_yaml_config_with_overrides(data_dir, tmp_path):
                    f"target: {data_dir / 'target.hdf5'}\n")
     s = otdf.train(cfg, out=tmp_path / "run", quiet=True, steps=20, algo="iql-star")
     assert s["steps"] == 20 and s["algo"] == "iql-star" and s["finished"]
+
+
+def test_foreign_scores_need_accept_foreign_scores(data_dir, tmp_path):
+    """A .npy of scores has no provenance: refused naming the keyword (the message named the
+    program's flag, and no keyword could set it); accepted with accept_foreign_scores=True."""
+    scores = tmp_path / "scores.npy"
+    np.save(scores, otdf.score(otdf.load_d4rl(data_dir / "source.hdf5"), otdf.load_d4rl(data_dir / "target.hdf5")))
+    cfg = dict(TINY, source=str(data_dir / "source.hdf5"), target=str(data_dir / "target.hdf5"), scores=str(scores))
+    with pytest.raises(ValueError, match=r"is a \.npy.*pass accept_foreign_scores=True to use it anyway"):
+        otdf.train(cfg, out=tmp_path / "refused", quiet=True)
+    assert not (tmp_path / "refused").exists()
+    s = otdf.train(cfg, out=tmp_path / "run", quiet=True, accept_foreign_scores=True)
+    assert s["finished"] and s["steps"] == TINY["steps"] and s["scores_file"] == str(scores)
+
+
+def test_config_strings_outside_the_bmp(data_dir, tmp_path):
+    """A config string with a character beyond U+FFFF (JSON writes it as a surrogate pair,
+    which YAML refuses) reaches the trainer intact."""
+    source = tmp_path / "sr\U0001F600c.hdf5"
+    shutil.copyfile(data_dir / "source.hdf5", source)
+    s = otdf.train(dict(TINY, steps=20, source=str(source), target=str(data_dir / "target.hdf5")),
+                   out=tmp_path / "run", quiet=True)
+    assert s["finished"] and s["source_file"].endswith("sr\U0001F600c.hdf5")
 
 
 def test_ctrl_c_interrupts_and_resume_finishes(data_dir, tmp_path):

@@ -31,6 +31,12 @@ struct LoadOptions {
   // Convert like d4rl.qlearning_dataset even when the file has next_observations (the
   // official OTDF code reads its source so: data::TransitionsPlan::official).
   bool qlearning = false;
+
+  [[nodiscard]] static LoadOptions with_qlearning(bool on) {
+    LoadOptions o;
+    o.qlearning = on;
+    return o;
+  }
 };
 
 namespace detail {

@@ -14,6 +14,7 @@ already know:
 docs/guide.md, section "Python", maps every name to POT, Gymnasium and the official code.
 """
 import json
+import operator
 import os
 import secrets
 import warnings
@@ -29,7 +30,32 @@ __all__ = ["score", "sinkhorn", "emd", "load_d4rl", "save_d4rl", "Box", "Env", "
            "train", "load_policy", "Policy"]
 
 
+def _integer(name, value, lo, hi):
+    """An integer argument in [lo, hi], or an error naming it (not the extension's TypeError
+    with the whole signature)."""
+    try:
+        v = operator.index(value)
+    except TypeError:
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__}") from None
+    if not lo <= v <= hi:
+        raise ValueError(f"{name} must be in [{lo}, {hi}], got {v}")
+    return v
+
+
+_INT32 = (-2**31, 2**31 - 1)
+_UINT64 = (0, 2**64 - 1)
+
+
 # ---- optimal transport (POT's signatures) -----------------------------------------------------
+
+def _cost_matrix(M):
+    M = np.asarray(M, dtype=np.float64)
+    if M.ndim != 2:
+        raise ValueError(f"M must be a 2-D array, got {M.ndim} dimensions")
+    if M.size == 0:  # no uniform weights 1 / 0, no problem to solve
+        raise ValueError(f"cost matrix M is empty ({M.shape[0]}x{M.shape[1]})")
+    return M
+
 
 def _weights(w, n):
     """POT's convention: an empty list means uniform weights."""
@@ -52,11 +78,10 @@ def sinkhorn(a, b, M, reg, method="sinkhorn", numItermax=1000, stopThr=1e-9, ver
     threads = kwargs.pop("threads", 0)
     if kwargs:
         raise TypeError(f"sinkhorn: unexpected keyword arguments {sorted(kwargs)}")
-    M = np.asarray(M, dtype=np.float64)
-    if M.ndim != 2:
-        raise ValueError(f"M must be a 2-D array, got {M.ndim} dimensions")
+    M = _cost_matrix(M)
     a, b = _weights(a, M.shape[0]), _weights(b, M.shape[1])
-    r = _core._sinkhorn(a, b, M, float(reg), int(numItermax), float(stopThr), int(threads))
+    r = _core._sinkhorn(a, b, M, float(reg), _integer("numItermax", numItermax, *_INT32), float(stopThr),
+                        _integer("threads", threads, *_INT32))
     if verbose:
         for it, err in zip(r["error_iterations"], r["errors"]):
             print(f"{it:5d}|{err:8e}|")
@@ -83,16 +108,15 @@ def emd(a, b, M, numItermax=100000, log=False, center_dual=True, numThreads=1):
     3 iteration cap). ``numThreads`` is accepted for compatibility (the solve is sequential).
     """
     del numThreads
-    M = np.asarray(M, dtype=np.float64)
-    if M.ndim != 2:
-        raise ValueError(f"M must be a 2-D array, got {M.ndim} dimensions")
+    M = _cost_matrix(M)
     a, b = _weights(a, M.shape[0]), _weights(b, M.shape[1])
     if a.shape[0] != M.shape[0] or b.shape[0] != M.shape[1]:
         raise ValueError("Dimension mismatch, check dimensions of M with a and b")
     if abs(a.sum() - b.sum()) > 1e-7 * max(1.0, a.sum()):
         raise ValueError(f"a and b vector must have the same sum (sum(a) = {a.sum()!r}, sum(b) = {b.sum()!r})")
-    b = b * (a.sum() / b.sum())  # as POT: equal up to round-off
-    r = _core._emd(a, b, M, int(numItermax), bool(center_dual))
+    if b.sum() > 0:  # no mass at all: the zero plan (not 0 / 0 = NaN weights)
+        b = b * (a.sum() / b.sum())  # as POT: equal up to round-off
+    r = _core._emd(a, b, M, _integer("numItermax", numItermax, -2**63, 2**63 - 1), bool(center_dual))
     code, message = _EMD_RESULT[r["status"]]
     if message:
         warnings.warn(message)
@@ -172,7 +196,7 @@ class Env:
             seed = secrets.randbits(63)
         if seed is not None:
             self._seeded = True
-        return self._core.reset(None if seed is None else int(seed)), {}
+        return self._core.reset(None if seed is None else _integer("seed", seed, *_UINT64)), {}
 
     def step(self, action):
         obs, reward, terminated, truncated = self._core.step(np.asarray(action, dtype=np.float64).ravel())
@@ -201,7 +225,8 @@ def evaluate(policy, env, episodes=10, seed=0, threads=0):
     """
     if isinstance(policy, Policy):
         policy = policy._native
-    r = _core._evaluate(policy, env._core, int(episodes), int(seed), int(threads))
+    r = _core._evaluate(policy, env._core, _integer("episodes", episodes, *_INT32), _integer("seed", seed, *_UINT64),
+                        _integer("threads", threads, *_INT32))
     for key in ("returns", "normalized", "lengths"):
         r[key] = np.asarray(r[key])
     return r
@@ -219,16 +244,20 @@ def _yaml_mapping(d):
             v = v.item()
         if not isinstance(v, (str, bool, int, float)) or v is None:
             raise ValueError(f"config key {k!r}: value must be a string, number or bool, got {type(v).__name__}")
-        lines.append(f"{json.dumps(str(k))}: {json.dumps(v)}")
+        # JSON scalars are YAML, but not JSON's \ud83d\ude00 surrogate pairs (yaml-cpp refuses
+        # them): characters outside the BMP go through as UTF-8.
+        lines.append(f"{json.dumps(str(k), ensure_ascii=False)}: {json.dumps(v, ensure_ascii=False)}")
     return "\n".join(lines) + "\n"
 
 
-def train(config=None, out=None, *, resume=False, quiet=False, **overrides):
+def train(config=None, out=None, *, resume=False, quiet=False, accept_foreign_scores=False, **overrides):
     """Runs ``otdf train``'s trainer: ``config`` is a YAML path (official OTDF key names) or a
     dict of config keys; keyword ``overrides`` are config keys applied after it (e.g.
     ``steps=1000, seed=1``). Progress on stderr unless ``quiet``; Ctrl-C raises
     KeyboardInterrupt between steps and ``resume=True`` continues from the last checkpoint.
-    Returns the run's summary.json as a dict."""
+    ``accept_foreign_scores=True`` (``--accept-foreign-scores``): a ``scores`` file without
+    otdf's provenance (make_otdf_cost.py's output, a .npy) is used with only its row count
+    checked. Returns the run's summary.json as a dict."""
     if out is None:
         raise ValueError("out (the run directory) is required")
     keys = {}
@@ -238,7 +267,8 @@ def train(config=None, out=None, *, resume=False, quiet=False, **overrides):
     elif config is not None:
         config_file = os.fspath(config)
     keys.update(overrides)
-    run = _core._train(os.fspath(out), config_file, _yaml_mapping(keys) if keys else "", bool(resume), bool(quiet))
+    run = _core._train(os.fspath(out), config_file, _yaml_mapping(keys) if keys else "", bool(resume), bool(quiet),
+                       bool(accept_foreign_scores))
     with open(os.path.join(run, "summary.json")) as f:
         return json.load(f)
 
