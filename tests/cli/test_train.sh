@@ -177,6 +177,22 @@ assert (a['source_rows'], a['target_rows']) == (597, 299), (a['source_rows'], a[
 check "... and training on them (not the stored form's)" $py -c "
 import csv; r = [list(csv.DictReader(open(f'$work/{d}/progress.csv')))[1]['q_loss'] for d in ('a', 'official_loaders')]
 assert r[0] != r[1], r"
+# SIGTERM while otdf train scores a large source (12 chunks of 10000 x 5000, ~9 s): the stop comes
+# between chunks, not after the whole scoring; the run directory stays, without scores
+$py "$tiny" dataset "$work/big_src.hdf5" halfcheetah 120000 5
+$py "$tiny" dataset "$work/big_tar.hdf5" halfcheetah 5000 6
+"$bin" train --config "$work/tiny.yaml" --source "$work/big_src.hdf5" --target "$work/big_tar.hdf5" --env halfcheetah \
+  --shift kinematic --threads 1 --quiet --out "$work/scoring_stop" > "$work/scoring_stop.txt" 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do [ -f "$work/scoring_stop/config.yaml" ] && break; sleep 0.05; done
+sleep 1
+t0=$(date +%s%N)
+kill -TERM $pid; wait $pid; rc=$?
+elapsed_ms=$((($(date +%s%N) - t0) / 1000000))
+check "SIGTERM during scoring: exit 1" test "$rc" = 1
+check "... stopped during scoring" grep -q "stopped by SIGTERM during scoring; nothing new to save" "$work/scoring_stop.txt"
+check "... within about a chunk (${elapsed_ms} ms; the 12 chunks take about 9 s)" test "$elapsed_ms" -lt 3000
+check "... the run directory is kept, without a partial score file" test -f "$work/scoring_stop/config.yaml" -a ! -e "$work/scoring_stop/scores.hdf5"
 for backbone in td3bc cql; do
   expect_exit 0 "OTDF on the $backbone backbone runs" "$bin" train "${common[@]}" --out "$work/$backbone" --backbone $backbone
   # TD3+BC updates its actor every 2nd step: the means are over the steps that computed them
