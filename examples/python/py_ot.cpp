@@ -257,6 +257,10 @@ pyb::dict sinkhorn_matrix(const DoubleArray& a_in, const DoubleArray& b_in, cons
     throw pyb::value_error("sinkhorn: cost matrix M is empty (" + std::to_string(cost.rows()) + "x" +
                            std::to_string(cost.cols()) + ")");
   if (!(reg > 0) || !std::isfinite(reg)) throw pyb::value_error("reg must be finite and > 0");
+  for (Index i = 0; i < cost.rows(); ++i)  // as otdf.emd: a NaN plan with a warning helps no one
+    for (Index j = 0; j < cost.cols(); ++j)
+      if (!std::isfinite(cost(i, j)))
+        throw pyb::value_error("sinkhorn: M[" + std::to_string(i) + ", " + std::to_string(j) + "] is not finite");
   const std::vector<Index> rows = positive_entries(a, "a"), cols = positive_entries(b, "b");
   RowMatrix<double> plan = RowMatrix<double>::Zero(cost.rows(), cost.cols());
   Eigen::VectorXd f = Eigen::VectorXd::Constant(a.size(), -INFINITY), g = Eigen::VectorXd::Constant(b.size(), -INFINITY);

@@ -59,6 +59,10 @@ def test_sinkhorn_bad_input():
         otdf.sinkhorn(a, b, M, 0.1, method="greenkhorn")
     with pytest.warns(UserWarning, match="did not converge"):
         otdf.sinkhorn(a, b, M, 0.001, numItermax=2)
+    bad = M.copy()
+    bad[2, 3] = np.nan
+    with pytest.raises(ValueError, match=r"M\[2, 3\] is not finite"):
+        otdf.sinkhorn(a, b, bad, 0.1)
 
 
 def test_sinkhorn_refuses_weights_without_mass_bad_weights_and_empty_costs():
