@@ -18,6 +18,31 @@ def pytest_sessionfinish(session, exitstatus):
         session.exitstatus = 5
 
 
+@pytest.fixture
+def main_thread_stall():
+    """main_thread_stall(calls) -> (duration, stall): runs the zero-argument callables of
+    `calls` in a thread, one after the other until one takes over 0.2 s (fast and slow
+    machines), while this thread keeps running Python code; returns that call's duration and
+    the longest gap between this thread's steps (all of it if the call held the GIL)."""
+    import threading
+    import time
+
+    def measure(calls):
+        duration = stall = 0.0
+        for call in calls:
+            t = threading.Thread(target=call)
+            stamps = [time.perf_counter()]
+            t.start()
+            while t.is_alive():
+                stamps.append(time.perf_counter())
+            t.join()
+            duration, stall = stamps[-1] - stamps[0], float(np.max(np.diff(stamps)))
+            if duration > 0.2:
+                break
+        return duration, stall
+    return measure
+
+
 def rollouts(env, n, seed):
     """n transitions of uniform random actions as a D4RL dict."""
     rng = np.random.default_rng(seed)

@@ -1,6 +1,4 @@
 """otdf.load_d4rl / otdf.save_d4rl: D4RL dicts of numpy arrays, read back by h5py."""
-import threading
-import time
 
 import numpy as np
 import pytest
@@ -91,23 +89,16 @@ def test_rewards_and_flags_shapes_and_values(tmp_path):
     assert not (tmp_path / "x.hdf5").exists()
 
 
-def test_load_releases_the_gil(tmp_path):
+def test_load_releases_the_gil(tmp_path, main_thread_stall):
     """While otdf.load_d4rl reads in a thread, the main thread keeps running Python code: its
     longest stall is a small part of the read. Tiny HDF5 chunks make the read slow (HDF5's
     per-chunk work, outside Python) on a small file."""
-    for n in (25_000, 50_000, 100_000, 200_000, 400_000):  # until the read takes long enough to tell
+    def load(n):  # a call reading an n-row file
         path = tmp_path / f"{n}.hdf5"
         with h5py.File(path, "w") as f:
             for k, v in minimal(n).items():
                 f.create_dataset(k, data=v, chunks=(4,) + v.shape[1:])
-        t = threading.Thread(target=otdf.load_d4rl, args=(path,))
-        stamps = [time.perf_counter()]
-        t.start()
-        while t.is_alive():
-            stamps.append(time.perf_counter())
-        t.join()
-        duration, stall = stamps[-1] - stamps[0], float(np.max(np.diff(stamps)))
-        if duration > 0.2:
-            break
+        return lambda: otdf.load_d4rl(path)
+    duration, stall = main_thread_stall(load(n) for n in (25_000, 50_000, 100_000, 200_000, 400_000))
     assert duration > 0.2, duration
     assert stall < 0.5 * duration, (stall, duration)

@@ -302,25 +302,15 @@ def test_score_equals_the_program(data_dir, otdf_bin, tmp_path, args, kw):
     assert np.array_equal(py, cli)
 
 
-def test_score_releases_the_gil():
+def test_score_releases_the_gil(main_thread_stall):
     """While otdf.score solves in a thread, the main thread keeps running Python code: its
     longest stall is a small part of the solve (it would be all of it with the GIL held)."""
-    import threading
-    import time
     rng = np.random.default_rng(5)
     xs, xt = rng.normal(size=(1000, 8)), rng.normal(size=(800, 8))
-    # Iterations doubled until the solve takes long enough to tell (fast and slow machines).
-    for iterations in (300, 600, 1200, 2400, 4800, 9600):
-        t = threading.Thread(target=otdf.score, args=(xs, xt),
-                             kwargs=dict(max_iterations=iterations, threshold=0.0, threads=1))
-        stamps = [time.perf_counter()]
-        t.start()
-        while t.is_alive():
-            stamps.append(time.perf_counter())
-        t.join()
-        duration, stall = stamps[-1] - stamps[0], float(np.max(np.diff(stamps)))
-        if duration > 0.2:
-            break
+    # Iterations doubled until the solve takes long enough to tell.
+    duration, stall = main_thread_stall(
+        (lambda it=it: otdf.score(xs, xt, max_iterations=it, threshold=0.0, threads=1))
+        for it in (300, 600, 1200, 2400, 4800, 9600))
     assert duration > 0.2, duration
     assert stall < 0.5 * duration, (stall, duration)
 
