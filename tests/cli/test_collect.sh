@@ -196,6 +196,7 @@ expect_exit 1 "missing output directory" "$bin" collect --env hopper --recipe ra
 expect_exit 1 "medium-replay larger than the buffer up to the medium policy" "$bin" collect --env hopper \
   --recipe medium-replay --size 100000 --out "$work/x.hdf5" --work "$work/w" "${small[@]}"
 check "no partial output" bash -c "! ls '$work'/x.hdf5* 2>/dev/null"
+check_err "... refused before any SAC training, naming both flags" "medium-replay --size 100000 needs at least as many SAC steps (--sac-steps 2500"
 
 # 5. kill -9 during SAC training, resume, compare with an uninterrupted run
 loud=(--env halfcheetah --recipe medium --size 1200 --sac-steps 6000 --sac-hidden 64 --threads 1 --seed 5)

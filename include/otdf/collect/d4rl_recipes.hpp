@@ -145,14 +145,16 @@ class DatasetBuilder {
   void add_replay(const rl::OnlineBuffer& r, std::size_t begin, std::size_t end) {
     const auto& d = r.dims();
     detail::require(rl::OnlineBuffer::Dims{d.obs, d.act, d.qpos, d.qvel} == rl::OnlineBuffer::Dims{int(od_), int(ad_), int(nq_), int(nv_)}, "add_replay: dimensions differ");
+    // data() + offset, not &v[offset]: a model without qpos/qvel dims has empty vectors
     for (std::size_t i = begin; i < end; ++i)
-      add(&r.observations()[i * od_], &r.actions()[i * ad_], r.rewards()[i], &r.next_observations()[i * od_],
-          r.terminals()[i] != 0, r.timeouts()[i] != 0, r.log_probs()[i], &r.qpos()[i * nq_], &r.qvel()[i * nv_]);
+      add(r.observations().data() + i * od_, r.actions().data() + i * ad_, r.rewards()[i],
+          r.next_observations().data() + i * od_, r.terminals()[i] != 0, r.timeouts()[i] != 0, r.log_probs()[i],
+          r.qpos().data() + i * nq_, r.qvel().data() + i * nv_);
   }
   void append(const DatasetBuilder& o) {
     for (std::size_t i = 0; i < o.size(); ++i)
-      add(&o.obs_[i * od_], &o.act_[i * ad_], o.rew_[i], &o.next_[i * od_], o.term_[i] != 0, o.tout_[i] != 0,
-          o.logp_[i], &o.qpos_[i * nq_], &o.qvel_[i * nv_]);
+      add(o.obs_.data() + i * od_, o.act_.data() + i * ad_, o.rew_[i], o.next_.data() + i * od_, o.term_[i] != 0,
+          o.tout_[i] != 0, o.logp_[i], o.qpos_.data() + i * nq_, o.qvel_.data() + i * nv_);
   }
   void truncate(std::size_t rows) {
     if (rows >= size()) return;
@@ -400,6 +402,10 @@ inline TransitionDataset collect_dataset(const CollectConfig& cfg) {
     rc.stop_when = [level, replay_min_step](const EvalPoint& p) {
       return p.eval_normalized >= level && p.step >= replay_min_step;
     };
+  // The buffer holds one row per SAC step: a larger medium-replay is refused before training.
+  if (cfg.recipe == Recipe::medium_replay && static_cast<long long>(cfg.size) > cfg.sac_steps)
+    throw DataError("medium-replay --size " + std::to_string(cfg.size) + " needs at least as many SAC steps (--sac-steps " +
+                    std::to_string(cfg.sac_steps) + " gives a buffer of " + std::to_string(cfg.sac_steps) + " transitions)");
   if (cfg.recipe != Recipe::random) {
     run = std::make_unique<SacRun<env::GymEnv>>(proto, rc);
     run->run();
