@@ -307,8 +307,6 @@ pyb::dict emd_matrix(const DoubleArray& a_in, const DoubleArray& b_in, const Dou
 
 // ---- D4RL dicts ----------------------------------------------------------------------------------
 
-// ExtraArray keeps numbers as doubles, exact for integers up to 2^53 in magnitude.
-constexpr double exact_integer_limit = 9007199254740992.0;  // 2^53
 
 pyb::array numbers_array(const data::ExtraArray& e, const std::string& where) {
   std::vector<pyb::ssize_t> shape(e.shape.begin(), e.shape.end());
@@ -325,7 +323,7 @@ pyb::array numbers_array(const data::ExtraArray& e, const std::string& where) {
       // A loader that read the integers as doubles may have rounded these (and a uint64 above
       // INT64_MAX has no int64 to become): refused, never cast.
       for (std::size_t i = 0; i < e.numbers.size(); ++i)
-        if (!(std::abs(e.numbers[i]) <= exact_integer_limit))
+        if (!(std::abs(e.numbers[i]) <= static_cast<double>(data::kMaxExactInteger)))
           throw pyb::value_error(where + " element " + std::to_string(i) + " is the integer " +
                                  pyb::repr(pyb::float_(e.numbers[i])).cast<std::string>() +
                                  " (as read), beyond 2^53: it would not be kept exactly");
@@ -429,17 +427,9 @@ data::ExtraArray extra_of(const pyb::handle& value, const std::string& where) {
     auto check = [&](auto zero) {
       using T = decltype(zero);
       const auto ints = pyb::cast<pyb::array_t<T, pyb::array::c_style | pyb::array::forcecast>>(a);
-      const T limit = static_cast<T>(exact_integer_limit);
-      e.numbers.reserve(static_cast<std::size_t>(ints.size()));
-      for (pyb::ssize_t i = 0; i < ints.size(); ++i) {
-        const T x = ints.data()[i];
-        bool outside = x > limit;
-        if constexpr (std::is_signed_v<T>) outside = outside || x < -limit;
-        if (outside)
-          throw pyb::value_error(where + " element " + std::to_string(i) + " is the integer " + std::to_string(x) +
-                                 ", beyond 2^53: it would not be kept exactly");
-        e.numbers.push_back(static_cast<double>(x));
-      }
+      const std::vector<T> v(ints.data(), ints.data() + ints.size());
+      data::require_exact_integers(v, where);  // the loaders' rule (DataError: ValueError)
+      e.numbers.assign(v.begin(), v.end());
     };
     if (kind == 'u') check(std::uint64_t{0});
     else check(std::int64_t{0});
