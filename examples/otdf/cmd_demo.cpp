@@ -21,6 +21,7 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -38,6 +39,7 @@
 #include "otdf/data/score_file.hpp"
 #include "otdf/io/svg.hpp"
 #include "run_files.hpp"
+#include "stop_signal.hpp"
 #include "otdf/data/dataset_file.hpp"
 #include "otdf/io/config.hpp"
 #include "otdf/io/csv.hpp"
@@ -74,6 +76,13 @@ std::string quote(const std::string& s) {
   return q + "'";
 }
 
+// A stop by SIGINT/SIGTERM/SIGHUP (run_demo's StopSignals), checked between steps and while a
+// child runs: everything finished so far is cached, so the same command continues.
+void stop_if_requested() {
+  if (const int sig = StopSignals::received())
+    throw Error("stopped by " + StopSignals::name(sig) + "; run the same command again to continue the demo");
+}
+
 // Runs `otdf ARGS...` (this executable; with --quiet and not echoed when quiet) and fails unless it exits 0.
 void run_otdf(std::vector<std::string> args, bool quiet) {
   if (quiet) args.emplace_back("--quiet");
@@ -97,8 +106,21 @@ void run_otdf(std::vector<std::string> args, bool quiet) {
   const int rc = posix_spawn(&pid, exe.c_str(), &io, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&io);
   if (rc != 0) throw IoError("cannot start '" + exe + "'");
+  // Polled, so a stop signal (run_demo's StopSignals) is passed on within 0.1 s: the child
+  // checkpoints and exits, and is waited for, so no orphan keeps the run directory locked.
   int status = 0;
-  if (waitpid(pid, &status, 0) < 0) throw IoError("waitpid failed for: " + shown);
+  bool forwarded = false;
+  for (;;) {
+    if (StopSignals::received() && !forwarded) {
+      ::kill(pid, SIGTERM);
+      forwarded = true;
+    }
+    const pid_t done = waitpid(pid, &status, WNOHANG);
+    if (done == pid) break;
+    if (done < 0 && errno != EINTR) throw IoError("waitpid failed for: " + shown);
+    ::usleep(100000);
+  }
+  stop_if_requested();
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
     throw Error("demo step failed (" + (WIFEXITED(status) ? "exit " + std::to_string(WEXITSTATUS(status)) : std::string("killed")) +
                 "): " + shown);
@@ -201,9 +223,29 @@ void write_text(const fs::path& path, const std::string& text) { write_file_atom
 
 // The train config of both runs: the user's --config with vae_hidden set to --vae-hidden
 // (flags override the config, as in `otdf train`). Rewritten only when it changes.
+// The user's --config as a YAML mapping, checked as `otdf train --config` checks it (keys and
+// values), so a bad file is refused before any data are mixed or scored.
+YAML::Node user_train_config(const DemoArgs& a) {
+  if (a.config.empty()) return YAML::Node(YAML::NodeType::Map);
+  const std::string where = "--config '" + a.config + "'";
+  try {
+    io::TrainConfig c = io::load_config(a.config);
+    // What the demo's train commands set by flag (flags override the config, as in train).
+    c.robot = "halfcheetah", c.shift = "kinematic", c.algo = "otdf";
+    c.steps = a.steps, c.eval_freq = a.eval_every, c.eval_episodes = a.eval_episodes;
+    c.vae_steps = a.vae_steps, c.vae_hidden = a.vae_hidden, c.threads = a.threads;
+    c.seed = static_cast<std::uint64_t>(a.seed);
+    io::validate(c);
+  } catch (const Error& e) {
+    throw InvalidArgument(where + ": " + e.what());
+  }
+  YAML::Node n = YAML::Load(io::read_config_text(a.config));
+  if (!n.IsMap()) throw InvalidArgument(where + " must be a YAML mapping");
+  return n;
+}
+
 fs::path write_train_config(const DemoArgs& a, const fs::path& work) {
-  YAML::Node n = a.config.empty() ? YAML::Node(YAML::NodeType::Map) : YAML::LoadFile(a.config);
-  if (!n.IsMap()) throw InvalidArgument("--config '" + a.config + "' must be a YAML mapping");
+  YAML::Node n = user_train_config(a);
   n["vae_hidden"] = a.vae_hidden;
   YAML::Emitter e;
   e << n;
@@ -223,12 +265,15 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
 
 int run_demo(const DemoArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
+  const StopSignals stop({SIGINT, SIGTERM, SIGHUP});  // passed on to the running child (run_otdf)
   const fs::path work = fs::absolute(a.work).lexically_normal();
+  user_train_config(a);  // refused now, not after scoring
   fs::create_directories(work / "data");
   fs::create_directories(work / "runs");
   const std::string threads = std::to_string(a.threads), seed = std::to_string(a.seed);
   io::json timing = io::json::object();
   auto timed = [&](const char* step, auto&& f) {
+    stop_if_requested();
     const auto t = std::chrono::steady_clock::now();
     f();
     timing[step] = std::round(seconds_since(t) * 10) / 10;
@@ -271,9 +316,6 @@ int run_demo(const DemoArgs& a) {
       parts.push_back({sac_other, 0, "unshifted medium (demo SAC)", "demo SAC, no shift, medium recipe: " + sac,
                        a.source_size});
     }
-    if (shared && a.shifted_size <= 0)
-      throw InvalidArgument("--shifted-size must be positive with the shared data (its morph and gravity rows are "
-                            "the other-dynamics rows)");
     if (shared) {
       parts.push_back({*shared / "halfcheetah_morph_medium.hdf5", 0, "morph medium (real OTDF file)",
                        "real OTDF file, morph shift, medium", a.shifted_size});
@@ -536,14 +578,14 @@ Command add_demo_command(CLI::App& parent) {
       "demo", "A small cross-domain experiment: how the OT filter separates source data by dynamics, then IQL* vs OTDF");
   app->add_option("--shared", a->shared, "Shared folder with data/otdf-target/")->default_str("$OTDF_SHARED, else ../shared");
   app->add_option("--work", a->work, "Working directory; the demo writes only here")->capture_default_str();
-  app->add_option("--steps", a->steps, "Gradient steps per run")->capture_default_str()->check(integer_in(1LL));
+  app->add_option("--steps", a->steps, "Gradient steps per run")->capture_default_str()->check(integer_in(1LL, 999999999999LL));
   app->add_option("--eval-every", a->eval_every, "Evaluate every N steps")->capture_default_str()->check(integer_in(1LL));
-  app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation")->capture_default_str()->check(integer_in(1LL));
+  app->add_option("--eval-episodes", a->eval_episodes, "Episodes per evaluation")->capture_default_str()->check(integer_in(1LL, 100000LL));
   app->add_option("--vae-steps", a->vae_steps, "CVAE pre-training steps")->capture_default_str()->check(integer_in(0LL));
-  app->add_option("--vae-hidden", a->vae_hidden, "CVAE hidden width (official 750)")->capture_default_str()->check(integer_in(1LL));
-  app->add_option("--sac-steps", a->sac_steps, "SAC steps for collecting data")->capture_default_str()->check(integer_in(1LL));
+  app->add_option("--vae-hidden", a->vae_hidden, "CVAE hidden width (official 750)")->capture_default_str()->check(integer_in(1LL, 65536LL));
+  app->add_option("--sac-steps", a->sac_steps, "SAC steps for collecting data")->capture_default_str()->check(integer_in(1LL, 1000000000LL));
   app->add_option("--sac-hidden", a->sac_hidden, "Width of SAC's two hidden layers for collecting data")
-      ->capture_default_str()->check(integer_in(1LL));
+      ->capture_default_str()->check(integer_in(1LL, 65536LL));
   app->add_option("--source-size", a->source_size, "Rows of the demo's SAC medium set in the unshifted env (other dynamics; only without shared data)")
       ->capture_default_str()->check(integer_in(1LL));
   app->add_option("--target-size", a->target_size, "Target dataset rows when the demo collects them")
@@ -552,11 +594,11 @@ Command add_demo_command(CLI::App& parent) {
                   "Rows with the target dynamics in the mixed source (kinematic expert: the real file's first rows, or collected)")
       ->capture_default_str()->check(integer_in(1LL));
   app->add_option("--shifted-size", a->shifted_size,
-                  "Rows from each of the real morph and gravity medium files as more other-dynamics rows (0 = none)")
-      ->capture_default_str()->check(integer_in(0LL));
+                  "Rows from each of the real morph and gravity medium files (the other-dynamics rows; only with the shared data)")
+      ->capture_default_str()->check(integer_in(1LL));
   app->add_option("--filter-batches", a->filter_batches, "Source batches of 128 drawn to measure the kept fractions")
       ->capture_default_str()->check(integer_in(1LL));
-  app->add_option("--seed", a->seed, "Seed")->capture_default_str()->check(integer_in(0LL));
+  app->add_option("--seed", a->seed, "Seed")->capture_default_str()->check(integer_in(0LL, 1LL << 53));
   app->add_flag("--quiet", a->quiet, "No progress output (the steps run with --quiet and are not echoed)");
   app->add_option("--threads", a->threads, "Threads (0 = all)")->capture_default_str()->check(thread_count());
   app->add_option("--config", a->config, "Extra YAML train config (e.g. smaller networks)")->check(CLI::ExistingFile);

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/io/config.hpp"
@@ -33,6 +34,7 @@ struct PlotArgs {
   std::vector<double> ylim;  // empty or {lo, hi}
   bool quiet = false;
   bool json = false;
+  bool force = false;
 };
 
 struct Run {
@@ -236,10 +238,40 @@ io::json plot_json(const PlotArgs& a, const std::vector<Group>& groups, const st
   return {{"out", a.out}, {"column", a.column}, {"band", a.band}, {"curves", curves}};
 }
 
+// The first bytes of an existing file, to recognise the kinds plot writes before replacing one.
+std::string file_head(const fs::path& p, std::size_t n = 256) {
+  std::ifstream in(p, std::ios::binary);
+  std::string head(n, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(n));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  return head;
+}
+bool is_svg_file(const fs::path& p) { return file_head(p).find("<svg") != std::string::npos; }
+bool is_markdown_table(const fs::path& p) { return file_head(p, 1).starts_with("|"); }
+
+// Both outputs are checked before any work: neither may be a run's own file, an existing file
+// of another kind (without --force), or the other output.
+void check_plot_outputs(const PlotArgs& a) {
+  std::vector<std::pair<std::string, std::string>> inputs;
+  for (const auto& d : a.runs)
+    for (const char* f : {"config.yaml", "progress.csv", "summary.json"}) inputs.emplace_back("run file", (fs::path(d) / f).string());
+  if (!a.table.empty()) {
+    const auto resolved = [](const std::string& f) {
+      std::error_code ec;
+      const fs::path p = fs::weakly_canonical(f, ec);
+      return ec ? fs::absolute(f).lexically_normal() : p;
+    };
+    if (resolved(a.out) == resolved(a.table)) throw InvalidArgument("--out '" + a.out + "' and --table '" + a.table + "' name the same file");
+  }
+  check_output_file(a.out, {"--out", inputs, is_svg_file, "SVG file", a.force});
+  if (!a.table.empty()) check_output_file(a.table, {"--table", inputs, is_markdown_table, "Markdown table", a.force});
+}
+
 int run_plot(const PlotArgs& a) {
   if (a.band != "minmax" && a.band != "std") throw InvalidArgument("--band must be minmax or std, got '" + a.band + "'");
   if (!a.ylim.empty() && !(a.ylim.size() == 2 && std::isfinite(a.ylim[0]) && std::isfinite(a.ylim[1]) && a.ylim[0] < a.ylim[1]))
     throw InvalidArgument("--ylim needs two finite numbers LO HI with LO < HI");
+  check_plot_outputs(a);
   std::vector<Run> runs;
   runs.reserve(a.runs.size());
   for (const auto& d : a.runs) {
@@ -292,6 +324,7 @@ Command add_plot_command(CLI::App& parent) {
   app->add_option("--column", a->column, "progress.csv column to plot")->capture_default_str();
   app->add_option("--title", a->title, "Plot title")->default_str("the task and the statistic drawn");
   app->add_flag("--quiet", a->quiet, "No summary line on stderr (warnings still go there)");
+  app->add_flag("--force", a->force, "Replace an existing --out / --table file that is not an SVG / Markdown table");
   app->add_option("--ylim", a->ylim, "Fixed y range LO HI")->expected(2)->default_str("the data's range, padded by 5 %");
   app->add_flag("--json", a->json, "Print the curves and final values as one JSON document on stdout instead of the table");
   return {app, [a] { return run_plot(*a); }};

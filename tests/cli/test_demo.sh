@@ -85,4 +85,38 @@ check "histogram and curves rendered to PNG: nothing clipped at the canvas edge"
 check "a re-run succeeds and reuses the runs" grep -q "already finished" "$work/err2.txt"
 check "... collects and scores nothing again" bash -c "! grep -qE '^\\$ otdf (collect|score)' \"$work/err2.txt\""
 check "... and prints the same report (but the time)" bash -c "cmp -s <(grep -v '^report:' \"$work/out1.txt\") <(grep -v '^report:' \"$work/out2.txt\")"
+
+# Bad flags and a bad --config are refused before any work (nothing made under --work).
+printf 'hidden_sizes: 16\nno_such_key: 1\n' > "$work/bad.yaml"
+bad=("${tiny[@]}")
+bad[${#bad[@]}-1]=$work/bad.yaml  # the --config value
+expect_exit 2 "a --config with an unknown key is refused" env OTDF_SHARED= "$bin" demo "${bad[@]}" --work "$work/bad-demo"
+check_err "... naming the file and the key" "bad.yaml.*no_such_key"
+check "... before anything is written under --work" test ! -e "$work/bad-demo"
+expect_exit 2 "--eval-episodes beyond train's range is refused at once" env OTDF_SHARED= "$bin" demo "${tiny[@]}" --eval-episodes 100001 --work "$work/bad-demo"
+expect_exit 2 "--shifted-size 0 is refused" env OTDF_SHARED= "$bin" demo "${tiny[@]}" --shifted-size 0 --work "$work/bad-demo"
+check "... before anything is written under --work" test ! -e "$work/bad-demo"
+
+# SIGTERM while a training step runs: passed on to the child, which checkpoints and exits;
+# the demo waits for it (no orphan keeps the run directory locked) and exits 1.
+# (in the same --work, whose data are cached; the finished 40-step runs make way for longer ones)
+rm -rf "$demo/runs"
+long=()
+for ((i = 0; i < ${#tiny[@]}; i++)); do  # tiny's flags, with --steps 1000000
+  long+=("${tiny[i]}")
+  if [ "${tiny[i]}" = --steps ]; then long+=(1000000); i=$((i + 1)); fi
+done
+long+=(--work "$demo")
+OTDF_SHARED= "$bin" demo "${long[@]}" > "$work/out3.txt" 2> "$work/err3.txt" &
+pid=$!
+for _ in $(seq 600); do [ -f "$demo/runs/iql-star-seed0/progress.csv" ] && break; sleep 0.1; done
+sleep 0.5
+kill -TERM $pid
+wait $pid
+rc=$?
+check "SIGTERM during training: the demo exits 1 (exit $rc)" test $rc -eq 1
+check "... saying how to continue" grep -q "stopped by SIGTERM; run the same command again to continue the demo" "$work/err3.txt"
+# ([-]-out: the pattern must not match this check's own command line)
+check "... and no train child is left running" bash -c "! pgrep -f -- '[-]-out $demo/runs' > /dev/null"
+check "... which checkpointed its step" bash -c "ls '$demo/runs/iql-star-seed0/checkpoints/' | grep -q ."
 exit $fail

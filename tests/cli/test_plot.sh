@@ -171,4 +171,42 @@ expect_exit 2 "bad --band" "$bin" plot "$work/otdf-s1" --out "$work/x.svg" --ban
 expect_exit 2 "a missing directory" "$bin" plot "$work/nope" --out "$work/x.svg"
 expect_exit 1 "a directory that is not a run" "$bin" plot "$work/empty" --out "$work/x.svg"
 check "no partial SVG after errors" test ! -e "$work/x.svg"
+
+# Outputs are checked before any work: a run's own files, a file of another kind, the two
+# outputs as one file, a missing directory for the table (nothing written then).
+cp "$work/otdf-s1/progress.csv" "$work/progress.before"
+expect_exit 2 "--out the run's own progress.csv is refused" "$bin" plot "$work/otdf-s1" --out "$work/otdf-s1/progress.csv"
+check_err "... naming it as an input" "same file as run file"
+expect_exit 2 "... also with --force" "$bin" plot "$work/otdf-s1" --out "$work/otdf-s1/progress.csv" --force
+check "... which is unchanged" cmp -s "$work/progress.before" "$work/otdf-s1/progress.csv"
+expect_exit 2 "--table the run's config.yaml is refused" "$bin" plot "$work/otdf-s1" --out "$work/x.svg" --table "$work/otdf-s1/config.yaml"
+printf 'my notes\n' > "$work/notes.txt"
+expect_exit 2 "--out an existing file that is not an SVG is refused" "$bin" plot "$work/otdf-s1" --out "$work/notes.txt"
+check "... kept as it was" grep -qx "my notes" "$work/notes.txt"
+expect_exit 2 "--table an existing file that is not a Markdown table is refused" "$bin" plot "$work/otdf-s1" --out "$work/x.svg" --table "$work/notes.txt"
+check "... and no SVG was written" test ! -e "$work/x.svg"
+expect_exit 0 "--force replaces it" "$bin" plot "$work/otdf-s1" --out "$work/notes.txt" --force
+check "... with the SVG" grep -q "<svg" "$work/notes.txt"
+expect_exit 2 "--out and --table the same file" "$bin" plot "$work/otdf-s1" --out "$work/same.svg" --table "$work/./same.svg"
+expect_exit 1 "--table in a missing directory" "$bin" plot "$work/otdf-s1" --out "$work/x.svg" --table "$work/nodir/t.md"
+check "... writes no SVG either" test ! -e "$work/x.svg"
+expect_exit 0 "an SVG and a table of an earlier plot are replaced without --force" \
+  "$bin" plot "$work/otdf-s1" --out "$work/one.svg" --table "$work/table.md"
+
+# Damaged progress.csv cells and lines are errors naming them, not silently read or dropped.
+cp -r "$work/otdf-s1" "$work/bad-cell" && sed -i '4s/,20.0,/,20.0garbage,/' "$work/bad-cell/progress.csv"
+expect_exit 1 "a cell with trailing garbage" "$bin" plot "$work/bad-cell" --out "$work/x.svg"
+check_err "... named with its column and row" "column 'target_score', row 3: '20.0garbage' is not a number"
+cp -r "$work/otdf-s1" "$work/bad-line" && printf '1500,nan\n' >> "$work/bad-line/progress.csv"
+expect_exit 1 "a complete line with too few cells" "$bin" plot "$work/bad-line" --out "$work/x.svg"
+check_err "... named with its line" "line 5 has 2 cells, the header 20"
+
+# Titles that XML cannot hold as they are (a control character, Latin-1 bytes) still give a file that parses.
+expect_exit 0 "a title with <, &, a control character and a Latin-1 byte" \
+  "$bin" plot "$work/otdf-s1" --out "$work/title.svg" --title "$(printf 'a<b>&\001c caf\351')"
+check "... parses as XML, markup kept as text, the rest replaced by U+FFFD" $py - "$work/title.svg" <<'PY'
+import sys, xml.etree.ElementTree as E
+texts = [e.text or "" for e in E.parse(sys.argv[1]).getroot().iter("{http://www.w3.org/2000/svg}text")]
+assert "a<b>&\ufffdc caf\ufffd" in texts, texts
+PY
 exit $fail

@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "otdf/algo/presets.hpp"
+#include "otdf/core/utf8.hpp"
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/core/parse_number.hpp"
@@ -142,32 +143,6 @@ inline bool as_bool(const YAML::Node& n, const std::string& where, const std::st
   if (s == "true" || s == "yes" || s == "on") return true;
   if (s == "false" || s == "no" || s == "off") return false;
   bad_key(where, key, "must be true or false, got '" + n.Scalar() + "'");
-}
-
-// Well-formed UTF-8 (no overlong forms, surrogates or code points past U+10FFFF).
-inline bool is_utf8(const std::string& s) {
-  std::size_t i = 0;
-  const std::size_t n = s.size();
-  while (i < n) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    std::size_t len = 0;
-    std::uint32_t cp = 0;
-    if (c < 0x80) len = 1, cp = c;
-    else if ((c & 0xE0) == 0xC0) len = 2, cp = c & 0x1Fu;
-    else if ((c & 0xF0) == 0xE0) len = 3, cp = c & 0x0Fu;
-    else if ((c & 0xF8) == 0xF0) len = 4, cp = c & 0x07u;
-    else return false;
-    if (i + len > n) return false;
-    for (std::size_t k = 1; k < len; ++k) {
-      const auto d = static_cast<unsigned char>(s[i + k]);
-      if ((d & 0xC0) != 0x80) return false;
-      cp = (cp << 6) | (d & 0x3Fu);
-    }
-    static constexpr std::uint32_t min_cp[5] = {0, 0, 0x80, 0x800, 0x10000};
-    if (cp < min_cp[len] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
-    i += len;
-  }
-  return true;
 }
 
 // The keys of mapping `map`, each checked to be a plain string given once: yaml-cpp keeps

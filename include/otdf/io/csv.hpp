@@ -46,21 +46,24 @@ struct CsvTable {
       if (header[i] == name) return static_cast<long>(i);
     return -1;
   }
-  // A numeric column ("nan" and empty cells read as NaN). Throws DataError when absent.
+  // A numeric column ("nan" and empty cells read as NaN). Each cell must be one number as
+  // format_number writes it, whole (no "99.5garbage", no hex): else a DataError naming the
+  // column and the data row (1 = the first after the header). Throws DataError when absent.
   [[nodiscard]] std::vector<double> numbers(const std::string& name, const std::string& where = "csv") const {
     const long k = column_index(name);
     if (k < 0) throw DataError(where + ": no column '" + name + "'");
     std::vector<double> out;
     out.reserve(rows.size());
-    for (const auto& r : rows) {
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const auto& r = rows[i];
       const std::string& cell = static_cast<std::size_t>(k) < r.size() ? r[static_cast<std::size_t>(k)] : std::string();
       double v = std::nan("");
       if (!cell.empty() && cell != "nan") {
-        try {
-          v = std::stod(cell);
-        } catch (const std::exception&) {
-          throw DataError(where + ": column '" + name + "' has a non-number '" + cell + "'");
-        }
+        const char* end = cell.data() + cell.size();
+        const auto res = std::from_chars(cell.data(), end, v);
+        if (res.ec != std::errc{} || res.ptr != end)
+          throw DataError(where + ": column '" + name + "', row " + std::to_string(i + 1) + ": '" + cell +
+                          "' is not a number");
       }
       out.push_back(v);
     }
@@ -87,8 +90,9 @@ inline std::string join_csv_line(const std::vector<std::string>& cells) {
   return line;
 }
 
-// Reads a CSV file written by CsvLog. A last line without its newline (interrupted write)
-// and rows with the wrong number of cells are dropped.
+// Reads a CSV file written by CsvLog. A last line without its newline (an interrupted write)
+// is dropped; a complete line with another number of cells than the header is damage, refused
+// with a DataError naming the line.
 inline CsvTable read_csv(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot read '" + path.string() + "'");
@@ -96,19 +100,24 @@ inline CsvTable read_csv(const std::filesystem::path& path) {
   ss << in.rdbuf();
   const std::string text = ss.str();
   CsvTable t;
-  std::size_t pos = 0;
+  std::size_t pos = 0, line_number = 0;
   bool first = true;
   while (pos < text.size()) {
     const std::size_t nl = text.find('\n', pos);
     if (nl == std::string::npos) break;  // incomplete last line
     const std::string line = text.substr(pos, nl - pos);
     pos = nl + 1;
+    ++line_number;
     if (first) {
       t.header = split_csv_line(line);
       first = false;
-    } else if (auto cells = split_csv_line(line); cells.size() == t.header.size()) {
-      t.rows.push_back(std::move(cells));
+      continue;
     }
+    auto cells = split_csv_line(line);
+    if (cells.size() != t.header.size())
+      throw DataError("'" + path.string() + "' line " + std::to_string(line_number) + " has " +
+                      std::to_string(cells.size()) + " cells, the header " + std::to_string(t.header.size()));
+    t.rows.push_back(std::move(cells));
   }
   if (first) throw DataError("'" + path.string() + "' has no header line");
   return t;

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "otdf/core/utf8.hpp"
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/core/error.hpp"
 
@@ -45,17 +46,31 @@ struct PlotOptions {
 
 namespace detail {
 
+// Text as XML 1.0 character data: markup characters escaped; what XML cannot hold (control
+// characters other than tab, newline and return; U+FFFE, U+FFFF) and bytes that are not UTF-8
+// (a Latin-1 title) become U+FFFD, so the file always parses.
 inline std::string xml_escape(const std::string& s) {
+  static constexpr const char* replacement = "\xEF\xBF\xBD";
   std::string out;
-  for (char c : s) {
-    switch (c) {
+  for (std::size_t i = 0; i < s.size();) {
+    const auto seq = utf8_sequence_at(s, i);
+    const std::uint32_t cp = seq.code_point;
+    const bool allowed = seq.length > 0 && (cp >= 0x20 || cp == '\t' || cp == '\n' || cp == '\r') && cp != 0xFFFE &&
+                         cp != 0xFFFF;
+    if (!allowed) {
+      out += replacement;
+      i += seq.length > 0 ? seq.length : 1;
+      continue;
+    }
+    switch (cp) {
       case '&': out += "&amp;"; break;
       case '<': out += "&lt;"; break;
       case '>': out += "&gt;"; break;
       case '"': out += "&quot;"; break;
       case '\'': out += "&apos;"; break;
-      default: out += c;
+      default: out.append(s, i, seq.length);
     }
+    i += seq.length;
   }
   return out;
 }
