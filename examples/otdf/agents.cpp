@@ -29,6 +29,22 @@ class AgentRunPolicy final : public RunPolicy {
     else
       throw InvalidArgument("the official network names exist for the iql backbone only");
   }
+  [[nodiscard]] std::pair<RowVector<float>, RowVector<float>> state_normalizer() const override {
+    const auto& n = agent_->normalizer();
+    return {n.mean, n.std};
+  }
+  [[nodiscard]] std::array<RowMatrix<float>, 3> critic_values(const RowMatrix<float>& obs,
+                                                              const RowMatrix<float>& actions) override {
+    if constexpr (std::is_same_v<typename Agent::Backbone, rl::IQL<float>>) {
+      RowMatrix<float> s = obs;
+      agent_->normalizer().apply(s);
+      auto& bb = agent_->backbone();
+      return {RowMatrix<float>(bb.q().q1.forward(s, actions)), RowMatrix<float>(bb.q().q2.forward(s, actions)),
+              RowMatrix<float>(bb.v().forward(s))};
+    } else {
+      throw InvalidArgument("the official network names exist for the iql backbone only");
+    }
+  }
 
  private:
   std::unique_ptr<Agent> agent_;

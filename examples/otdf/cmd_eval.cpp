@@ -28,11 +28,10 @@ int run_eval(const EvalArgs& a) {
   if (a.threads) c.threads = *a.threads;
   const long long episodes = a.episodes.value_or(c.eval_episodes);
   if (episodes < 1) throw InvalidArgument("--episodes must be >= 1, got " + std::to_string(episodes));
-  const long long step = r.step;
   const ThreadScope threads(static_cast<int>(c.threads));
-  const RunData d = load_run_data(c);
-
-  const auto policy = load_run_policy(r, d);
+  const RunData d = load_existing_run_data(r.run, c, "otdf eval");
+  const auto policy = load_run_policy(r, d, "otdf eval");  // the newest checkpoint that loads
+  const long long step = r.step;
   const Evaluation e = evaluate_policy([&](const RowMatrix<double>& obs) { return policy->act(obs); }, c, episodes,
                                        !a.quiet);
   if (a.json) {

@@ -190,20 +190,12 @@ std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const
   return {result.score.data(), result.score.data() + result.score.size()};
 }
 
-// --resume with data that differs from what the run started on (the same path, other
-// content; a re-collected dataset) would continue old weights on new data: refused. The
-// feature hashes (and the thread count behind threads 0) are in summary.json from step 0.
+// --resume with data that differs from what the run started on would continue old weights on
+// new data: refused. The thread count behind threads 0 is in summary.json from step 0 too.
 void refuse_changed_data(const fs::path& run, const io::TrainConfig& c, const RunData& d) {
-  if (!fs::is_regular_file(run / run_files::summary)) return;  // stopped before step 0: nothing trained yet
+  refuse_changed_run_data(run, c, d, "--resume", "restore that file, or start a new run with another --out");
+  if (!fs::is_regular_file(run / run_files::summary)) return;
   const io::RunSummary s = io::read_summary(run / run_files::summary);
-  auto same = [&](const char* which, const std::string& file, const std::string& then, const std::string& now) {
-    if (!then.empty() && !now.empty() && then != now)
-      throw DataError("--resume: the " + std::string(which) + " data '" + file + "' is not what the run in '" +
-                      run.string() + "' started on (feature hash " + then + ", now " + now +
-                      "); restore that file, or start a new run with another --out");
-  };
-  same("source", c.source, s.source_hash, d.source_hash);
-  same("target", c.target, s.target_hash, d.target_hash);
   const long long now = resolve_threads(static_cast<int>(c.threads));
   if (c.threads == 0 && !s.finished && s.threads > 0 && s.threads != now)  // an explicit change warns in resolve_config
     std::fprintf(stderr, "otdf train: warning: the run started with %lld threads, this process has %lld (threads %lld); "

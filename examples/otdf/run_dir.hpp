@@ -34,6 +34,7 @@
 #include "otdf/env/rollout.hpp"
 #include "otdf/env/normalized_score.hpp"
 #include "otdf/io/config.hpp"
+#include "otdf/io/json.hpp"
 
 namespace otdf::cli {
 
@@ -85,6 +86,34 @@ inline RunData load_run_data(const io::TrainConfig& c) {
     check_env_dims(d.source, "source", c.source, c);
     d.source_hash = data::feature_hash(data::transition_features(d.source, sr.mode));
   }
+  return d;
+}
+
+// Data that differ from what the run started on (the same path, other content: a re-collected
+// dataset) are refused: the feature hashes of summary.json (written at step 0) against those of
+// the files now. `who` starts the message ("--resume", "otdf eval"), `advice` ends it.
+inline void refuse_changed_run_data(const fs::path& run, const io::TrainConfig& c, const RunData& d,
+                                    const std::string& who, const std::string& advice) {
+  if (!fs::is_regular_file(run / run_files::summary)) return;  // stopped before step 0: nothing trained yet
+  const io::RunSummary s = io::read_summary(run / run_files::summary);
+  auto same = [&](const char* which, const std::string& file, const std::string& then, const std::string& now) {
+    if (!then.empty() && !now.empty() && then != now)
+      throw DataError(who + ": the " + which + " data '" + file + "' is not what the run in '" + run.string() +
+                      "' started on (feature hash " + then + ", now " + now + "); " + advice);
+  };
+  same("source", c.source, s.source_hash, d.source_hash);
+  same("target", c.target, s.target_hash, d.target_hash);
+}
+
+// The data of an existing run for using its networks (eval, export, Python's load_policy).
+// They matter only through the state normalization (normalize_states: computed from them at
+// load), so a changed file is refused then; otherwise the checkpoint holds everything.
+inline RunData load_existing_run_data(const fs::path& run, const io::TrainConfig& c, const std::string& who) {
+  RunData d = load_run_data(c);
+  if (c.normalize_states)
+    refuse_changed_run_data(run, c, d, who,
+                            "the run's state normalization is computed from these data: restore the file the run "
+                            "was trained on");
   return d;
 }
 

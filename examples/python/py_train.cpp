@@ -47,8 +47,11 @@ std::string train(const std::string& out, const std::string& config_file, const 
 // A run's agent (its type hidden: run_policy.hpp); the data stay alive with it.
 class RunNativePolicy final : public NativePolicy {
  public:
-  RunNativePolicy(io::TrainConfig c, const fs::path& checkpoint)
-      : config_(std::move(c)), data_(cli::load_run_data(config_)), agent_(cli::load_run_policy(config_, data_, checkpoint)) {}
+  // The newest checkpoint that loads (r.step and r.checkpoint are set to it).
+  explicit RunNativePolicy(cli::RunCheckpoint& r)
+      : config_(r.config),
+        data_(cli::load_existing_run_data(r.run, config_, "load_policy")),
+        agent_(cli::load_run_policy(r, data_, "load_policy")) {}
   RowMatrix<double> act(const RowMatrix<double>& obs) override {
     const std::lock_guard lock(mutex_);  // the agent's forward pass reuses its buffers
     const ThreadScope threads(static_cast<int>(config_.threads));
@@ -63,16 +66,15 @@ class RunNativePolicy final : public NativePolicy {
 };
 
 std::shared_ptr<NativePolicy> load_policy(const std::string& run_dir, pyb::object& info) {
-  const fs::path run = fs::absolute(run_dir).lexically_normal();
-  const io::TrainConfig c = cli::load_existing_run_config(run, "load_policy");
-  const auto newest = cli::newest_checkpoint(run);
-  const long long step = newest.first;
-  const fs::path& checkpoint = newest.second;
+  cli::RunCheckpoint r = cli::open_run(run_dir, "load_policy");
+  const fs::path& run = r.run;
+  const io::TrainConfig& c = r.config;
   std::shared_ptr<NativePolicy> p;
   {
     const pyb::gil_scoped_release release;
-    p = std::make_shared<RunNativePolicy>(c, checkpoint);
+    p = std::make_shared<RunNativePolicy>(r);
   }
+  const long long step = r.step;
   info = pyb::dict(pyb::arg("run_dir") = run.string(), pyb::arg("step") = step, pyb::arg("robot") = c.robot,
                    pyb::arg("shift") = c.shift, pyb::arg("algo") = c.algo, pyb::arg("backbone") = c.backbone,
                    pyb::arg("seed") = c.seed, pyb::arg("eval_horizon") = c.eval_horizon,

@@ -137,8 +137,23 @@ for k, s in want.items():
     assert z[k].shape == s and z[k].dtype == np.float32, (k, z[k].shape)
 PY
 expect_exit 2 "export --out with the other format's extension is refused" "$bin" export "$work/npz_run" --format hdf5 --out "$work/x.npz"
+# A run with normalize_states: the normalization is folded into the first layers, so the
+# official classes (raw states in) still compute otdf's actions and values.
+printf 'normalize_states: true\n' | cat "$work/tiny.yaml" - > "$work/tiny_norm.yaml"
+cp "$work/tar.hdf5" "$work/tar_norm.hdf5"  # its own copy, changed below
+expect_exit 0 "train with normalize_states" "$bin" train --env halfcheetah --shift kinematic --config "$work/tiny_norm.yaml" \
+  --steps 20 --threads 1 --quiet --source "$work/src.hdf5" --target "$work/tar_norm.hdf5" --scores "$work/s.npz" --out "$work/norm_run"
+expect_exit 0 "export it (npz and hdf5)" bash -c "'$bin' export '$work/norm_run' --quiet && '$bin' export '$work/norm_run' --format hdf5 --quiet"
+check "... says the normalization is folded in" $py -c "import numpy as np, sys; assert float(np.load(sys.argv[1])['meta/normalize_states_folded']) == 1" "$work/norm_run/export.npz"
+# export never overwrites the run's inputs, not even with --force
+cp "$work/tar.hdf5" "$work/tar.before"
+expect_exit 2 "export --out the run's own target data --force is refused" "$bin" export "$work/npz_run" --format hdf5 \
+  --out "$work/tar.hdf5" --force
+check_err "... naming it" "same file as the run's target"
+check "... which is unchanged" cmp -s "$work/tar.before" "$work/tar.hdf5"
 if [ -f "$official/algo/OTDF.py" ] && $py -c 'import torch' 2> /dev/null; then
-  check "official Policy/DoubleQFunc/ValueFunc/VAE_Policy load the export; actions match otdf's" $py - "$official" "$work/npz_run" <<'PY'
+  for r in npz_run norm_run; do
+  check "official Policy/DoubleQFunc/ValueFunc/VAE_Policy load the export ($r); actions, Q and V match otdf's" $py - "$official" "$work/$r" <<'PY'
 import sys, h5py, numpy as np, torch
 sys.path.insert(0, sys.argv[1])
 from algo.OTDF import Policy, DoubleQFunc, ValueFunc, VAE_Policy
@@ -160,15 +175,45 @@ DoubleQFunc(sdim, adim, hidden_size=hid).load_state_dict(sd(z, "q_funcs"))
 DoubleQFunc(sdim, adim, hidden_size=hid).load_state_dict(sd(z, "target_q_funcs"))
 ValueFunc(sdim, adim, hidden_size=hid).load_state_dict(sd(z, "v_func"))
 VAE_Policy(sdim, adim, 2 * adim, maxa, 16, "cpu").load_state_dict(sd(z, "vae_policy"))
+qf, vf = DoubleQFunc(sdim, adim, hidden_size=hid), ValueFunc(sdim, adim, hidden_size=hid)
+qf.load_state_dict(sd(z, "q_funcs"))
+vf.load_state_dict(sd(z, "v_func"))
+s, a = torch.from_numpy(z["check/states"]), torch.from_numpy(z["check/data_actions"])
 with torch.no_grad():
-    _, _, mean = policy(torch.from_numpy(z["check/states"]))
+    _, _, mean = policy(s)
+    q1, q2 = qf(s, a)
+    v = vf(s)
 err = np.abs(mean.numpy() - z["check/actions"]).max()
 assert z["check/states"].shape == (64, 17) and err < 1e-5, err
+for name, x in [("q1", q1), ("q2", q2), ("v", v)]:
+    ref = z["check/" + name]
+    e = np.abs(x.numpy() - ref).max() / max(1.0, np.abs(ref).max())
+    assert ref.shape == (64, 1) and e < 1e-5, (name, e)
 print("max |torch - otdf| action difference:", err)
 PY
+  done
 else
   echo "SKIP: official OTDF code ($official) or torch absent: export not loaded into PyTorch"
 fi
+
+# eval of a normalize_states run whose data changed since: refused (the normalization is
+# computed from them), not a silently different score
+$py -c "
+import h5py, sys
+with h5py.File(sys.argv[1], 'r+') as f: f['observations'][:, 0] += 0.5" "$work/tar_norm.hdf5"
+expect_exit 1 "eval of a normalize_states run whose target data changed is refused" "$bin" eval --run "$work/norm_run" --episodes 1 --threads 1
+check_err "... naming the file" "otdf eval: the target data '$work/tar_norm.hdf5' is not what the run in"
+expect_exit 1 "... and so is its export" "$bin" export "$work/norm_run" --force
+# eval and export fall back to the older checkpoint when the newest is damaged (as --resume does)
+cp -r "$work/npz_run" "$work/ck_run"
+newest=$(ls "$work/ck_run/checkpoints/" | sort | tail -1)
+older=$(ls "$work/ck_run/checkpoints/" | sort | tail -2 | head -1)
+check "the run keeps two checkpoints" test "$newest" != "$older"
+truncate -s 100 "$work/ck_run/checkpoints/$newest"
+expect_exit 0 "eval with a truncated newest checkpoint" "$bin" eval --run "$work/ck_run" --episodes 1 --threads 1 --json
+check_err "... warns that it skips it" "otdf eval: warning: skipping checkpoint .*$newest"
+check "... and evaluates the older one" $py -c "import json, sys; j = json.load(open(sys.argv[1])); assert j['step'] == int(sys.argv[2][5:17]), j" \
+  "$work/out.txt" "$older"
 
 # 5. an official config/otdf/*.yaml drives a run: robot and shift from env:, proportion as it runs
 if [ -f "$official/config/otdf/halfcheetah.yaml" ]; then

@@ -104,6 +104,33 @@ TEST_CASE("the one environment concept serves evaluation too: a non-MuJoCo task 
   }
 }
 
+TEST_CASE("many episodes run in blocks: at most kEpisodesPerBlock environments at once, every episode as alone") {
+  // A policy that records its batch sizes; episode i must still reset with rng.fork(i).
+  std::vector<Eigen::Index> batches;
+  auto policy = [&](const otdf::RowMatrix<double>& obs) {
+    batches.push_back(obs.rows());
+    otdf::RowMatrix<double> a(obs.rows(), 1);
+    for (Eigen::Index i = 0; i < obs.rows(); ++i) a(i, 0) = std::clamp((PointEnv::goal - obs(i, 0)) / 0.1, -1.0, 1.0);
+    return a;
+  };
+  const int episodes = 2 * env::kEpisodesPerBlock + 7;
+  const Rng rng(5);
+  const auto res = env::evaluate_episodes(PointEnv{}, policy, episodes, rng, 2);
+  REQUIRE(res.returns.size() == static_cast<std::size_t>(episodes));
+  CHECK(*std::max_element(batches.begin(), batches.end()) == env::kEpisodesPerBlock);
+  CHECK(batches.back() == 7);  // the last block
+  CHECK(batches.size() == 3 * 20);  // 20 steps per block
+  double mean = 0;
+  for (int i = 0; i < episodes; ++i) {
+    Rng r = rng.fork(static_cast<std::uint64_t>(i));
+    PointEnv probe;
+    probe.reset(r);
+    CHECK(res.returns[static_cast<std::size_t>(i)] == doctest::Approx(optimal_return(probe.x)).epsilon(1e-12));
+    mean += res.returns[static_cast<std::size_t>(i)] / episodes;
+  }
+  CHECK(res.mean_return == doctest::Approx(mean).epsilon(1e-12));
+}
+
 TEST_CASE("SAC learns the optimal policy of a 1-D point task") {
   collect::SacRun<PointEnv> run(PointEnv{}, small_config(6000));
   CHECK(run.run());
