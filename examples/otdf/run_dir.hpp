@@ -46,7 +46,11 @@ inline io::TrainConfig load_existing_run_config(const fs::path& run, const std::
   if (!fs::is_regular_file(run / run_files::config))
     throw InvalidArgument(what + ": '" + run.string() + "' is not a run directory (no " + run_files::config + ")");
   io::TrainConfig c = io::load_run_config(run / run_files::config, nullptr);
-  io::validate(c);
+  try {
+    io::validate(c);
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument("'" + (run / run_files::config).string() + "': " + e.what());
+  }
   return c;
 }
 
@@ -68,7 +72,7 @@ inline void check_env_dims(const data::TransitionDataset& d, const std::string& 
   const auto e = env::make_env(c.robot, "none");
   if (static_cast<int>(d.obs_dim()) != e.obs_dim() || static_cast<int>(d.act_dim()) != e.act_dim())
     throw DataError(what + " '" + file + "' has (obs " + std::to_string(d.obs_dim()) + ", act " +
-                    std::to_string(d.act_dim()) + ") dims but robot '" + c.robot + "' (--env) has (obs " +
+                    std::to_string(d.act_dim()) + ") dims but robot '" + c.robot + "' (--env, config key robot) has (obs " +
                     std::to_string(e.obs_dim()) + ", act " + std::to_string(e.act_dim()) + ")");
 }
 

@@ -2,6 +2,8 @@
 // every corrupt-file error (wrong shape, bad checksum, truncated, bad magic/version).
 #include <doctest/doctest.h>
 
+#include <limits>
+
 #include "../error_of.hpp"
 
 #include <filesystem>
@@ -123,6 +125,30 @@ TEST_CASE("loading into a network of another shape names the tensor and both sha
   CHECK(msg.find("expected shape [17, 5], found [16, 5]") != std::string::npos);
   CHECK_THROWS_AS(other.load(r, "q1"), DataError);
   std::filesystem::remove_all(path.parent_path());
+}
+
+TEST_CASE("a refused network load changes nothing: shapes and values are checked before any copy") {
+  Rng rng(3);
+  MLP<float> saved({5, 16, 2}, rng), target({5, 16, 3}, rng);  // layer 0 fits, layer 1 does not
+  Checkpoint ck;
+  saved.save(ck, "net");
+  const RowMatrix<float> w0 = target.layer(0).weight();
+  CHECK_THROWS_AS(target.load(ck, "net"), DataError);
+  CHECK(target.layer(0).weight() == w0);  // before: layer 0 was already overwritten
+
+  // A diverged run's NaN (or infinite) weight is refused, naming the tensor and the entry.
+  MLP<float> diverged({5, 16, 2}, rng), fresh({5, 16, 2}, rng);
+  diverged.layer(1).weight()(1, 3) = std::numeric_limits<float>::quiet_NaN();
+  Checkpoint bad;
+  diverged.save(bad, "net");
+  const RowMatrix<float> f0 = fresh.layer(0).weight();
+  const std::string msg = error_of([&] { fresh.load(bad, "net"); });
+  CHECK(msg.find("tensor 'net.layer1.weight' entry 19 is NaN") != std::string::npos);
+  CHECK(fresh.layer(0).weight() == f0);
+  diverged.layer(1).weight()(1, 3) = -std::numeric_limits<float>::infinity();
+  Checkpoint inf;
+  diverged.save(inf, "net");
+  CHECK(error_of([&] { fresh.load(inf, "net"); }).find("entry 19 is infinite") != std::string::npos);
 }
 
 TEST_CASE("corrupt checkpoint files are IoErrors that say what is wrong") {

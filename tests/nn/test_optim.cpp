@@ -43,6 +43,25 @@ TEST_CASE("Adam matches hand-computed torch.optim.Adam steps") {
   CHECK(opt.steps() == 3);
 }
 
+TEST_CASE("float Adam takes 1 - beta in double, rounded once (PyTorch's scalar alpha/value)") {
+  // From zero moments one step gives m = fl(1 - b1) g and v = fl(1 - b2) g^2 with the scalars
+  // rounded from double; 1.0f - 0.999f would give 0.0009999871 instead of 0.001f.
+  float p[2] = {1.0f, -2.0f}, g[2] = {1.0f, 0.5f};
+  Adam<float> opt(ParameterList<float>{{"p", p, g, 1, 2}}, AdamConfig{});
+  opt.step();
+  Checkpoint ck;
+  opt.save(ck, "adam");
+  float m[2], v[2];
+  ck.get("adam.m.p", m, Shape{1, 2});
+  ck.get("adam.v.p", v, Shape{1, 2});
+  const float omb1 = static_cast<float>(1.0 - 0.9), omb2 = static_cast<float>(1.0 - 0.999);
+  REQUIRE(omb2 != 1.0f - 0.999f);  // the two forms differ in float
+  for (int j = 0; j < 2; ++j) {
+    CHECK(m[j] == omb1 * g[j]);
+    CHECK(v[j] == omb2 * (g[j] * g[j]));
+  }
+}
+
 TEST_CASE("Adam adds eps after the bias-corrected sqrt(v), as PyTorch") {
   // With |g| = eps the first update is lr * g / (|g| + eps) = lr / 2; adding eps before the
   // bias correction would give lr * 1e-8 / (1e-8 + 1e-8 / sqrt(1e-3)) instead.

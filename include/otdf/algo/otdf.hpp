@@ -146,7 +146,15 @@ class OTDF {
     save(ck);
     ck.save(path);
   }
-  void load(const std::filesystem::path& path) { load(nn::Checkpoint::load(path)); }
+  // Errors name the file.
+  void load(const std::filesystem::path& path) {
+    const nn::Checkpoint ck = nn::Checkpoint::load(path);
+    try {
+      load(ck);
+    } catch (const DataError& e) {
+      throw DataError("'" + path.string() + "': " + e.what());
+    }
+  }
   void save(nn::Checkpoint& ck);
   void load(const nn::Checkpoint& ck);
 
@@ -321,9 +329,12 @@ void OTDF<B, M, F>::save(nn::Checkpoint& ck) {
 
 template <rl::Backbone B, behavior::BehaviorModel M, ot::BatchFilterRule F>
 void OTDF<B, M, F>::load(const nn::Checkpoint& ck) {
-  if (ck.get_scalar<std::int64_t>("agent.source_rows") != source_.size() ||
-      ck.get_scalar<std::int64_t>("agent.target_rows") != target_.size())
-    throw DataError("checkpoint was written for datasets of other sizes");
+  const auto source_rows = ck.get_scalar<std::int64_t>("agent.source_rows");
+  const auto target_rows = ck.get_scalar<std::int64_t>("agent.target_rows");
+  if (source_rows != source_.size() || target_rows != target_.size())
+    throw DataError("checkpoint was written for datasets of other sizes (source " + std::to_string(source_rows) +
+                    " and target " + std::to_string(target_rows) + " rows; these have " +
+                    std::to_string(source_.size()) + " and " + std::to_string(target_.size()) + ")");
   backbone_.load(ck, "backbone");
   model_.load(ck, "behavior");
   ck.get_rng("agent.rng", rng_);

@@ -107,15 +107,19 @@ class Checkpoint {
     for (const auto& [k, v] : tensors_) out.push_back(k);
     return out;
   }
+  // "checkpoint 'FILE': ", the start of every error message about this checkpoint.
+  [[nodiscard]] std::string where() const {
+    return source_.empty() ? std::string("checkpoint: ") : "checkpoint '" + source_ + "': ";
+  }
   [[nodiscard]] const Tensor& tensor(const std::string& name) const {
     auto it = tensors_.find(name);
     if (it == tensors_.end()) throw DataError(where() + "no tensor '" + name + "'");
     return it->second;
   }
 
-  // Copies tensor `name` into `out`, which must hold exactly `expected` elements.
+  // Tensor `name` with element type T and shape `expected`, else a DataError naming both.
   template <class T>
-  void get(const std::string& name, T* out, const Shape& expected) const {
+  const Tensor& require(const std::string& name, const Shape& expected) const {
     const Tensor& t = tensor(name);
     if (t.dtype != dtype_of<T>())
       throw DataError(where() + "tensor '" + name + "': expected dtype " + dtype_name(dtype_of<T>()) +
@@ -123,6 +127,12 @@ class Checkpoint {
     if (t.shape != expected)
       throw DataError(where() + "tensor '" + name + "': expected shape " + shape_string(expected) +
                       ", found " + shape_string(t.shape));
+    return t;
+  }
+  // Copies tensor `name` into `out`, which must hold exactly `expected` elements.
+  template <class T>
+  void get(const std::string& name, T* out, const Shape& expected) const {
+    const Tensor& t = require<T>(name, expected);
     if (!t.bytes.empty()) std::memcpy(out, t.bytes.data(), t.bytes.size());
   }
   // Into a row-major Eigen object whose current shape is the expected one.
@@ -273,10 +283,6 @@ class Checkpoint {
       tensors_[name] = std::move(t);
     }
     if (pos != end) throw IoError(at + "body longer than its " + std::to_string(count) + " tensors");
-  }
-
-  [[nodiscard]] std::string where() const {
-    return source_.empty() ? std::string("checkpoint: ") : "checkpoint '" + source_ + "': ";
   }
 
   std::map<std::string, Tensor> tensors_;

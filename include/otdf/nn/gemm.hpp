@@ -235,8 +235,9 @@ class PackedOperand {
   Vector<T> panels_;
 };
 
-// Threads a product may use: all OpenMP threads outside a parallel region, one inside.
-inline int gemm_threads() { return omp_in_parallel() ? 1 : std::max(1, omp_get_max_threads()); }
+// Threads a product may use: all OpenMP threads outside a parallel region, one inside any, a
+// one-thread region included (omp_in_parallel() is false there).
+inline int gemm_threads() { return omp_get_level() > 0 ? 1 : std::max(1, omp_get_max_threads()); }
 
 // Multiply-adds (m·n·k) each thread of a split product must get: 3.2e7 is ≈ 0.5 ms of one
 // core at the kernel's single-thread rate, against 5-50 µs for a fork/join with passive

@@ -45,6 +45,9 @@ class Adam {
     const T step_size = static_cast<T>(cfg_.lr / bc1);
     const T bc2_sqrt = static_cast<T>(std::sqrt(bc2));
     const T b1 = static_cast<T>(cfg_.beta1), b2 = static_cast<T>(cfg_.beta2);
+    // 1 - beta in double, then rounded (PyTorch's alpha/value scalars): in float, 1 - 0.999f
+    // is 0.0009999871, 1.3e-5 off 0.001.
+    const T omb1 = static_cast<T>(1.0 - cfg_.beta1), omb2 = static_cast<T>(1.0 - cfg_.beta2);
     const T eps = static_cast<T>(cfg_.eps), wd = static_cast<T>(cfg_.weight_decay);
     for (std::size_t i = 0; i < params_.size(); ++i) {
       auto p = params_[i].values();
@@ -52,11 +55,11 @@ class Adam {
       auto& m = m_[i];
       auto& v = v_[i];
       if (wd != T(0)) {
-        m = b1 * m + (T(1) - b1) * (g + wd * p);
-        v = b2 * v + (T(1) - b2) * (g + wd * p).square();
+        m = b1 * m + omb1 * (g + wd * p);
+        v = b2 * v + omb2 * (g + wd * p).square();
       } else {
-        m = b1 * m + (T(1) - b1) * g;
-        v = b2 * v + (T(1) - b2) * g.square();
+        m = b1 * m + omb1 * g;
+        v = b2 * v + omb2 * g.square();
       }
       p -= step_size * m / (v.sqrt() / bc2_sqrt + eps);
     }

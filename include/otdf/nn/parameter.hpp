@@ -2,6 +2,8 @@
 // A view of one trainable tensor and its gradient. Optimizers, target updates and
 // checkpoints work on lists of these, so they never need to know which network owns them.
 // Views stay valid while the owning network is alive and not reassigned.
+#include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -67,8 +69,23 @@ void save_parameters(Checkpoint& ck, const std::string& prefix, const ParameterL
   for (const auto& p : ps) ck.put(prefix + "." + p.name, p.value, Shape{p.rows, p.cols});
 }
 
+// All or nothing: every tensor is checked (present, dtype, shape, finite values) before any
+// parameter is overwritten, so a refused checkpoint leaves the network as it was. A NaN or
+// infinite weight (a diverged run's checkpoint) is refused, naming the tensor.
 template <class T>
 void load_parameters(const Checkpoint& ck, const std::string& prefix, const ParameterList<T>& ps) {
+  for (const auto& p : ps) {
+    const std::string name = prefix + "." + p.name;
+    const auto& t = ck.require<T>(name, Shape{p.rows, p.cols});
+    const std::size_t n = t.bytes.size() / sizeof(T);
+    for (std::size_t i = 0; i < n; ++i) {
+      T x;
+      std::memcpy(&x, t.bytes.data() + i * sizeof(T), sizeof(T));
+      if (!std::isfinite(x))
+        throw DataError(ck.where() + "tensor '" + name + "' entry " + std::to_string(i) + " is " +
+                        (std::isnan(x) ? "NaN" : "infinite") + ": a diverged run's weights are not loaded");
+    }
+  }
   for (const auto& p : ps) ck.get(prefix + "." + p.name, p.value, Shape{p.rows, p.cols});
 }
 
