@@ -1,8 +1,9 @@
 // otdf score: OT deviation scores of every source transition against the target data.
 // Defaults reproduce the official make_otdf_cost.py (cosine cost, max_cost scaling, ott's
 // default epsilon, 100 Sinkhorn iterations, threshold 1e-9, chunks of 10000 rows), in double
-// arithmetic with the Sinkhorn kernel stored in float (--kernel-precision double: exactly the
-// official double computation).
+// arithmetic with the Sinkhorn kernel stored in float (--kernel-precision double: the official
+// formulas exactly in double; the official script itself rounds its features to float16 and
+// iterates in float32: docs/ot.md, "Precision, against the official code").
 #include <cstdio>
 #include <memory>
 #include <optional>

@@ -477,7 +477,7 @@ take the rule's defaults, exactly as the flags of ``otdf score``: rule "otdf" = 
 make_otdf_cost.py (cost cosine, scale max_cost, epsilon 0.05 x mean scaled cost,
 max_iterations 100, threshold 1e-9, solver sinkhorn, tau 1); rule "uotdf" = UOTDF's. The kernel
 is stored in float by default, as by ``otdf score`` (kernel_precision="double": the official
-double computation). mask_dims (rule "uotdf" only): the feature columns UOTDF keeps, 0 = half;
+formulas exactly in double; the official script rounds its features to float16). mask_dims (rule "uotdf" only): the feature columns UOTDF keeps, 0 = half;
 by default 13 for the Ant's dicts (obs_dim 111) and half otherwise, as ``otdf score``; feature
 matrices alone do not say which robot they are, so with both inputs matrices it must be given.
 Returns float64 scores (one per source row); with log=True (scores, {"chunks", "settings"}).

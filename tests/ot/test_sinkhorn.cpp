@@ -203,6 +203,19 @@ TEST_CASE("sinkhorn: the entropic cost converges to the exact OT cost as epsilon
   CHECK(previous_gap < 0.2 * first_gap);
 }
 
+TEST_CASE("sinkhorn: a forced kernel path where exp(-C/eps) underflows is refused, not wrong scores") {
+  Rng rng(8);
+  const Mat x = gaussian(20, 3, rng), y = gaussian(30, 3, rng);
+  const PointCloud<> geom(x, y, {.epsilon = Epsilon::absolute(1e-4)});  // max C~/eps = 1e4
+  SinkhornOptions o;
+  o.path = SinkhornPath::kernel;
+  CHECK_THROWS_AS((void)sinkhorn(LinearProblem(geom), o), InvalidArgument);
+  o.path = SinkhornPath::automatic;
+  const auto out = sinkhorn(LinearProblem(geom), o);
+  CHECK(out.path == SinkhornPath::log);
+  CHECK(out.f.allFinite());
+}
+
 TEST_CASE("sinkhorn: relative epsilon 1e-4 picks the log path and stays finite") {
   otdf::Rng rng(23);
   const Mat x = gaussian(80, 6, rng), y = gaussian(50, 6, rng);

@@ -16,6 +16,7 @@
 #include "otdf/ot/sinkhorn.hpp"
 #include "otdf/ot/solver.hpp"
 #include "sinkhorn_test_util.hpp"
+#include "../error_of.hpp"
 
 namespace ot_test_solver_concept {
 
@@ -23,6 +24,7 @@ using namespace otdf;
 using namespace otdf::ot;
 using Mat = RowMatrix<double>;
 using sinkhorn_test::gaussian;
+using otdf::test::error_of;
 
 namespace {
 
@@ -45,6 +47,37 @@ struct ProductCoupling {
   Output solve(const LinearProblem<G>& p) {
     const Mat c = cost_matrix(p.geometry(), CostView::unscaled);
     return {p.a(), p.b(), p.a().cwiseProduct(c * p.b()), p.geometry().inv_scale()};
+  }
+};
+
+// The same coupling with float outputs: the concept asks for any Eigen vector, so the scorer
+// must take float vectors as well as double ones.
+struct ProductCouplingFloat {
+  struct Output {
+    Eigen::VectorXf a, b, row_cost;
+    int iterations = 0;
+    std::vector<double> errors{0.0};
+    [[nodiscard]] Eigen::VectorXf row_marginal() const { return a * b.sum(); }
+    [[nodiscard]] Eigen::VectorXf col_marginal() const { return b * a.sum(); }
+    [[nodiscard]] Eigen::VectorXf row_transport_cost(CostView) const { return row_cost; }
+    [[nodiscard]] bool converged() const { return true; }
+  };
+  template <Geometry G>
+  Output solve(const LinearProblem<G>& p) {
+    const auto o = ProductCoupling{}.solve(p);
+    Output out;
+    out.a = o.a.template cast<float>();
+    out.b = o.b.template cast<float>();
+    out.row_cost = o.row_cost.template cast<float>();
+    return out;
+  }
+};
+
+// A per-pair cost that is NaN at one pair (a user's bug): refused, naming the entry.
+struct NanAtOnePair {
+  double operator()(const ConstRowRef<double>& x, const ConstRowRef<double>& y) const {
+    if (x[0] == 2.0 && y[0] == 7.0) return std::nan("");
+    return (x - y).squaredNorm();
   }
 };
 
@@ -151,6 +184,40 @@ Mat rows(std::initializer_list<std::initializer_list<double>> r) {
 }
 
 }  // namespace
+
+TEST_CASE("a user solver with float outputs scores through deviation_scores (cast, not a compile error)") {
+  static_assert(LinearSolver<ProductCouplingFloat, Cloud>);
+  Rng rng(4);
+  const Mat xs = gaussian(12, 3, rng), xt = gaussian(9, 3, rng);
+  ProductCoupling d;
+  ProductCouplingFloat f;
+  for (auto rule : {ScoreRule::otdf, ScoreRule::uotdf}) {
+    ScoreOptions o;
+    o.rule = rule;
+    if (rule == ScoreRule::uotdf) o.tau_a = 0.5;  // reads the row marginal (relaxed problem)
+    const auto sd = deviation_scores(xs, xt, SqEuclidean{}, d, o).score;
+    const auto sf = deviation_scores(xs, xt, SqEuclidean{}, f, o).score;
+    REQUIRE(sf.size() == 12);
+    CHECK((sf - sd).cwiseAbs().maxCoeff() <= 1e-6 * std::max(1.0, sd.cwiseAbs().maxCoeff()));
+  }
+}
+
+TEST_CASE("a NaN cost entry is refused, naming the entry (max and min skip NaN; every score would be NaN)") {
+  Mat xs(5, 1), xt(9, 1);
+  xs << 0.0, 1.0, 3.0, 5.0, 2.0;  // only source row 4 meets target row 7 (x = 2, y = 7)
+  for (Index j = 0; j < 9; ++j) xt(j, 0) = static_cast<double>(j);
+  ScoreOptions o;
+  o.chunk = 3;  // row 4 is local row 1 of the second chunk: both are in the message
+  for (bool relative : {true, false}) {
+    o.epsilon = relative ? 0.05 : 0.1;
+    o.relative_epsilon = relative;
+    const std::string want = "cost(1, 7) is NaN (source row 4, target row 7)";
+    CHECK(error_of([&] { (void)deviation_scores(xs, xt, NanAtOnePair{}, Sinkhorn{}, o); }).find(want) != std::string::npos);
+    CHECK(error_of([&] { (void)deviation_scores(xs, xt, NanAtOnePair{}, NetworkSimplex{}, o); }).find(want) !=
+          std::string::npos);
+  }
+  CHECK_THROWS_AS((void)deviation_scores(xs, xt, NanAtOnePair{}, Sinkhorn{}, o), DataError);
+}
 
 TEST_CASE("a stateful cost object: one target point forces the plan, so score_i = -(1/n) c_w(x_i, y)") {
   const Mat xs = rows({{0.0, 0.0}, {1.0, 2.0}, {-1.0, 0.5}});

@@ -163,9 +163,10 @@ ChunkReport solve_chunk(const G& geom, Index r0, Solver& solver, const ScoreOpti
       throw Error("OT solve of source rows " + std::to_string(r0) + ".." + std::to_string(r0 + rows - 1) + ": " + why);
   }
   if (otdf_rule) {
-    score.segment(r0, rows) = -out.row_transport_cost(CostView::unscaled);
+    // cast: a user solver's outputs may be float vectors (the concept asks for any Eigen vector)
+    score.segment(r0, rows) = -out.row_transport_cost(CostView::unscaled).template cast<double>();
   } else {
-    Eigen::VectorXd marg = out.row_marginal();
+    Eigen::VectorXd marg = out.row_marginal().template cast<double>();
     for (Index i = 0; i < marg.size(); ++i)
       if (!std::isfinite(marg[i])) marg[i] = 0.0;  // UOTDF's nan_to_num
     score.segment(r0, rows) = marg;
@@ -201,7 +202,8 @@ ChunkReport score_chunk(const ConstMatrixRef<double>& xs, Index r0, Index rows, 
 }
 
 // What every process of a distributed score computation must share: the data (shapes and
-// bytes) and every option that changes a score (not the thread count).
+// bytes) and the ScoreOptions (not the thread count). The cost object's and the solver's own
+// settings are not in it: the caller builds those alike on every process (the CLI does).
 inline std::uint64_t inputs_fingerprint(const ConstMatrixRef<double>& xs, const ConstMatrixRef<double>& xt,
                                         const ScoreOptions& opt) {
   Fingerprint64 h;

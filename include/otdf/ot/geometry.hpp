@@ -151,19 +151,41 @@ class PointCloud {
     Scalar max = -std::numeric_limits<Scalar>::infinity();
     Scalar min = std::numeric_limits<Scalar>::infinity();
     double sum = 0.0;
-    void add_rows(const MutMap& c) {
+    // The first non-finite entry (max and min skip a NaN): found through a row sum that is
+    // not finite, so finite rows cost no extra pass.
+    Index bad_row = -1, bad_col = -1;
+    Scalar bad_value = 0;
+    void add_rows(const MutMap& c, Index r0) {
       for (Index i = 0; i < c.rows(); ++i) {
         max = std::max(max, c.row(i).maxCoeff());
         min = std::min(min, c.row(i).minCoeff());
-        sum += static_cast<double>(c.row(i).template cast<double>().sum());
+        const double row_sum = static_cast<double>(c.row(i).template cast<double>().sum());
+        sum += row_sum;
+        if (!std::isfinite(row_sum) && bad_row < 0)
+          for (Index j = 0; j < c.cols(); ++j)
+            if (!std::isfinite(static_cast<double>(c(i, j)))) {
+              bad_row = r0 + i, bad_col = j, bad_value = c(i, j);
+              break;
+            }
       }
     }
     void merge(const Stats& o) {
       max = std::max(max, o.max);
       min = std::min(min, o.min);
       sum += o.sum;
+      if (bad_row < 0) bad_row = o.bad_row, bad_col = o.bad_col, bad_value = o.bad_value;  // blocks merge in row order
     }
   };
+
+  // A NaN or infinite cost is the user's cost function's doing (or non-finite features that
+  // passed it): named by its entry, before it turns every score into NaN.
+  void require_finite(const Stats& st) const {
+    if (st.bad_row < 0) return;
+    throw DataError("PointCloud: cost(" + std::to_string(st.bad_row) + ", " + std::to_string(st.bad_col) + ") is " +
+                    (std::isnan(static_cast<double>(st.bad_value)) ? "NaN" : "infinite") + " (source row " +
+                    std::to_string(opt_.source_row_offset + st.bad_row) + ", target row " +
+                    std::to_string(opt_.target_row_offset + st.bad_col) + "); every cost must be finite");
+  }
 
   void unscaled_rows(Index r0, MutMap out) const {
     const ConstMap xb(x_.data() + r0 * x_.outerStride(), out.rows(), x_.cols(),
@@ -195,10 +217,11 @@ class PointCloud {
       if (kind == Pass::fill_unscaled || kind == Pass::online_unscaled || kind == Pass::online_scaled)
         unscaled_rows(r0, blk);
       if (kind == Pass::scale_stored || kind == Pass::online_scaled) blk *= inv;
-      parts[static_cast<std::size_t>(b)].add_rows(blk);
+      parts[static_cast<std::size_t>(b)].add_rows(blk, r0);
     });
     Stats total;
     for (const auto& p : parts) total.merge(p);
+    require_finite(total);
     return total;
   }
 

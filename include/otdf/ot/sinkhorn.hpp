@@ -26,6 +26,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "otdf/core/parse_number.hpp"
 #include "otdf/core/eigen.hpp"
 #include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
@@ -836,9 +837,15 @@ SinkhornOutput<G> sinkhorn(const LinearProblem<G>& prob, const SinkhornOptions& 
   out.threads = threads;
   out.epsilon = geom.epsilon();
 
-  bool use_kernel = opt.path == SinkhornPath::kernel;
-  if (opt.path == SinkhornPath::automatic)
-    use_kernel = detail::kernel_is_safe<S>(geom.max_scaled_cost(), geom.min_scaled_cost(), geom.epsilon());
+  const bool kernel_safe = detail::kernel_is_safe<S>(geom.max_scaled_cost(), geom.min_scaled_cost(), geom.epsilon());
+  // A forced kernel path where exp(-C̃/ε) leaves the range of S would give finite, wrong
+  // scores (K entries lost to underflow), with nothing but converged = false to tell.
+  if (opt.path == SinkhornPath::kernel && !kernel_safe)
+    throw InvalidArgument("SinkhornOptions::path = kernel: exp(-C/epsilon) leaves the range of the compute type here "
+                          "(max scaled cost / epsilon = " + shortest_text(static_cast<double>(geom.max_scaled_cost()) /
+                                                                         static_cast<double>(geom.epsilon())) +
+                          "); use SinkhornPath::automatic or SinkhornPath::log");
+  const bool use_kernel = opt.path == SinkhornPath::kernel || (opt.path == SinkhornPath::automatic && kernel_safe);
   if (use_kernel) {
     const bool fallback = opt.path == SinkhornPath::automatic;
     bool ok;
