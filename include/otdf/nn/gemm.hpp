@@ -8,8 +8,8 @@
 // as the arithmetic for 256-wide layers. Here each thread keeps its packing buffers in a
 // GemmContext that lives in the network's workspace, so a training loop allocates nothing
 // after its first step. The product is split over threads by rows (or columns) of C, each
-// thread running Eigen's sequential blocked kernel on its slice: results depend only on the
-// thread count, never on scheduling.
+// thread running the path's sequential kernel on its slice: the packed paths sum every C(i, j)
+// over k in order, so their results depend on neither the split nor the scheduling.
 #include <algorithm>
 #include <vector>
 
