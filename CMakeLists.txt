@@ -12,11 +12,13 @@ option(OTDF_BUILD_EXAMPLES   "Build the otdf program and examples"      ${OTDF_I
 option(OTDF_BUILD_BENCHMARKS "Build build/bin/otdf_bench"               ${OTDF_IS_TOP_LEVEL})
 option(OTDF_NATIVE  "Compile programs and benchmarks with -march=native" ON)
 # Portable arithmetic: results that do not depend on the host's vector width or cache sizes
-# (docs/architecture.md, "Reproducibility"). Forces OTDF_NATIVE off.
+# (docs/architecture.md, "Reproducibility"). Overrides OTDF_NATIVE while it is on, without
+# changing the cached option (turning OTDF_PORTABLE off again brings -march=native back).
 option(OTDF_PORTABLE "Host-independent arithmetic: fixed baseline ISA, no SIMD reordering, fixed GEMM blocking" OFF)
+set(OTDF_USE_NATIVE ${OTDF_NATIVE})
 if(OTDF_PORTABLE AND OTDF_NATIVE)
-  message(STATUS "otdf: OTDF_PORTABLE=ON forces OTDF_NATIVE=OFF")
-  set(OTDF_NATIVE OFF CACHE BOOL "Compile programs and benchmarks with -march=native" FORCE)
+  message(STATUS "otdf: OTDF_PORTABLE=ON overrides OTDF_NATIVE (no -march=native)")
+  set(OTDF_USE_NATIVE OFF)
 endif()
 if(DEFINED ENV{CI})
   set(_otdf_werror_default ON)
@@ -31,6 +33,13 @@ option(OTDF_BUILD_FUZZ "Build the loader fuzz harnesses and their ctest runs (te
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
+
+# include/otdf/version.hpp states the version in code (every file otdf writes records it):
+# it must be this project's version, or a version bump would go unnoticed there.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/include/otdf/version.hpp _otdf_version_hpp)
+if(NOT _otdf_version_hpp MATCHES "version_string = \"${PROJECT_VERSION}\"")
+  message(FATAL_ERROR "include/otdf/version.hpp does not say version ${PROJECT_VERSION} (project(VERSION)); update both")
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(xtensor REQUIRED)
@@ -100,7 +109,7 @@ target_compile_options(otdf_build_flags INTERFACE -Wall -Wextra $<$<BOOL:${OTDF_
   # GCC 12 reports false (maybe-)uninitialized warnings inside its own AVX-512 intrinsics
   # (_mm512_undefined_*, GCC bug 105593, fixed in 13) when Eigen's kernels are inlined.
   $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized -Wno-uninitialized>)
-if(OTDF_NATIVE)
+if(OTDF_USE_NATIVE)
   target_compile_options(otdf_build_flags INTERFACE -march=native)
 endif()
 if(OTDF_PORTABLE)
@@ -136,6 +145,21 @@ endif()
 if(OTDF_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+# ---- what this configuration builds (components are optional: say which are missing) ----
+set(_otdf_summary "")
+foreach(_c hdf5 mujoco mpi io)
+  if(TARGET otdf_${_c})
+    string(APPEND _otdf_summary " ${_c}=ON")
+  else()
+    string(APPEND _otdf_summary " ${_c}=OFF")
+  endif()
+endforeach()
+message(STATUS "otdf components:${_otdf_summary} (missing ones: install libhdf5-dev, libmujoco-dev, "
+               "libopenmpi-dev, libyaml-cpp-dev + nlohmann-json3-dev; scripts/install-deps.sh installs all)")
+if(OTDF_BUILD_EXAMPLES AND NOT TARGET otdf_cli)
+  message(STATUS "otdf: not built: the otdf program, its CLI tests and the Python module (they need hdf5 and io)")
 endif()
 
 # ---- install + package config ----------------------------------------------------------

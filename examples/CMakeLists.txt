@@ -1,5 +1,5 @@
-find_package(CLI11 REQUIRED)
 if(TARGET otdf_hdf5)
+  find_package(CLI11 REQUIRED)  # the program's command line (Debian: libcli11-dev)
   if(NOT TARGET otdf_io)
     message(FATAL_ERROR "the otdf program needs the otdf::io component (yaml-cpp, nlohmann-json)")
   endif()

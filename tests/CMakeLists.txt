@@ -58,7 +58,7 @@ function(otdf_add_test_dir dir)
     endif()
     # test_*_isa.cpp check the ISA path of the hand-written kernels (core/simd.hpp): built a
     # second time without AVX-512, so an AVX-512 host checks its avx2-fma path as well.
-    if(name MATCHES "_isa$" AND OTDF_NATIVE AND NOT OTDF_PORTABLE)
+    if(name MATCHES "_isa$" AND OTDF_USE_NATIVE)
       otdf_test_executable(${dir}_${name}_avx2 ${src} ${ARGN})
       target_compile_options(${dir}_${name}_avx2 PRIVATE -mno-avx512f)
       target_compile_definitions(${dir}_${name}_avx2 PRIVATE OTDF_EXPECT_KERNEL_ISA="avx2-fma")
@@ -84,8 +84,10 @@ otdf_add_test_dir(behavior)
 otdf_add_test_dir(rl)
 if(TARGET otdf_hdf5)
   otdf_add_test_dir(data otdf_hdf5)
-  # algo/test_config.cpp reads run configurations (include/otdf/io): otdf::io.
-  otdf_add_test_dir(algo otdf_hdf5 $<TARGET_NAME_IF_EXISTS:otdf_io>)
+endif()
+# algo/test_config.cpp and test_demo_report.cpp read run configurations (include/otdf/io).
+if(TARGET otdf_hdf5 AND TARGET otdf_io)
+  otdf_add_test_dir(algo otdf_hdf5 otdf_io)
 endif()
 if(TARGET otdf_mujoco AND TARGET otdf_hdf5)
   otdf_add_test_dir(env otdf_mujoco otdf_hdf5)
@@ -162,7 +164,10 @@ if(OTDF_SANITIZE)
 endif()
 
 # Command-line and packaging tests are shell/python drivers in tests/cli and tests/consumer.
-file(GLOB _cli CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
+# Only with the program (a configuration without HDF5 or the io component has none).
+if(TARGET otdf_cli)
+  file(GLOB _cli CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
+endif()
 foreach(script IN LISTS _cli)
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli_${name} COMMAND bash ${script})
@@ -189,9 +194,11 @@ add_test(NAME portable_isa_independent
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/portable/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/portable-test)
 set_tests_properties(portable_isa_independent PROPERTIES TIMEOUT 900)
 
-add_test(NAME consumer_find_package
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/consumer-test)
-set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
+if(TARGET otdf_hdf5 AND TARGET otdf_io)  # the consumer project asks for these components
+  add_test(NAME consumer_find_package
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/consumer-test)
+  set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
+endif()
 
 # ---- LEMON (test-only): independent network simplex for the exact-OT cross-check ---------
 # Only ot_test_exact_lemon links it; without LEMON the test compiles and skips itself.

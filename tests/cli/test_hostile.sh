@@ -40,6 +40,7 @@ for w in "" 8; do
 done
 $py "$gen" derived "$corpus" || { echo "FAIL - corpus generation (derived)"; exit 1; }
 newest_ckpt=$(cat "$corpus/ckpt/name.txt")
+older_ckpt=$(cat "$corpus/ckpt/older.txt")
 # The SAC run of `collect` for its cases: one tiny run shared by the cases (copied in).
 collect_small=(--sac-steps 400 --sac-hidden 16 --threads 1 --quiet --seed 3)
 "$bin" collect --env hopper --recipe medium --size 200 --out "$corpus/real/collected.hdf5" --work "$corpus/real/sac" \
@@ -344,6 +345,8 @@ hcase -i $S -i $T -i config/empty.yaml -n '^\./run(/|$)' "config/empty-is-defaul
   --vae-steps 2 --eval-episodes 1 --out run
 
 # ---- 4. checkpoints (eval of a run whose newest checkpoint is bad) -----------------------------
+# The damaged newest checkpoint is skipped with a warning naming it and why, and the older one
+# (kept for this) is evaluated; with both damaged, eval fails naming the last one tried.
 ck_errors=(
   "truncated_body|truncated"
   "truncated_header|truncated"
@@ -358,14 +361,20 @@ ck_errors=(
 for entry in "${ck_errors[@]}"; do
   v=${entry%%|*}; re=${entry#*|}
   hcase -i real/run -b "cp ../../corpus/ckpt/$v.ckpt real/run/checkpoints/$newest_ckpt" \
-    -e "$newest_ckpt.*$re" -j "eval/ckpt-$v" 1 -- otdf eval --run real/run --episodes 1 --json --quiet --threads 1
+    -e "skipping checkpoint .*$newest_ckpt.*$re" -j "eval/ckpt-$v" 0 -- otdf eval --run real/run --episodes 1 --json --quiet --threads 1
+  hcase -i real/run -b "cp ../../corpus/ckpt/$v.ckpt real/run/checkpoints/$newest_ckpt && cp ../../corpus/ckpt/$v.ckpt real/run/checkpoints/$older_ckpt" \
+    -e "$older_ckpt.*$re" -j "eval/ckpt-$v-both" 1 -- otdf eval --run real/run --episodes 1 --json --quiet --threads 1
 done
 hcase -i real/run -b "rm real/run/checkpoints/$newest_ckpt && mkdir real/run/checkpoints/$newest_ckpt" \
-  -e "$newest_ckpt" "eval/ckpt-is-a-directory" 1 -- otdf eval --run real/run --episodes 1 --quiet --threads 1
-# NaN parameters in a valid container: refused naming the parameter, or evaluated with
-# MuJoCo's instability warnings on stderr and the JSON on stdout intact (issue 13.5)
+  -e "skipping checkpoint .*$newest_ckpt" "eval/ckpt-is-a-directory" 0 -- otdf eval --run real/run --episodes 1 --quiet --threads 1
+hcase -i real/run -b "cp ../../corpus/ckpt/truncated_body.ckpt real/run/checkpoints/$newest_ckpt" \
+  -e "skipping checkpoint" -j "eval/ckpt-older-step" 0 \
+  -p "/usr/bin/python3 -c \"import json, sys; assert json.load(open(sys.argv[1]))['step'] == int('$older_ckpt'[5:17])\" \$dir.out" -- \
+  otdf eval --run real/run --episodes 1 --json --quiet --threads 1
+# NaN parameters in a valid container: refused naming the tensor (a diverged run's weights),
+# so the older checkpoint is evaluated, the JSON on stdout intact (issue 13.5)
 hcase -i real/run -b "cp ../../corpus/ckpt/nan_params.ckpt real/run/checkpoints/$newest_ckpt" \
-  -e "(non-finite|NaN|nan|WARNING|unstable)" -j "eval/ckpt-nan-params-json" "0|1" -- \
+  -e "skipping checkpoint .*$newest_ckpt.*tensor '.*actor.*' entry [0-9]+ is NaN" -j "eval/ckpt-nan-params-json" 0 -- \
   otdf eval --run real/run --episodes 1 --json --quiet --threads 1
 hcase -i real/run -j "eval/json-ok" 0 -- otdf eval --run real/run --episodes 1 --json --quiet --threads 1
 hcase -i real/run -e "--threads" "eval/threads-negative" 2 -- otdf eval --run real/run --threads -1 --episodes 1 --quiet

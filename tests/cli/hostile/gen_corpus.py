@@ -317,6 +317,8 @@ def derived(d):
     open(c("nan_params.ckpt"), "wb").write(bad)
     with open(c("name.txt"), "w") as f:
         f.write(ck[-1] + "\n")
+    with open(c("older.txt"), "w") as f:  # the run keeps the newest and the newest older one that loads
+        f.write(ck[-2] + "\n")
 
 
 if __name__ == "__main__":
