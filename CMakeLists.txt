@@ -26,6 +26,15 @@ else()
   set(_otdf_werror_default OFF)
 endif()
 option(OTDF_WERROR "Treat warnings as errors in project targets" ${_otdf_werror_default})
+# Every optional component (HDF5, MuJoCo, MPI, io, the Python module, LEMON for a test) is
+# required: on in CI, where a missing library must fail the configure rather than silently drop
+# the tests that need it.
+option(OTDF_REQUIRE_COMPONENTS "Fail the configure when an optional component's library is missing" ${_otdf_werror_default})
+if(OTDF_REQUIRE_COMPONENTS)
+  set(OTDF_FIND_MODE REQUIRED)
+else()
+  set(OTDF_FIND_MODE QUIET)
+endif()
 # ASan + UBSan on every project target (tests, programs, benchmarks): scripts/sanitize.sh.
 option(OTDF_SANITIZE "Build project targets with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 # The loader fuzz harnesses of tests/fuzz (on by default in the sanitizer build).
@@ -56,7 +65,7 @@ target_link_libraries(otdf INTERFACE Eigen3::Eigen xtensor OpenMP::OpenMP_CXX)
 set_target_properties(otdf PROPERTIES EXPORT_NAME otdf)
 
 # ---- component: HDF5 (D4RL datasets) ---------------------------------------------------
-find_package(HDF5 COMPONENTS C)
+find_package(HDF5 COMPONENTS C ${OTDF_FIND_MODE})
 if(HDF5_FOUND)
   # zlib inflates/deflates .npz archives (data/array_file.hpp); Debian's libhdf5-dev pulls it in.
   find_package(ZLIB REQUIRED)
@@ -68,7 +77,7 @@ if(HDF5_FOUND)
 endif()
 
 # ---- component: MuJoCo (environments) --------------------------------------------------
-find_package(mujoco QUIET)
+find_package(mujoco ${OTDF_FIND_MODE})
 if(mujoco_FOUND)
   add_library(otdf_mujoco INTERFACE)
   add_library(otdf::mujoco ALIAS otdf_mujoco)
@@ -79,7 +88,7 @@ endif()
 
 # ---- component: MPI (scoring over the ranks of a communicator: otdf/mpi/) -------------
 # The C API only (MPI's C++ bindings are deprecated and not used).
-find_package(MPI COMPONENTS C QUIET)
+find_package(MPI COMPONENTS C ${OTDF_FIND_MODE})
 if(MPI_C_FOUND)
   add_library(otdf_mpi INTERFACE)
   add_library(otdf::mpi ALIAS otdf_mpi)
@@ -93,8 +102,8 @@ endif()
 # ---- component: io (the run-directory format: YAML run configs, progress.csv, summary.json)
 # io/svg.hpp needs nothing beyond the core; io/config.hpp, io/csv.hpp and io/json.hpp need
 # yaml-cpp and nlohmann-json, which this component brings.
-find_package(yaml-cpp QUIET)
-find_package(nlohmann_json QUIET)
+find_package(yaml-cpp ${OTDF_FIND_MODE})
+find_package(nlohmann_json ${OTDF_FIND_MODE})
 if(yaml-cpp_FOUND AND nlohmann_json_FOUND)
   add_library(otdf_io INTERFACE)
   add_library(otdf::io ALIAS otdf_io)

@@ -11,7 +11,7 @@
 # made it, so the script fails.
 #
 # The suite: every tests/<layer>/test_*.cpp unit test except the five listed below
-# (each repeats code another test runs, or needs the otdf program), plus the four loader fuzz
+# (each repeats code another test runs, or needs the otdf program), plus the five loader fuzz
 # harnesses. tests/sanitizers/check_coverage.py then checks, from the compiler's dependency
 # files, that the built targets compile every header under include/otdf (it fails otherwise),
 # so the subset still covers the whole library. The shell-driven cli_* tests, the official-trace
@@ -33,7 +33,7 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug -DOTDF_SANITIZE=ON -DOTDF_BUILD_
 #   env_test_replay_data_{ant,hopper,walker2d}: the same replay code as ..._halfcheetah, other data
 #   ot_test_sinkhorn_pot: the same Sinkhorn code as ot_test_sinkhorn, against a Python oracle
 #   env_test_cli_replay: runs the otdf program (the CLI is exercised by the cli_* tests)
-# plus the four fuzz harnesses; the coverage check proves no header is lost.
+# plus the five fuzz harnesses; the coverage check proves no header is lost.
 cmake --build "$build" -j"$jobs" --target otdf_sanitizer_suite
 mapfile -t targets < "$build/sanitizer_targets.txt"
 mapfile -t tests < "$build/sanitizer_tests.txt"

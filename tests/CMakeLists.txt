@@ -117,6 +117,8 @@ if(TARGET otdf_hdf5)
   # composes took 47-50 s of compile CPU under load).
   target_compile_options(readme_snippet PRIVATE -O0)
   set_target_properties(readme_snippet PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  # The check is the build itself (a snippet that does not compile fails it); this entry only
+  # lists it among the tests, and fails if the target was left out of the build.
   add_test(NAME readme_snippet_compiles COMMAND test -x $<TARGET_FILE:readme_snippet>)
 endif()
 
@@ -171,19 +173,19 @@ endif()
 foreach(script IN LISTS _cli)
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli_${name} COMMAND bash ${script})
-  set_tests_properties(cli_${name} PROPERTIES TIMEOUT 900 ENVIRONMENT
+  set_tests_properties(cli_${name} PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77 ENVIRONMENT
     "OMP_WAIT_POLICY=PASSIVE;OTDF_BIN=${CMAKE_BINARY_DIR}/bin;OTDF_SOURCE_DIR=${OTDF_SOURCE_DIR};OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};OTDF_BINARY_DIR=${CMAKE_BINARY_DIR}")
 endforeach()
 
 # The Python module (examples/python): each tests/python/test_*.py is one pytest run with
-# build/python on PYTHONPATH; without an importable module pytest collects nothing (exit 5 =
-# skipped).
+# build/python on PYTHONPATH, registered only when the module is built: an import failure is a
+# test failure, not a skip. Shell tests that skip as a whole exit 77 (ctest: Skipped).
 if(TARGET otdf_python)
   file(GLOB _py CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
   foreach(script IN LISTS _py)
     get_filename_component(name ${script} NAME_WE)
     add_test(NAME python_${name} COMMAND ${PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${script})
-    set_tests_properties(python_${name} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 5 ENVIRONMENT
+    set_tests_properties(python_${name} PROPERTIES TIMEOUT 300 ENVIRONMENT
       "OMP_WAIT_POLICY=PASSIVE;PYTHONPATH=${CMAKE_BINARY_DIR}/python;OTDF_BIN=${CMAKE_BINARY_DIR}/bin;OTDF_SOURCE_DIR=${OTDF_SOURCE_DIR};OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT}")
   endforeach()
 endif()
@@ -202,7 +204,7 @@ endif()
 
 # ---- LEMON (test-only): independent network simplex for the exact-OT cross-check ---------
 # Only ot_test_exact_lemon links it; without LEMON the test compiles and skips itself.
-find_package(lemon QUIET CONFIG)
+find_package(lemon ${OTDF_FIND_MODE} CONFIG)
 if(TARGET ot_test_exact_lemon AND lemon_FOUND)
   target_include_directories(ot_test_exact_lemon SYSTEM PRIVATE ${LEMON_INCLUDE_DIRS})
   target_link_libraries(ot_test_exact_lemon PRIVATE ${LEMON_LIBRARIES})
@@ -212,7 +214,7 @@ endif()
 # The official-code checker's own self-test (tests/reference): traces made by the official
 # PyTorch OTDF pass, traces of wrong forms fail. Skips itself without ../shared.
 add_test(NAME reference_checker_selftest COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reference/test_checker_selftest.sh)
-set_tests_properties(reference_checker_selftest PROPERTIES TIMEOUT 1200 ENVIRONMENT
+set_tests_properties(reference_checker_selftest PROPERTIES TIMEOUT 1200 SKIP_RETURN_CODE 77 ENVIRONMENT
   "OMP_NUM_THREADS=1;OTDF_SHARED_DEFAULT=${OTDF_SHARED_DEFAULT};SELFTEST_MAIN=--steps 8 --pretrain 20")
 # The two PyTorch oracles are the longest tests (about 350 s and 240 s in CI): a high COST makes
 # `ctest -j2` start them first, so the rest of the suite runs beside them instead of after them.

@@ -5,7 +5,11 @@
 if(NOT DEFINED PYTHON_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(PYTHON_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python of the otdf module")
 endif()
-find_package(pybind11 2.6 CONFIG QUIET)
+if(OTDF_REQUIRE_COMPONENTS AND NOT OTDF_SANITIZE)
+  find_package(pybind11 2.6 CONFIG REQUIRED)
+else()
+  find_package(pybind11 2.6 CONFIG QUIET)
+endif()
 # Off by default in the sanitizer build: an ASan extension cannot be loaded into a plain python3.
 if(pybind11_FOUND AND NOT OTDF_SANITIZE)
   set(_otdf_python_default ON)

@@ -17,6 +17,10 @@ expect_exit() {  # expect_exit CODE NAME CMD...: stdout/stderr land in $work/out
   local rc=$?
   if [ "$rc" = "$code" ]; then echo "ok   - $name (exit $rc)"; else echo "FAIL - $name: exit $rc, expected $code"; cat "$work/err.txt"; fail=1; fi
 }
-skip_without_command() {  # skip_without_command CMD: exit 0 with SKIP when $bin has no CMD (built without MuJoCo)
-  "$bin" "$1" --help > /dev/null 2>&1 || { echo "SKIP: otdf built without MuJoCo (no $1 command)"; exit 0; }
+skip_script() {  # skip_script REASON...: the whole script is skipped: exit 77, which ctest reports as Skipped
+  echo "SKIP: $*"
+  exit 77
+}
+skip_without_command() {  # skip_without_command CMD: skip the script when $bin has no CMD (built without MuJoCo)
+  "$bin" "$1" --help > /dev/null 2>&1 || skip_script "otdf built without MuJoCo (no $1 command)"
 }

@@ -8,8 +8,8 @@ set -uo pipefail
 bin=$(realpath "${OTDF_BIN:?}")/otdf
 src_dir=${OTDF_SOURCE_DIR:?}
 py=/usr/bin/python3
-if ! "$bin" demo --help > /dev/null 2>&1; then echo "SKIP: otdf built without MuJoCo (no demo command)"; exit 0; fi
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+skip_without_command demo
 $py "$src_dir/tests/cli/tiny_runs.py" config "$work/tiny.yaml"
 mkdir "$work/cwd"
 tiny=(--shared "$work/no-shared" --sac-steps 300 --source-size 600 --target-size 300 --matching-size 300 --steps 40

@@ -20,7 +20,7 @@ gen="$src_dir/tests/cli/hostile/gen_corpus.py"
 # without MuJoCo the program has no train/replay/eval/collect (its --help lists the subcommands)
 if ! "$bin" --help 2> /dev/null | grep -Eq '^ +train +'; then
   "$bin" --help > /dev/null 2>&1 || { echo "FAIL - '$bin --help' does not run"; exit 1; }
-  echo "SKIP: otdf built without MuJoCo (no train command)"; exit 0
+  echo "SKIP: otdf built without MuJoCo (no train command)"; exit 77
 fi
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 t_begin=$SECONDS

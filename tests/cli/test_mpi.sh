@@ -13,8 +13,8 @@ probe=${OTDF_BINARY_DIR:?}/tests/mpi_scores
 py=/usr/bin/python3
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
-if ! command -v mpirun > /dev/null; then echo "skip: mpirun not found (Debian: openmpi-bin)"; exit 0; fi
-if [ ! -x "$probe" ]; then echo "skip: built without MPI (no $probe; Debian: libopenmpi-dev)"; exit 0; fi
+command -v mpirun > /dev/null || skip_script "mpirun not found (Debian: openmpi-bin)"
+[ -x "$probe" ] || skip_script "built without MPI (no $probe; Debian: libopenmpi-dev)"
 # --oversubscribe: more ranks than the machine's cores; --bind-to none: ranks share them.
 mpi=(mpirun --oversubscribe --bind-to none)
 [ "$(id -u)" = 0 ] && mpi+=(--allow-run-as-root)

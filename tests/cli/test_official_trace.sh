@@ -16,7 +16,7 @@ py=/usr/bin/python3
 checker=$(dirname "$0")/../reference/check_official.py
 skip_without_command train
 if [ ! -f "$official/algo/OTDF.py" ] || [ ! -f "$data/halfcheetah_kinematic_medium.hdf5" ]; then
-  echo "SKIP: official OTDF code or target data not found under '$shared' (set OTDF_SHARED)"; exit 0
+  echo "SKIP: official OTDF code or target data not found under '$shared' (set OTDF_SHARED)"; exit 77
 fi
 if ! $py -c "import torch, h5py, yaml" 2> /dev/null; then
   echo "FAIL - /usr/bin/python3 lacks torch, h5py or yaml (scripts/install-deps.sh installs python3-torch)"; exit 1

@@ -122,6 +122,7 @@ expect_exit 1 "missing key" "$bin" score --source "$work/nokey.hdf5" --target "$
 check "missing key named" grep -q "missing dataset 'actions'" "$work/err.txt"
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/dims.hdf5" 50 3 dims
 expect_exit 1 "dims mismatch" "$bin" score --source "$work/dims.hdf5" --target "$work/tar.hdf5" --out "$work/bad.hdf5"
+check_err "... naming both files and their dims" "source '.*dims.hdf5' has (obs 4, act 2) dims but target '.*tar.hdf5' has (obs 3, act 2)"
 check "no partial output file" test ! -e "$work/bad.hdf5"
 check "no temp files left" bash -c "! ls '$work' | grep -q tmp"
 expect_exit 0 "otdf --help" "$bin" --help

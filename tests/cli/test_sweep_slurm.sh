@@ -13,16 +13,16 @@ src_dir=${OTDF_SOURCE_DIR:?}
 py=/usr/bin/python3
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 skip_without_command train  # sweep cells are train runs
-if [ "$(id -u)" != 0 ]; then echo "SKIP: the test cluster's daemons run as root (SlurmUser=root)"; exit 0; fi
+if [ "$(id -u)" != 0 ]; then echo "SKIP: the test cluster's daemons run as root (SlurmUser=root)"; exit 77; fi
 for tool in munged mungekey slurmctld slurmd sbatch squeue scontrol sinfo; do
-  command -v "$tool" > /dev/null || { echo "SKIP: $tool not found (Debian packages slurm-wlm, munge)"; exit 0; }
+  command -v "$tool" > /dev/null || { echo "SKIP: $tool not found (Debian packages slurm-wlm, munge)"; exit 77; }
 done
 source "$(dirname "${BASH_SOURCE[0]}")/slurm_cluster.sh"
 trap 'slurm_stop; rm -rf "$work"' EXIT
 trap 'exit 143' TERM INT  # through the EXIT trap
 source "$(dirname "${BASH_SOURCE[0]}")/sweep_lib.sh"
 t0=$SECONDS
-if ! slurm_start "$work/cluster"; then echo "SKIP: cannot run a Slurm cluster here: $slurm_error"; exit 0; fi
+if ! slurm_start "$work/cluster"; then echo "SKIP: cannot run a Slurm cluster here: $slurm_error"; exit 77; fi
 echo "     (cluster up in $((SECONDS - t0)) s)"
 
 plan() {  # plan OUT: 3 cells; seed 1 long enough to be signalled while it runs

@@ -217,6 +217,7 @@ check "... names the key" grep -q "config key 'proportion' (--proportion) is not
 expect_exit 2 "--reg-weight inf" "$bin" train "${common[@]}" --out "$work/refused" --reg-weight inf
 check "... names the key" grep -q "config key 'reg_weight' must be finite" "$work/err.txt"
 expect_exit 2 "--steps 1e12 (checkpoint names hold 12 digits)" "$bin" train "${common[@]}" --out "$work/refused" --steps 1000000000000
+check_err "... naming the key and its range" "config key 'steps' must be in \[1, 1e12)"
 
 # 6. eval
 expect_exit 0 "eval --json" "$bin" eval --run "$work/a" --episodes 2 --json --quiet
@@ -229,11 +230,14 @@ PY
 expect_exit 0 "eval (text)" "$bin" eval --run "$work/a" --quiet
 check "eval prints normalized scores" grep -q "normalized score" "$work/out.txt"
 expect_exit 2 "eval of a non-run directory" "$bin" eval --run "$work"
+check_err "... saying it is not a run directory" "is not a run directory (no config.yaml)"
 expect_exit 2 "eval without --run" "$bin" eval
+check_err "... naming the flag" "\-\-run is required"
 
 # 7. exit codes of usage errors
 expect_exit 2 "train without --out" "$bin" train "${common[@]}"
 expect_exit 2 "train into an existing run without --resume" "$bin" train "${common[@]}" --out "$work/a"
+check_err "... saying how to continue it" "resume"
 data=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --shift kinematic --config "$work/tiny.yaml" --quiet)
 expect_exit 2 "train with a bad --env" "$bin" train "${data[@]}" --env cheetah --out "$work/x"
 expect_exit 1 "train with a dataset of the wrong robot" "$bin" train "${data[@]}" --env hopper --out "$work/x"

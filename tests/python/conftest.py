@@ -1,21 +1,13 @@
-"""Shared fixtures of the Python-module tests: the module itself (the whole directory skips when
-it was not built), small source/target datasets made with the module's own environments
-(random actions, HalfCheetah source domain vs kinematic target), and a tiny trained run."""
+"""Shared fixtures of the Python-module tests: small source/target datasets made with the
+module's own environments (random actions, HalfCheetah source domain vs kinematic target), and
+a tiny trained run. The tests are registered only when the module is built, so a module that
+does not import (an undefined symbol, another ABI) is a failure, never a skip."""
 import os
 
 import numpy as np
 import pytest
 
-try:
-    import otdf
-except ImportError:  # not built (pybind11-dev missing) or not on PYTHONPATH=build/python
-    otdf = None
-
-
-def pytest_sessionfinish(session, exitstatus):
-    """Every test skipped for want of the module: exit 5, which ctest reports as skipped."""
-    if otdf is None and exitstatus == 0:
-        session.exitstatus = 5
+import otdf
 
 
 @pytest.fixture

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-otdf = pytest.importorskip("otdf", reason="the otdf Python module is not built")
+import otdf
 
-h5py = pytest.importorskip("h5py")
+import h5py
 
 
 def test_round_trip_and_d4rl_layout(tmp_path):

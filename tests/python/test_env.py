@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-otdf = pytest.importorskip("otdf", reason="the otdf Python module is not built")
+import otdf
 
 
 def test_spaces_reset_step():

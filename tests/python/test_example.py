@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-pytest.importorskip("otdf", reason="the otdf Python module is not built")
+import otdf  # noqa: F401  (the module must import)
 
 SOURCE_DIR = os.environ.get("OTDF_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
 SHARED = os.environ.get("OTDF_SHARED", os.environ.get("OTDF_SHARED_DEFAULT", os.path.join(SOURCE_DIR, "..", "shared")))

@@ -9,13 +9,13 @@ import time
 import numpy as np
 import pytest
 
-otdf = pytest.importorskip("otdf", reason="the otdf Python module is not built")
+import otdf
 
 # POT imports every array backend it finds (torch alone takes seconds to import); these tests
 # use numpy arrays only.
 for _backend in ("torch", "jax", "cupy", "tensorflow"):
     sys.modules.setdefault(_backend, None)
-ot = pytest.importorskip("ot", reason="POT (python3-pot) is not installed")
+import ot  # POT (python3-pot, scripts/install-deps.sh)
 
 
 def problem(n=30, m=20, seed=0):
@@ -132,7 +132,7 @@ def test_score_mappings_like_dicts_and_paths_refused(data_dir, tmp_path):
     np.savez(tmp_path / "source.npz", **{k: src[k] for k in ("observations", "actions", "next_observations")})
     with np.load(tmp_path / "source.npz") as npz:
         assert np.array_equal(otdf.score(npz, tar), expected)
-    h5py = pytest.importorskip("h5py")
+    import h5py
     with h5py.File(data_dir / "target.hdf5", "r") as f:
         assert np.array_equal(otdf.score(src, f), expected)
     for path in (str(data_dir / "source.hdf5"), data_dir / "source.hdf5"):
@@ -278,7 +278,7 @@ def test_uotdf_ant_equals_the_program(ant_subsets, otdf_bin, tmp_path):
         otdf.save_d4rl(tmp_path / f"{name}.hdf5", d)
     subprocess.run([otdf_bin, "score", "--source", str(tmp_path / "s.hdf5"), "--target", str(tmp_path / "t.hdf5"),
                     "--out", str(tmp_path / "scores.hdf5"), "--rule", "uotdf", "--quiet"], check=True)
-    h5py = pytest.importorskip("h5py")
+    import h5py
     with h5py.File(tmp_path / "scores.hdf5", "r") as f:
         cli = f["cost"][()]
     assert np.array_equal(otdf.score(features(src), tar, rule="uotdf"), cli)
@@ -295,7 +295,7 @@ def test_score_equals_the_program(data_dir, otdf_bin, tmp_path, args, kw):
     out = tmp_path / "scores.hdf5"
     subprocess.run([otdf_bin, "score", "--source", str(data_dir / "source.hdf5"), "--target",
                     str(data_dir / "target.hdf5"), "--out", str(out), "--quiet", *args], check=True)
-    h5py = pytest.importorskip("h5py")
+    import h5py
     with h5py.File(out, "r") as f:
         cli = f["cost"][()]
     py = otdf.score(otdf.load_d4rl(data_dir / "source.hdf5"), otdf.load_d4rl(data_dir / "target.hdf5"), **kw)

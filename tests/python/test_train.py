@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-otdf = pytest.importorskip("otdf", reason="the otdf Python module is not built")
+import otdf
 from conftest import TINY  # noqa: E402  (after the skip)
 
 

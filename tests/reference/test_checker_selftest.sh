@@ -7,7 +7,7 @@
 # Cost: the 750-wide VAE on Debian's reference BLAS makes each traced step with the constraint
 # ~3 s of CPU in the checker and again in the generator; quick mode is ~5 min of CPU.
 # Needs /usr/bin/python3 with torch, numpy, h5py, yaml; the official code in
-# ../shared/reference/official-otdf and /work/shared/data/otdf-target (else: SKIP, exit 0).
+# ../shared/reference/official-otdf and /work/shared/data/otdf-target (else: SKIP, exit 77).
 set -u
 HERE="$(cd "$(dirname "$0")" && pwd)"
 PY=/usr/bin/python3
@@ -17,7 +17,7 @@ CHK="$PY $HERE/check_official.py --official $SHARED/reference/official-otdf"
 OFFICIAL="$SHARED/reference/official-otdf"
 DATA="$SHARED/data/otdf-target/halfcheetah_kinematic_medium.hdf5"
 if [ ! -f "$OFFICIAL/algo/OTDF.py" ] || [ ! -f "$DATA" ]; then
-  echo "SKIP: official code or target data not found"; exit 0
+  echo "SKIP: official code or target data not found"; exit 77
 fi
 TMP="$(mktemp -d)"; trap 'rm -rf "$TMP"' EXIT
 if [ "${SELFTEST_FULL:-0}" = 1 ]; then SK="--steps 20 --pretrain 50"; DK="$SK"; WK="$SK"
