@@ -58,8 +58,13 @@ def main():
     rows = {b["name"].removesuffix("/real_time"): b for b in run["benchmarks"]}
     print(f"kernel_isa={ctx.get('kernel_isa')} host_cpu={ctx.get('host_cpu')} "
           f"load_avg={ctx.get('load_avg')} date={ctx.get('date')}")
+    found = False
     for clock in ("real_time", "cpu_time"):
-        print(clock, {k: round(v, 3) for k, v in ratios(rows, clock).items()})
+        r = ratios(rows, clock)
+        found = found or bool(r)
+        print(clock, {k: round(v, 3) for k, v in r.items()})
+    if not found:
+        sys.exit(f"{sys.argv[1]}: none of the benchmarks the ratios need is in this run (see the command in docs/performance.md)")
 
 
 if __name__ == "__main__":
