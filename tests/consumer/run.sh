@@ -27,7 +27,8 @@ echo "add_subdirectory consumer built and ran"
 # An install without a component (mujoco disabled at configure): asked for as REQUIRED it is
 # named in the error; asked for as OPTIONAL the package is found without it.
 cmake -S "$src" -B "$work/build-nomujoco" -DOTDF_BUILD_TESTS=OFF -DOTDF_BUILD_EXAMPLES=OFF -DOTDF_BUILD_BENCHMARKS=OFF \
-      -DCMAKE_DISABLE_FIND_PACKAGE_mujoco=ON -DCMAKE_INSTALL_PREFIX="$work/prefix-nomujoco" > "$work/configure-nomujoco.log"
+      -DOTDF_REQUIRE_COMPONENTS=OFF -DCMAKE_DISABLE_FIND_PACKAGE_mujoco=ON -DCMAKE_INSTALL_PREFIX="$work/prefix-nomujoco" \
+      > "$work/configure-nomujoco.log"
 grep -q "otdf components: hdf5=ON mujoco=OFF" "$work/configure-nomujoco.log"
 cmake --install "$work/build-nomujoco" > /dev/null
 mkdir -p "$work/want-mujoco"
