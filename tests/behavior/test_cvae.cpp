@@ -9,6 +9,7 @@
 #include <numbers>
 
 #include "../nn/gradcheck.hpp"
+#include "otdf/core/simd.hpp"
 #include "otdf/behavior/cvae.hpp"
 #include "otdf/behavior/gaussian.hpp"
 #include "otdf/nn/policies.hpp"
@@ -192,6 +193,32 @@ TEST_CASE("same seed and thread count give bit-identical likelihoods and gradien
   const RowMatrix<float> a = run(2), b = run(2);
   CHECK((a - b).cwiseAbs().maxCoeff() == 0.0f);
   CHECK(a.allFinite());
+}
+
+TEST_CASE("the thread count (CvaeConfig::threads, 1 to 3) does not change a bit, with products big enough to split") {
+  // Official width and batch: the encoder products (256 x 750 x 750) are split over threads.
+  // Every GEMM path here sums each output in a fixed order (packed kernels, gemm_portable);
+  // only Eigen's own GEMM (non-x86 builds without OTDF_PORTABLE) depends on the split.
+#if !defined(OTDF_PORTABLE)
+  if (simd::kernel_isa == simd::KernelIsa::portable) return;
+#endif
+  auto run = [](int threads) {
+    Rng rng(9);
+    CvaeConfig c;
+    c.threads = threads;
+    CVAE<float> m(11, 3, 1.0f, c, rng);
+    const RowMatrix<float> s = random_matrix(256, 11, rng).cast<float>();
+    const RowMatrix<float> a = (0.5 * random_matrix(256, 3, rng)).cast<float>();
+    m.train_step(s, a, rng);
+    RowMatrix<float> da;
+    const Vector<float> lp = m.log_prob(s.topRows(60), a.topRows(60), rng, &da);
+    RowMatrix<float> out(60, 4);
+    out << lp, da;
+    return out;
+  };
+  const RowMatrix<float> one = run(1);
+  REQUIRE(one.allFinite());
+  for (int t : {2, 3}) CHECK((run(t) - one).cwiseAbs().maxCoeff() == 0.0f);
 }
 
 TEST_CASE("CVAE fitted to a multi-modal action distribution separates in- and out-of-support actions") {

@@ -61,7 +61,7 @@ struct CvaeConfig {
   int samples = 10;                // M of dataset_prob
   double beta = 0.4;               // decoder variance beta / 4
   Eigen::Index tile_states = 48;   // states per parallel decoder tile in log_prob (fewer tiles = fewer weight packings)
-  int threads = 0;                 // 0: all OpenMP threads
+  int threads = 0;                 // every product and tile team; 0: the caller's OpenMP threads
 };
 
 template <class T = float, LikelihoodEstimator E = OfficialEstimator>
@@ -102,6 +102,7 @@ class CVAE {
   // Training loss MSE(recon, a) + 0.5 KL with the given encoder noise eps (B x L);
   // accumulates its gradient into the weights and returns its value.
   T loss_with_noise(const ConstMatrixRef<T>& states, const ConstMatrixRef<T>& actions, const ConstMatrixRef<T>& eps) {
+    const ThreadScope threads(cfg_.threads);  // the products' team (0: the caller's)
     const Eigen::Index B = check_batch(states, actions);
     otdf::detail::require(eps.rows() == B && eps.cols() == L_, "CVAE: noise must be B x latent_dim");
     RowMatrix<T>& ein = encoder_.input_buffer(B);
@@ -175,6 +176,7 @@ class CVAE {
 
     const bool grad = d_actions != nullptr;
     const int nt = resolve_threads(cfg_.threads);
+    const ThreadScope threads(nt);  // the encoder's products too, not only the decoder tiles
     // The decoder's weights packed once per call for all tiles (each tile's products packed
     // their own copy before: 12 packings of each 750 x 750 weight per call with 6 tiles).
     decoder_.pack_weights(dec_packed_, grad, nt);
