@@ -44,6 +44,19 @@ option(OTDF_UNITY_TESTS "Compile each layer's unit tests as one translation unit
 # build of test_*_isa.cpp below, LEMON's headers for test_exact_lemon.cpp).
 set(OTDF_STANDALONE_TESTS ot/test_exact_lemon)
 
+# The kernel path a -march=native build must take on this host, read from the CPU's own flags
+# (/proc/cpuinfo), not from the compiler's macros that core/simd.hpp reads: the native
+# test_*_isa.cpp builds check their path against it (the -mno-avx512f copies against avx2-fma).
+set(OTDF_HOST_KERNEL_ISA "")
+if(OTDF_USE_NATIVE AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND EXISTS /proc/cpuinfo)
+  file(STRINGS /proc/cpuinfo _otdf_flags REGEX "^flags" LIMIT_COUNT 1)
+  if(_otdf_flags MATCHES " avx512f( |$)")
+    set(OTDF_HOST_KERNEL_ISA avx512)
+  elseif(_otdf_flags MATCHES " avx2( |$)" AND _otdf_flags MATCHES " fma( |$)")
+    set(OTDF_HOST_KERNEL_ISA avx2-fma)
+  endif()
+endif()
+
 function(otdf_add_test_dir dir)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/test_*.cpp)
   set(_bundled)
@@ -55,6 +68,9 @@ function(otdf_add_test_dir dir)
     else()
       otdf_test_executable(${dir}_${name} ${src} ${ARGN})
       otdf_register_unit_test(${dir}_${name} ${dir}_${name})
+      if(name MATCHES "_isa$" AND OTDF_HOST_KERNEL_ISA)
+        target_compile_definitions(${dir}_${name} PRIVATE OTDF_EXPECT_KERNEL_ISA="${OTDF_HOST_KERNEL_ISA}")
+      endif()
     endif()
     # test_*_isa.cpp check the ISA path of the hand-written kernels (core/simd.hpp): built a
     # second time without AVX-512, so an AVX-512 host checks its avx2-fma path as well.
@@ -68,6 +84,9 @@ function(otdf_add_test_dir dir)
   if(_bundled)
     otdf_test_executable(${dir}_tests "${_bundled}" ${ARGN})
     set_target_properties(${dir}_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+    if(OTDF_HOST_KERNEL_ISA)  # read by the test_*_isa.cpp files only
+      target_compile_definitions(${dir}_tests PRIVATE OTDF_EXPECT_KERNEL_ISA="${OTDF_HOST_KERNEL_ISA}")
+    endif()
   endif()
 endfunction()
 

@@ -125,7 +125,8 @@ TEST_CASE("the kernel path of this build is the one its -march implies") {
   CHECK(simd::kernel_isa == simd::KernelIsa::portable);
 #endif
 #if defined(OTDF_EXPECT_KERNEL_ISA) && defined(__AVX2__) && defined(__FMA__)
-  // the -mno-avx512f build of this file (tests/CMakeLists.txt) must really take avx2-fma
+  // the native build takes the path of the host's CPU flags; the -mno-avx512f copy of this
+  // file takes avx2-fma (OTDF_EXPECT_KERNEL_ISA, tests/CMakeLists.txt)
   CHECK(std::string(simd::name(simd::kernel_isa)) == OTDF_EXPECT_KERNEL_ISA);
 #endif
 }
