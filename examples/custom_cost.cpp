@@ -20,44 +20,11 @@
 
 #include "otdf/data/features.hpp"
 #include "otdf/ot/deviation_scores.hpp"
+#include "metric_cost.hpp"
 #include "toy_domains.hpp"
 
-// c(x, y) = ||L (x - y)||^2 = (x - y)^T M (x - y) with M = L^T L, fixed at construction.
-class MetricSqEuclidean {
- public:
-  explicit MetricSqEuclidean(const otdf::RowMatrix<double>& l) : m_(l.transpose() * l) {
-    if (!l.allFinite()) throw otdf::InvalidArgument("MetricSqEuclidean: L must be finite");
-  }
-
-  // Per-pair form (CostFunction).
-  template <class S>
-  S operator()(const otdf::ConstRowRef<S>& x, const otdf::ConstRowRef<S>& y) const {
-    const otdf::RowVector<S> d = x - y;
-    return d.dot(d * m_.cast<S>());
-  }
-
-  // Block form (BlockCostFunction): sx_i = x_i M x_i^T once per cloud, then
-  // C_ij = sx_i + sy_j - 2 (X M Y^T)_ij, one GEMM per block of rows.
-  template <class S>
-  otdf::Vector<S> row_stats(const otdf::ConstRowMap<S>& x, std::string_view cloud, otdf::Index) const {
-    if (x.cols() != m_.cols())
-      throw otdf::DataError(std::string(cloud) + " rows have " + std::to_string(x.cols()) + " features, the metric " +
-                            std::to_string(m_.cols()));
-    return (x * m_.cast<S>()).cwiseProduct(x).rowwise().sum();
-  }
-  template <class S>
-  void block(const otdf::ConstRowMap<S>& xb, const otdf::Vector<S>& sx, const otdf::ConstRowMap<S>& y,
-             const otdf::Vector<S>& sy, otdf::RowMap<S> out) const {
-    const otdf::RowMatrix<S> xm = xb * m_.cast<S>();
-    out.noalias() = xm * y.transpose();
-    for (otdf::Index i = 0; i < out.rows(); ++i)
-      out.row(i).array() = (sx[i] + sy.transpose().array() - S(2) * out.row(i).array()).max(S(0));
-  }
-
- private:
-  otdf::RowMatrix<double> m_;
-};
-static_assert(otdf::ot::BlockCostFunction<MetricSqEuclidean, double>);
+// The cost, MetricSqEuclidean (c(x, y) = ||L (x - y)||^2 with L fixed at construction), is in
+// metric_cost.hpp: examples/user_data.cpp scores with it too.
 
 // Share of reversed-actuator rows (the second half) among the lowest-scored half (0.5 = chance).
 double reversed_share_of_low_half(const Eigen::VectorXd& s) {
@@ -75,12 +42,7 @@ int main() {
   const auto target = toy::make_dataset(rng, 400, 1.0);
   const auto xs = otdf::data::transition_features(source), xt = otdf::data::transition_features(target);
 
-  // Features [x, y, a, x', y']; rows of L: x, a, and 10 (x' - x - 0.1 a).
-  otdf::RowMatrix<double> l = otdf::RowMatrix<double>::Zero(3, 5);
-  l(0, 0) = 1.0;
-  l(1, 2) = 1.0;
-  l(2, 0) = -10.0, l(2, 2) = -1.0, l(2, 3) = 10.0;
-  const MetricSqEuclidean cost(l);
+  const MetricSqEuclidean cost(toy::dynamics_metric());
 
   // 1. the block form agrees with the per-pair form
   const otdf::ot::PointCloud<MetricSqEuclidean> geom(xs, xt, {.scale = otdf::ot::CostScale::none()}, cost);

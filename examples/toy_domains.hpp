@@ -6,12 +6,25 @@
 #include <cmath>
 #include <xtensor/xtensor.hpp>
 
+#include "otdf/core/eigen.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/data/dataset.hpp"
 
 namespace toy {
 
 inline float reward(float x) { return -std::fabs(x - 1.0f); }
+
+// The rows of L for MetricSqEuclidean (metric_cost.hpp) on the features [x, y, a, x', y']:
+// x, a, and 10 (x' - x - 0.1 a), the residual of the target dynamics. A generic cost (cosine,
+// squared Euclidean) hardly tells the two actuators apart here: the residual is 0.02 of a
+// feature range of 4.
+inline otdf::RowMatrix<double> dynamics_metric() {
+  otdf::RowMatrix<double> l = otdf::RowMatrix<double>::Zero(3, 5);
+  l(0, 0) = 1.0;
+  l(1, 2) = 1.0;
+  l(2, 0) = -10.0, l(2, 2) = -1.0, l(2, 3) = 10.0;
+  return l;
+}
 
 // n transitions; rows with index >= n * matching_fraction use the reversed actuator.
 inline otdf::data::TransitionDataset make_dataset(otdf::Rng& rng, std::size_t n, double matching_fraction) {

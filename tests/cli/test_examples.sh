@@ -14,6 +14,6 @@ run() {  # run NAME EXPECTED-TEXT ARGS...
 run custom_cost "ok: the mismatched transitions score lower"
 run exact_solver "ok: the exact and entropic scores agree"
 run swap_backbone "TD3+BC-OTDF with unbalanced-OT scores: 200 steps" 200
-run user_data "otdf    : mean target return" 300
+run user_data "ok: OTDF beats the zero-action policy"
 run custom_behavior "ok: custom behavior model inside OTDF" 2000
 exit $fail
