@@ -174,23 +174,29 @@ TEST_CASE("chain rule: policy -> reparameterized action -> CVAE log-likelihood")
   }
 }
 
+namespace {
+// One training step on `rows` random (s, a) pairs (S-dim states, 3-dim actions), then
+// [log_prob | d log_prob / da] of the first `eval_rows` of them.
+RowMatrix<float> step_then_log_prob(const CvaeConfig& c, Eigen::Index S, Eigen::Index rows, Eigen::Index eval_rows,
+                                    std::uint64_t seed) {
+  Rng rng(seed);
+  CVAE<float> m(S, 3, 1.0f, c, rng);
+  const RowMatrix<float> s = random_matrix(rows, S, rng).cast<float>();
+  const RowMatrix<float> a = (0.5 * random_matrix(rows, 3, rng)).cast<float>();
+  m.train_step(s, a, rng);
+  RowMatrix<float> da;
+  const Vector<float> lp = m.log_prob(s.topRows(eval_rows), a.topRows(eval_rows), rng, &da);
+  RowMatrix<float> out(eval_rows, 4);
+  out << lp, da;
+  return out;
+}
+}  // namespace
+
 TEST_CASE("same seed and thread count give bit-identical likelihoods and gradients") {
-  auto run = [](int threads) {
-    Rng rng(3);
-    CvaeConfig c;
-    c.hidden = 32;
-    c.threads = threads;
-    CVAE<float> m(5, 3, 1.0f, c, rng);
-    const RowMatrix<float> s = random_matrix(37, 5, rng).cast<float>();
-    const RowMatrix<float> a = (0.5 * random_matrix(37, 3, rng)).cast<float>();
-    m.train_step(s, a, rng);
-    RowMatrix<float> da;
-    const Vector<float> lp = m.log_prob(s, a, rng, &da);
-    RowMatrix<float> out(37, 4);
-    out << lp, da;
-    return out;
-  };
-  const RowMatrix<float> a = run(2), b = run(2);
+  CvaeConfig c;
+  c.hidden = 32;
+  c.threads = 2;
+  const RowMatrix<float> a = step_then_log_prob(c, 5, 37, 37, 3), b = step_then_log_prob(c, 5, 37, 37, 3);
   CHECK((a - b).cwiseAbs().maxCoeff() == 0.0f);
   CHECK(a.allFinite());
 }
@@ -203,18 +209,9 @@ TEST_CASE("the thread count (CvaeConfig::threads, 1 to 3) does not change a bit,
   if (simd::kernel_isa == simd::KernelIsa::portable) return;
 #endif
   auto run = [](int threads) {
-    Rng rng(9);
-    CvaeConfig c;
+    CvaeConfig c;  // the official 750-wide networks
     c.threads = threads;
-    CVAE<float> m(11, 3, 1.0f, c, rng);
-    const RowMatrix<float> s = random_matrix(256, 11, rng).cast<float>();
-    const RowMatrix<float> a = (0.5 * random_matrix(256, 3, rng)).cast<float>();
-    m.train_step(s, a, rng);
-    RowMatrix<float> da;
-    const Vector<float> lp = m.log_prob(s.topRows(60), a.topRows(60), rng, &da);
-    RowMatrix<float> out(60, 4);
-    out << lp, da;
-    return out;
+    return step_then_log_prob(c, 11, 256, 60, 9);
   };
   const RowMatrix<float> one = run(1);
   REQUIRE(one.allFinite());
