@@ -9,8 +9,11 @@
 // times Config::bandwidth_scale. log_prob is exact and deterministic (the rng is unused), and its
 // action gradient is exact:
 //   d log beta(a|s) / d a = sum_j r_j (a_j - a) / h_a^2,   r_j = the posterior responsibility of j.
-// Fitting is one pass (pick the reference points, set the bandwidths); a second fit replaces the
-// first. The checkpoint keeps the reference points and bandwidths, so a resumed run needs no refit.
+// Fitting is one pass (pick the reference points, set the bandwidths). OTDF::pretrain_behavior
+// calls fit in chunks of <= 100 steps, and the concept asks that chunks draw the random stream of
+// one call: so a fit on the data already fitted (the same buffer) keeps the fit and draws
+// nothing; a fit on other data replaces it. The checkpoint keeps the reference points and
+// bandwidths, so a resumed run needs no refit.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -56,6 +59,9 @@ class KernelBehavior {
     const otdf::Index n = states.rows();
     otdf::detail::require(n > 0 && actions.rows() == n && states.cols() == S_ && actions.cols() == A_,
                           "KernelBehavior::fit: expected N x state_dim states and N x action_dim actions");
+    const FittedData data{states.data(), actions.data(), n};
+    if (points() > 0 && data == fitted_) return {last_loss_, cfg.steps};  // a later chunk of the same fit
+    fitted_ = data;
     const otdf::Index m = std::min(n, cfg_.max_points);
     std::vector<otdf::Index> idx(static_cast<std::size_t>(n));
     std::iota(idx.begin(), idx.end(), otdf::Index{0});
@@ -72,7 +78,9 @@ class KernelBehavior {
     ha_ = bandwidths(ref_a_, factor);
     const otdf::Index b = std::min<otdf::Index>(m, std::max<otdf::Index>(1, cfg.batch));
     const otdf::Vector<T>& lp = log_prob(ref_s_.topRows(b), ref_a_.topRows(b), rng, nullptr);
-    return {-static_cast<double>(lp.mean()), cfg.steps};
+    last_loss_ = -static_cast<double>(lp.mean());
+    if (cfg.on_step) cfg.on_step(0, last_loss_);  // one step: nothing to iterate
+    return {last_loss_, cfg.steps};
   }
 
   // Per-row log beta(a_i | s_i); d_actions (when given) = d log beta / d a (B x A).
@@ -148,10 +156,20 @@ class KernelBehavior {
     return mx + std::log(s);
   }
 
+  // Which data the fit came from (buffer identity: OTDF passes its target buffer to every chunk).
+  struct FittedData {
+    const T* states = nullptr;
+    const T* actions = nullptr;
+    otdf::Index rows = 0;
+    bool operator==(const FittedData&) const = default;
+  };
+
   otdf::Index S_, A_;
   Config cfg_;
   otdf::RowMatrix<T> ref_s_, ref_a_;
   otdf::Vector<T> hs_, ha_, value_;
+  FittedData fitted_;
+  double last_loss_ = 0;
 };
 
 static_assert(otdf::behavior::BehaviorModel<KernelBehavior<float>>);

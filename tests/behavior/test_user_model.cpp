@@ -41,10 +41,18 @@ struct NoSave : OldConstructor {
   NoSave(Index s, Index a, float, const Config&, Rng& r) : OldConstructor(s, a, r) {}
   void save() = delete;
 };
+struct ConfigWithoutDefault : OldConstructor {  // OTDF's config holds a Config{}: refused by the concept
+  struct Config {
+    explicit Config(int) {}
+  };
+  ConfigWithoutDefault(Index s, Index a, float, const Config&, Rng& r) : OldConstructor(s, a, r) {}
+};
+static_assert(std::constructible_from<ConfigWithoutDefault, Index, Index, float, const ConfigWithoutDefault::Config&, Rng&>);
 }  // namespace
 static_assert(!BehaviorModel<NoConfig>);
 static_assert(!BehaviorModel<OldConstructor>);
 static_assert(!BehaviorModel<NoSave>);
+static_assert(!BehaviorModel<ConfigWithoutDefault>);
 
 TEST_CASE("the skeleton: constant log-likelihood, zero gradient") {
   Rng rng(1);
@@ -86,6 +94,26 @@ TEST_CASE("kernel density behavior model: exact d log beta / d a, normalized in 
   example::KernelBehavior<double> r(S, A, 1.0, cfg, rng);
   r.load(ck, "behavior");
   CHECK(r.log_prob(s, a, rng) == m.log_prob(s, a, rng));
+}
+
+TEST_CASE("kernel density behavior model: a fit in chunks draws the random stream of one fit (the concept's rule)") {
+  Rng data_rng(8);
+  const auto states = nn::testing::random_matrix(150, 3, data_rng), actions = nn::testing::random_matrix(150, 2, data_rng, 0.5);
+  example::KernelBehavior<double>::Config cfg;
+  cfg.max_points = 100;
+  Rng once_rng(1), chunks_rng(1), unused(0);
+  example::KernelBehavior<double> once(3, 2, 1.0, cfg, unused), chunked(3, 2, 1.0, cfg, unused);
+  once.fit(states, actions, once_rng, FitConfig{.steps = 300});
+  long long steps_reported = 0;
+  for (int c = 0; c < 3; ++c)
+    chunked.fit(states, actions, chunks_rng, FitConfig{.steps = 100, .on_step = [&](long long, double) { ++steps_reported; }});
+  CHECK(once_rng.next() == chunks_rng.next());  // the same draws
+  CHECK(chunked.log_prob(states, actions, unused) == once.log_prob(states, actions, unused));
+  CHECK(steps_reported == 1);  // one pass, reported once; later chunks keep the fit
+  // other data: a new fit
+  const RowMatrix<double> shifted = states.array() + 1.0;
+  chunked.fit(shifted, actions, chunks_rng, FitConfig{});
+  CHECK(chunked.log_prob(states, actions, unused) != once.log_prob(states, actions, unused));
 }
 
 }  // namespace behavior_test_user_model

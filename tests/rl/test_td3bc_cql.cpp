@@ -23,6 +23,34 @@ using namespace otdf::rl::testing;
 static_assert(Backbone<IQL<float>> && Backbone<TD3BC<float>> && Backbone<CQL<float>> && Backbone<CQL<double>>);
 
 namespace {
+// A backbone whose train_step takes NoActorTerm only: it would fail inside OTDF (which passes
+// its dataset constraint), so the concept refuses it.
+struct OnlyWithoutActorTerm {
+  using Scalar = float;
+  struct Config {};
+  OnlyWithoutActorTerm(Index, Index, float, const Config&, Rng&) {}
+  [[nodiscard]] const Config& config() const { return cfg; }
+  StepLosses train_step(const MixedBatch<float>&, Rng&, NoActorTerm&) { return {}; }
+  const RowMatrix<float>& act(const ConstMatrixRef<float>&) { return out; }
+  [[nodiscard]] long long steps() const { return 0; }
+  void save(nn::Checkpoint&, const std::string&) {}
+  void load(const nn::Checkpoint&, const std::string&) {}
+  Config cfg;
+  RowMatrix<float> out;
+};
+// The same with every actor-loss term accepted: a backbone.
+struct AnyActorTerm : OnlyWithoutActorTerm {
+  using OnlyWithoutActorTerm::OnlyWithoutActorTerm;
+  template <class Term>
+  StepLosses train_step(const MixedBatch<float>&, Rng&, Term&) {
+    return {};
+  }
+};
+}  // namespace
+static_assert(!Backbone<OnlyWithoutActorTerm>);
+static_assert(Backbone<AnyActorTerm>);
+
+namespace {
 Td3bcConfig small_td3() {
   Td3bcConfig c;
   c.hidden = {12, 2};

@@ -43,6 +43,7 @@ concept BehaviorModel =
              FitConfig cfg, nn::Checkpoint& ck, const nn::Checkpoint& cck, const std::string& prefix) {
       typename M::Scalar;
       typename M::Config;
+      requires std::default_initializable<typename M::Config>;  // OTDF's config holds one
       requires std::constructible_from<M, Index, Index, typename M::Scalar, const typename M::Config&, Rng&>;
       { cm.state_dim() } -> std::convertible_to<Index>;
       { cm.action_dim() } -> std::convertible_to<Index>;

@@ -59,15 +59,26 @@ struct NoActorTerm {
   }
 };
 
+// Any actor-loss term, as the concept sees it: OTDF passes its dataset constraint, another
+// type, so a backbone must take every ActorLossTerm, not NoActorTerm alone.
+template <class T>
+struct ActorTermArchetype {
+  [[nodiscard]] bool active() const { return false; }
+  T operator()(const ConstMatrixRef<T>&, const ConstMatrixRef<T>&, RowMatrix<T>&) { return T(0); }
+};
+static_assert(ActorLossTerm<ActorTermArchetype<float>, float> && ActorLossTerm<NoActorTerm, float>);
+
 template <class B>
 concept Backbone = requires(B b, const B cb, const MixedBatch<typename B::Scalar>& batch, Rng& rng, NoActorTerm& none,
-                            ConstMatrixRef<typename B::Scalar> obs, nn::Checkpoint& ck, const nn::Checkpoint& cck,
-                            const std::string& prefix) {
+                            ActorTermArchetype<typename B::Scalar>& term, ConstMatrixRef<typename B::Scalar> obs,
+                            nn::Checkpoint& ck, const nn::Checkpoint& cck, const std::string& prefix) {
   typename B::Scalar;
   typename B::Config;
+  requires std::default_initializable<typename B::Config>;  // OTDF's config holds one
   requires std::constructible_from<B, Index, Index, typename B::Scalar, const typename B::Config&, Rng&>;
   { cb.config() } -> std::convertible_to<const typename B::Config&>;
   { b.train_step(batch, rng, none) } -> std::same_as<StepLosses>;
+  { b.train_step(batch, rng, term) } -> std::same_as<StepLosses>;
   { b.act(obs) } -> std::convertible_to<const RowMatrix<typename B::Scalar>&>;  // deterministic
   { cb.steps() } -> std::convertible_to<long long>;
   b.save(ck, prefix);
