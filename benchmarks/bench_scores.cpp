@@ -3,6 +3,7 @@
 // d = 40, cosine cost, max_cost scaling, default epsilon, exactly 100 Sinkhorn iterations.
 #include <benchmark/benchmark.h>
 
+#include "bench_util.hpp"
 #include "otdf/core/random.hpp"
 #include "otdf/ot/deviation_scores.hpp"
 
@@ -23,12 +24,12 @@ void BM_score_chunked(benchmark::State& state) {
   opt.chunk = 10000;
   // cosine, 100 iterations; threshold 0: never stop early, exactly 100 iterations per chunk
   const otdf::ot::Sinkhorn solver({.threshold = 0.0, .max_iterations = 100});
+  otdf::bench::WallRate rate(state);  // a wall-clock rate (kIsRate would divide by the main thread's CPU time)
   for (auto _ : state) {
     auto r = otdf::ot::deviation_scores(xs, xt, otdf::ot::Cosine{}, solver, opt);
     benchmark::DoNotOptimize(r.score.data());
   }
-  state.counters["source_rows_per_s"] =
-      benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
+  rate.set("source_rows_per_s", static_cast<double>(n));
 }
 
 }  // namespace

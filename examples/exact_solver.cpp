@@ -44,7 +44,9 @@ int main() {
   std::printf("exact solver: network simplex, %lld pivots, transport cost %.8g\n",
               static_cast<long long>(exact.chunks[0].iterations), cost_exact);
 
-  // Sinkhorn on the same problem, epsilon absolute on the max-scaled cost.
+  // Sinkhorn on the same problem, epsilon absolute on the max-scaled cost. At eps = 1e-3 it
+  // stops at the iteration cap short of the 1e-9 threshold (converged 0, marginal error ~1e-6;
+  // Sinkhorn converges slowly at small eps): its plan is still close enough for the check.
   const otdf::ot::Sinkhorn sinkhorn({.threshold = 1e-9, .max_iterations = 10000});
   bool ok = true;
   double last_gap = INFINITY, corr = -1;

@@ -1,6 +1,6 @@
-// Composition example: swap the offline-RL backbone and the OT solver.
-//   * scores from UNBALANCED Sinkhorn (relaxed marginals, KL weights as ott-jax taus) instead
-//     of the balanced solver of the official OTDF;
+// Composition example: swap the offline-RL backbone and the OT problem.
+//   * scores from an UNBALANCED problem (relaxed marginals, KL weights as ott-jax taus; the same
+//     Sinkhorn solver object solves it) instead of the balanced problem of the official OTDF;
 //   * OTDF on a TD3+BC backbone instead of IQL: only the first template argument changes.
 // Any type satisfying otdf::rl::Backbone (weighted mixed batch in, an extra actor-loss term
 // hook, save/load) can be used the same way.
