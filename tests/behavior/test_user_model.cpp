@@ -103,10 +103,13 @@ TEST_CASE("kernel density behavior model: a fit in chunks draws the random strea
   cfg.max_points = 100;
   Rng once_rng(1), chunks_rng(1), unused(0);
   example::KernelBehavior<double> once(3, 2, 1.0, cfg, unused), chunked(3, 2, 1.0, cfg, unused);
-  once.fit(states, actions, once_rng, FitConfig{.steps = 300});
+  FitConfig whole, chunk;
+  whole.steps = 300;
+  chunk.steps = 100;
   long long steps_reported = 0;
-  for (int c = 0; c < 3; ++c)
-    chunked.fit(states, actions, chunks_rng, FitConfig{.steps = 100, .on_step = [&](long long, double) { ++steps_reported; }});
+  chunk.on_step = [&](long long, double) { ++steps_reported; };
+  once.fit(states, actions, once_rng, whole);
+  for (int c = 0; c < 3; ++c) chunked.fit(states, actions, chunks_rng, chunk);
   CHECK(once_rng.next() == chunks_rng.next());  // the same draws
   CHECK(chunked.log_prob(states, actions, unused) == once.log_prob(states, actions, unused));
   CHECK(steps_reported == 1);  // one pass, reported once; later chunks keep the fit
