@@ -193,9 +193,9 @@ std::vector<double> run_scores(const io::TrainConfig& c, const RunData& d, const
 // --resume with data that differs from what the run started on would continue old weights on
 // new data: refused. The thread count behind threads 0 is in summary.json from step 0 too.
 void refuse_changed_data(const fs::path& run, const io::TrainConfig& c, const RunData& d) {
-  refuse_changed_run_data(run, c, d, "--resume", "restore that file, or start a new run with another --out");
-  if (!fs::is_regular_file(run / run_files::summary)) return;
-  const io::RunSummary s = io::read_summary(run / run_files::summary);
+  const auto summary = refuse_changed_run_data(run, c, d, "--resume", "restore that file, or start a new run with another --out");
+  if (!summary) return;
+  const io::RunSummary& s = *summary;
   const long long now = resolve_threads(static_cast<int>(c.threads));
   if (c.threads == 0 && !s.finished && s.threads > 0 && s.threads != now)  // an explicit change warns in resolve_config
     std::fprintf(stderr, "otdf train: warning: the run started with %lld threads, this process has %lld (threads %lld); "

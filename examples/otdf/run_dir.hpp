@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -95,10 +96,12 @@ inline RunData load_run_data(const io::TrainConfig& c) {
 
 // Data that differ from what the run started on (the same path, other content: a re-collected
 // dataset) are refused: the feature hashes of summary.json (written at step 0) against those of
-// the files now. `who` starts the message ("--resume", "otdf eval"), `advice` ends it.
-inline void refuse_changed_run_data(const fs::path& run, const io::TrainConfig& c, const RunData& d,
-                                    const std::string& who, const std::string& advice) {
-  if (!fs::is_regular_file(run / run_files::summary)) return;  // stopped before step 0: nothing trained yet
+// the files now. `who` starts the message ("--resume", "otdf eval"), `advice` ends it. Returns
+// the summary it read (none before step 0: nothing trained yet).
+inline std::optional<io::RunSummary> refuse_changed_run_data(const fs::path& run, const io::TrainConfig& c,
+                                                             const RunData& d, const std::string& who,
+                                                             const std::string& advice) {
+  if (!fs::is_regular_file(run / run_files::summary)) return std::nullopt;
   const io::RunSummary s = io::read_summary(run / run_files::summary);
   auto same = [&](const char* which, const std::string& file, const std::string& then, const std::string& now) {
     if (!then.empty() && !now.empty() && then != now)
@@ -107,6 +110,7 @@ inline void refuse_changed_run_data(const fs::path& run, const io::TrainConfig& 
   };
   same("source", c.source, s.source_hash, d.source_hash);
   same("target", c.target, s.target_hash, d.target_hash);
+  return s;
 }
 
 // The data of an existing run for using its networks (eval, export, Python's load_policy).
