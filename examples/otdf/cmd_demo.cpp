@@ -221,6 +221,10 @@ void build_mixed_source(const std::vector<Part>& parts, std::uint64_t seed, cons
 // ---- the report --------------------------------------------------------------------------
 void write_text(const fs::path& path, const std::string& text) { write_file_atomically(path, text); }
 
+// How the demo's runs read their data: the mixed source is shuffled transitions (s' from the
+// stored next_observations), so neither run takes s' = observations[i+1].
+constexpr const char* demo_next_obs = "stored";
+
 // The train config of both runs: the user's --config with vae_hidden set to --vae-hidden
 // (flags override the config, as in `otdf train`). Rewritten only when it changes.
 // The user's --config as a YAML mapping, checked as `otdf train --config` checks it (keys and
@@ -241,16 +245,21 @@ YAML::Node user_train_config(const DemoArgs& a) {
   }
   YAML::Node n = YAML::Load(io::read_config_text(a.config));
   if (!n.IsMap()) throw InvalidArgument(where + " must be a YAML mapping");
+  if (n["next_obs"] && n["next_obs"].as<std::string>() != demo_next_obs)
+    throw InvalidArgument(where + ": next_obs '" + n["next_obs"].as<std::string>() + "': the demo's mixed source is " +
+                          "shuffled transitions, read with next_obs " + demo_next_obs +
+                          " (s' = observations[i+1] would pair rows of different episodes)");
   return n;
 }
 
 fs::path write_train_config(const DemoArgs& a, const fs::path& work) {
   YAML::Node n = user_train_config(a);
   n["vae_hidden"] = a.vae_hidden;
+  n["next_obs"] = std::string(demo_next_obs);
   YAML::Emitter e;
   e << n;
   const std::string text = std::string("# written by otdf demo: --config ") + (a.config.empty() ? "(none)" : a.config) +
-                           " with vae_hidden = --vae-hidden\n" + e.c_str() + "\n";
+                           " with vae_hidden = --vae-hidden and next_obs = stored\n" + e.c_str() + "\n";
   const fs::path path = work / "train-config.yaml";
   std::ifstream old(path, std::ios::binary);
   std::stringstream have;
@@ -374,7 +383,7 @@ int run_demo(const DemoArgs& a) {
   timed("score", [&] {
     if (!fs::exists(scores_file))
       run_otdf({"score", "--source", mixed.string(), "--target", target.string(), "--out", scores_file.string(),
-                "--chunk", std::to_string(chunk), "--threads", threads}, a.quiet);
+                "--chunk", std::to_string(chunk), "--next-obs", demo_next_obs, "--threads", threads}, a.quiet);
   });
   const auto sf = data::read_score_file(scores_file);
   if (static_cast<std::size_t>(sf.cost.size()) != n)

@@ -29,7 +29,7 @@ struct ScoreArgs {
   static ScoreSettings official() { return {}; }
   std::string source, target, out;
   std::string cost = to_string(official().cost), solver = to_string(official().solver),
-              scale = ot::to_string(official().scale), next_obs = "stored", rule = to_string(official().rule);
+              scale = ot::to_string(official().scale), next_obs = to_string(data::default_transitions_plan), rule = to_string(official().rule);
   // float, unlike ScoreSettings (which `otdf train` scores with): half the kernel memory and
   // traffic; scores within 7e-8 relative of double on the real target datasets
   // (docs/performance.md, "Fourth round"), well inside the 1e-6 the default must keep
@@ -78,7 +78,7 @@ io::json score_json(const ScoreArgs& a, const ScoreSettings& s, const ot::ScoreR
 // What the command line asks for, checked, with the input data read.
 struct ScoreJob {
   ScoreSettings settings;
-  data::TransitionsPlan plan = data::TransitionsPlan::stored;
+  data::TransitionsPlan plan = data::default_transitions_plan;
   bool replaces = false;  // --out exists and is a score file
   data::TransitionDataset source, target;
 };
@@ -113,8 +113,8 @@ ScoreJob prepare_score(const ScoreArgs& a, bool writer) {
         a.out, {"--out", {{"--source", a.source}, {"--target", a.target}}, data::is_score_file, "score file", a.force});
 
   // D4RL HDF5 or .npz by extension; the plan's qlearning conversions happen here
-  job.source = data::load_dataset(a.source, data::LoadOptions::with_qlearning(data::source_reading(job.plan).qlearning));
-  job.target = data::load_dataset(a.target, data::LoadOptions::with_qlearning(data::target_reading(job.plan).qlearning));
+  job.source = data::load_for_reading(a.source, data::source_reading(job.plan));
+  job.target = data::load_for_reading(a.target, data::target_reading(job.plan));
   const auto &source = job.source, &target = job.target;
   if (source.obs_dim() != target.obs_dim() || source.act_dim() != target.act_dim())
     throw DataError("source '" + a.source + "' has (obs " + std::to_string(source.obs_dim()) + ", act " +

@@ -83,11 +83,11 @@ inline RunData load_run_data(const io::TrainConfig& c) {
   RunData d;
   const auto plan = data::parse_transitions_plan(c.next_obs);
   const data::DomainReading tr = data::target_reading(plan), sr = data::source_reading(plan);
-  d.target = data::load_dataset(c.target, data::LoadOptions::with_qlearning(tr.qlearning));  // D4RL HDF5 or .npz by extension
+  d.target = data::load_for_reading(c.target, tr);  // D4RL HDF5 or .npz by extension
   check_env_dims(d.target, "target", c.target, c);
   d.target_hash = data::feature_hash(data::transition_features(d.target, tr.mode));
   if (!c.source.empty()) {
-    d.source = data::load_dataset(c.source, data::LoadOptions::with_qlearning(sr.qlearning));
+    d.source = data::load_for_reading(c.source, sr);
     check_env_dims(d.source, "source", c.source, c);
     d.source_hash = data::feature_hash(data::transition_features(d.source, sr.mode));
   }

@@ -54,13 +54,34 @@ ConstMatrixMap<float> float_view(const FloatArray& a) {
 
 // A dict's (N,) or (N, 1) column as float32.
 xt::xtensor<float, 1> dict_column(const pyb::object& d, const char* key, const std::string& what) {
-  if (!d.contains(key)) throw pyb::value_error(what + ": missing key '" + key + "' (needed by the qlearning conversion)");
+  if (!d.contains(key))
+    throw pyb::value_error(what + ": missing key '" + key + "' (needed by the qlearning conversion of next_obs '" +
+                           "official', the default, or 'qlearning'; next_obs='stored' takes the dict's " +
+                           "next_observations as they are)");
   const FloatArray a = pyb::cast<FloatArray>(d[key]);
   if (!(a.ndim() == 1 || (a.ndim() == 2 && a.shape(1) == 1)))
     throw pyb::value_error(what + ": '" + key + "' must have shape (N,) or (N, 1)");
   xt::xtensor<float, 1> t = xt::empty<float>({static_cast<std::size_t>(a.shape(0))});
   std::copy(a.data(), a.data() + t.size(), t.begin());
   return t;
+}
+
+// As the program's loaders (data::require_episode_order): a dict that stores next_observations
+// and terminals must follow its episodes before s' = observations[i+1] replaces them.
+void require_dict_episode_order(const pyb::object& x, const FloatArray& obs, const FloatArray& act,
+                                const std::string& what) {
+  if (!x.contains("next_observations") || !x.contains("terminals")) return;
+  const FloatArray next = dict_matrix(x, "next_observations", what);
+  const xt::xtensor<float, 1> terminals = dict_column(x, "terminals", what);
+  std::optional<xt::xtensor<float, 1>> timeouts;
+  if (x.contains("timeouts")) timeouts = dict_column(x, "timeouts", what);
+  const auto n = static_cast<Index>(obs.shape(0));
+  const data::TransitionView view(float_view(obs), float_view(act), ConstVectorMap<float>(terminals.data(), n),
+                                  float_view(next), ConstVectorMap<float>(terminals.data(), n));
+  view.check_shapes(what);
+  if (timeouts && static_cast<Index>(timeouts->size()) != n)
+    throw pyb::value_error(what + ": 'timeouts' has " + std::to_string(timeouts->size()) + " rows, expected " + std::to_string(n));
+  data::require_episode_order(view, timeouts ? timeouts->data() : nullptr, what);
 }
 
 // The dict's rows as d4rl.qlearning_dataset makes them (the official source loader: time-limit
@@ -98,6 +119,7 @@ Features features_of(const pyb::object& x, data::DomainReading reading, const st
     return f;
   }
   const FloatArray obs = dict_matrix(x, "observations", what), act = dict_matrix(x, "actions", what);
+  if (reading.qlearning || mode == data::NextObs::shifted) require_dict_episode_order(x, obs, act, what);
   if (reading.qlearning) {
     const data::TransitionDataset q = qlearning_rows(x, obs, act, what);
     f.built = data::transition_features(q, data::NextObs::stored);
@@ -467,7 +489,7 @@ void bind_ot(pyb::module_& m) {
         arg("scale") = pyb::none(), arg("epsilon") = pyb::none(), arg("relative_epsilon") = pyb::none(),
         arg("max_iterations") = pyb::none(), arg("threshold") = pyb::none(), arg("chunk") = 10000,
         arg("rule") = "otdf", arg("solver") = pyb::none(), arg("tau_a") = pyb::none(), arg("tau_b") = pyb::none(),
-        arg("threads") = 0, arg("kernel_precision") = "float", arg("next_obs") = "stored",
+        arg("threads") = 0, arg("kernel_precision") = "float", arg("next_obs") = to_string(data::default_transitions_plan),
         arg("mask_dims") = pyb::none(), arg("quiet") = true, arg("log") = false,
         R"doc(OT deviation score of every source transition against the target data, as ``otdf score``.
 source / target: D4RL dicts or other mappings (numpy.load of an .npz, an h5py.File) with
@@ -477,7 +499,10 @@ take the rule's defaults, exactly as the flags of ``otdf score``: rule "otdf" = 
 make_otdf_cost.py (cost cosine, scale max_cost, epsilon 0.05 x mean scaled cost,
 max_iterations 100, threshold 1e-9, solver sinkhorn, tau 1); rule "uotdf" = UOTDF's. The kernel
 is stored in float by default, as by ``otdf score`` (kernel_precision="double": the official
-formulas exactly in double; the official script rounds its features to float16). mask_dims (rule "uotdf" only): the feature columns UOTDF keeps, 0 = half;
+formulas exactly in double; the official script rounds its features to float16). next_obs
+takes the values of ``--next-obs`` with its default "official" (the official code's loaders:
+source through d4rl.qlearning_dataset, which needs the dict's terminals, target s' =
+observations[i+1]); "stored" takes the dicts' next_observations as they are. mask_dims (rule "uotdf" only): the feature columns UOTDF keeps, 0 = half;
 by default 13 for the Ant's dicts (obs_dim 111) and half otherwise, as ``otdf score``; feature
 matrices alone do not say which robot they are, so with both inputs matrices it must be given.
 Returns float64 scores (one per source row); with log=True (scores, {"chunks", "settings"}).

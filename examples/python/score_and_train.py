@@ -7,7 +7,8 @@
 1. The target dataset: a real OTDF target file (robot and shift from its name).
 2. A source dataset made with otdf's own source-domain environment: episodes of a noisy
    zero-mean random policy (a stand-in for D4RL's source data, which is not shipped here).
-3. otdf.score: the OT deviation of every source transition (official OTDF defaults).
+3. otdf.score: the OT deviation of every source transition (official OTDF defaults, so the
+   source is read as d4rl.qlearning_dataset makes it: time-limit rows and the last row dropped).
 4. otdf.train: a short OTDF run on source + target with the same trainer as `otdf train`.
 5. otdf.load_policy + otdf.evaluate: raw and normalized returns in the target domain.
 Prints a JSON summary on stdout; progress on stderr.
@@ -86,7 +87,8 @@ def main():
     policy = otdf.load_policy(os.path.join(args.out, "run"))
     env = otdf.make_env(robot, shift, max_episode_steps=args.horizon)
     result = otdf.evaluate(policy, env, episodes=args.eval_episodes, seed=args.seed + 1000, threads=args.threads)
-    json.dump({"robot": robot, "shift": shift, "source_rows": len(scores), "target_rows": len(target["rewards"]),
+    json.dump({"robot": robot, "shift": shift, "source_rows": len(source["rewards"]), "scored_rows": len(scores),
+               "target_rows": len(target["rewards"]),
                "score_mean": float(scores.mean()), "score_min": float(scores.min()), "score_max": float(scores.max()),
                "train_steps": summary["steps"], "train_final_target_score": summary["final_target_score"],
                "eval_mean_return": result["mean_return"], "eval_std_return": result["std_return"],

@@ -92,7 +92,7 @@ $py "$tiny" dataset "$work/src.hdf5" halfcheetah 600 1
 $py "$tiny" dataset "$work/tar.hdf5" halfcheetah 300 2
 $py "$tiny" dataset "$work/big.hdf5" halfcheetah 6000 3
 $py "$tiny" config "$work/tiny.yaml"
-sc=(--target "$work/tar.hdf5" --quiet --threads 1)
+sc=(--target "$work/tar.hdf5" --quiet --threads 1 --next-obs stored)  # random rows, not episodes
 "$bin" score --source "$work/src.hdf5" "${sc[@]}" --out "$work/ref_small.hdf5"
 "$bin" score --source "$work/big.hdf5" "${sc[@]}" --out "$work/ref_big.hdf5"
 tr_common=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --config "$work/tiny.yaml" --threads 1 --quiet)

@@ -31,7 +31,7 @@ corpus="$work/corpus"
 $py "$gen" base "$corpus" || { echo "FAIL - corpus generation (base)"; exit 1; }
 mkdir -p "$corpus/real"
 tiny_train=(--env halfcheetah --shift kinematic --threads 1 --quiet)
-"$bin" score --source "$corpus/data/src.hdf5" --target "$corpus/data/tar.hdf5" --out "$corpus/real/scores.hdf5" --quiet \
+"$bin" score --next-obs stored --source "$corpus/data/src.hdf5" --target "$corpus/data/tar.hdf5" --out "$corpus/real/scores.hdf5" --quiet \
   || { echo "FAIL - real score file"; exit 1; }
 for w in "" 8; do
   "$bin" train --source "$corpus/data/src.hdf5" --target "$corpus/data/tar.hdf5" "${tiny_train[@]}" \
@@ -145,7 +145,7 @@ snap "$corpus" > "$work/corpus.before"
 
 # common pieces (paths relative to the case directory)
 S=data/src.hdf5; T=data/tar.hdf5; CFG=config/tiny.yaml
-score_ok=(otdf score --source $S --target $T --quiet)
+score_ok=(otdf score --next-obs stored --source $S --target $T --quiet)
 train_core=(otdf train --source $S --target $T --env halfcheetah --shift kinematic --quiet --config $CFG)
 train_ok=("${train_core[@]}" --threads 1)
 ds_inputs=(-i $S -i $T -i $CFG)
@@ -185,7 +185,7 @@ done
 for entry in "${ds_errors[@]}"; do
   v=${entry%%|*}; re=${entry#*|}; f=data/$v.hdf5
   hcase -i $f "${ds_inputs[@]}" -e "$v\.hdf5.*$re" -x "$no_crash_noise" "score/source-$v" 1 -- \
-    otdf score --source $f --target $T --out out.hdf5 --quiet
+    otdf score --next-obs stored --source $f --target $T --out out.hdf5 --quiet
   hcase -i $f "${ds_inputs[@]}" -e "$v\.hdf5.*$re" "train/source-$v" 1 -- \
     otdf train --source $f --target $T "${tiny_train[@]}" --config $CFG --out run
   hcase -i $f -e "$v\.hdf5.*$re" -j "replay/$v" 1 -- otdf replay --env halfcheetah --data $f --json --threads 1
@@ -193,13 +193,13 @@ done
 # as the target (the message names the target file)
 for v in nan_observations missing_actions rows_actions zero_rows text truncated; do
   f=data/$v.hdf5
-  hcase -i $f "${ds_inputs[@]}" -e "$v\.hdf5" "score/target-$v" 1 -- otdf score --source $S --target $f --out out.hdf5 --quiet
+  hcase -i $f "${ds_inputs[@]}" -e "$v\.hdf5" "score/target-$v" 1 -- otdf score --next-obs stored --source $S --target $f --out out.hdf5 --quiet
   hcase -i $f "${ds_inputs[@]}" -e "$v\.hdf5" "train/target-$v" 1 -- \
     otdf train --source $S --target $f "${tiny_train[@]}" --config $CFG --out run
 done
 # a directory, a missing file: usage errors (exit 2) saying which
 for cmdname in score train; do
-  if [ $cmdname = score ]; then base=(otdf score --target $T --out out.hdf5 --quiet); else base=(otdf train --target $T "${tiny_train[@]}" --config $CFG --out run); fi
+  if [ $cmdname = score ]; then base=(otdf score --next-obs stored --target $T --out out.hdf5 --quiet); else base=(otdf train --target $T "${tiny_train[@]}" --config $CFG --out run); fi
   hcase -i data/dir.hdf5 "${ds_inputs[@]}" -e "dir\.hdf5" -e "is (actually )?a directory" -x "does not exist" "$cmdname/source-is-a-directory" 2 -- "${base[@]}" --source data/dir.hdf5
   hcase "${ds_inputs[@]}" -e "nonexistent\.hdf5" -e "(does not exist|no such file|not found)" "$cmdname/source-missing" 2 -- "${base[@]}" --source data/nonexistent.hdf5
 done
@@ -209,7 +209,7 @@ hcase -i data/dir.hdf5 -e "dir\.hdf5" -e "is (actually )?a directory" "replay/da
 hcase -e "nonexistent\.hdf5" -e "(does not exist|no such file|not found)" "replay/data-missing" 2 -- otdf replay --env halfcheetah --data data/nonexistent.hdf5
 # wrong obs/act width for the robot (real dims: halfcheetah 17/6, hopper 11/3, walker2d 17/6, ant 111/8)
 hcase -i data/hopper.hdf5 "${ds_inputs[@]}" -e "hopper\.hdf5.*obs 11.*tar\.hdf5.*obs 17" "score/width-source-vs-target" 1 -- \
-  otdf score --source data/hopper.hdf5 --target $T --out out.hdf5 --quiet
+  otdf score --next-obs stored --source data/hopper.hdf5 --target $T --out out.hdf5 --quiet
 for pair in hopper:halfcheetah ant27:ant ant:hopper walker2d:hopper; do
   v=${pair%%:*}; robot=${pair#*:}
   hcase -i data/$v.hdf5 -i $CFG -e "$robot" -e "$v\.hdf5" "train/width-$v-for-$robot" 1 -- \
@@ -221,14 +221,14 @@ hcase -i data/hopper.hdf5 -j "replay/width-hopper-ok" 0 -- otdf replay --env hop
 for v in extra_keys int_observations; do
   hcase -i data/$v.hdf5 "${ds_inputs[@]}" -n '^\./out\.hdf5$' "score/ok-$v" 0 \
     -p "$py -c \"import h5py, numpy as np; c = h5py.File('out.hdf5')['cost'][()]; assert c.shape == (300,) and np.isfinite(c).all()\"" -- \
-    otdf score --source data/$v.hdf5 --target $T --out out.hdf5 --quiet
+    otdf score --next-obs stored --source data/$v.hdf5 --target $T --out out.hdf5 --quiet
   hcase -i data/$v.hdf5 -j "replay/ok-$v" 0 -- otdf replay --env halfcheetah --data data/$v.hdf5 --json --threads 1
 done
 hcase -i data/extra_keys.hdf5 "${ds_inputs[@]}" -n '^\./run(/|$)' "train/ok-extra_keys" 0 -- \
   otdf train --source data/extra_keys.hdf5 --target $T "${tiny_train[@]}" --config $CFG --out run
 # zero-norm rows: the cosine cost is undefined; the row is named, and train leaves no run directory (issue 13.7)
 hcase -i data/zero_norm_row.hdf5 "${ds_inputs[@]}" -e "row 7" -e "zero.norm" "score/zero-norm-row" 1 -- \
-  otdf score --source data/zero_norm_row.hdf5 --target $T --out out.hdf5 --quiet
+  otdf score --next-obs stored --source data/zero_norm_row.hdf5 --target $T --out out.hdf5 --quiet
 hcase -i data/zero_norm_row.hdf5 "${ds_inputs[@]}" -e "row 7" "train/zero-norm-row-no-run-dir" 1 -- \
   otdf train --source data/zero_norm_row.hdf5 --target $T "${tiny_train[@]}" --config $CFG --out run
 # huge values (issue 13.4): scoring in double copes (finite scores) or refuses naming the key.
@@ -238,7 +238,7 @@ hcase -i data/zero_norm_row.hdf5 "${ds_inputs[@]}" -e "row 7" "train/zero-norm-r
 # Either way: no `null` final scores, no non-finite loss in progress.csv, a kept checkpoint.
 hcase -i data/huge_observations.hdf5 "${ds_inputs[@]}" -n '^\./out\.hdf5$' "score/huge-observations" "0|1" \
   -p "$py -c \"import h5py, numpy as np; c = h5py.File('out.hdf5')['cost'][()]; assert np.isfinite(c).all()\" 2>/dev/null || grep -Eq \"huge_observations\\.hdf5.*'observations'\" ../score__huge-observations.err" -- \
-  otdf score --source data/huge_observations.hdf5 --target $T --out out.hdf5 --quiet
+  otdf score --next-obs stored --source data/huge_observations.hdf5 --target $T --out out.hdf5 --quiet
 finite_run="test ! -e run || { $py -c \"
 import csv, json, math
 s = json.load(open('run/summary.json'))
@@ -282,7 +282,7 @@ done
 # a D4RL file given as a score file, and a score file given as a dataset
 hcase "${ds_inputs[@]}" -e "src\.hdf5.*'cost'" "scores/d4rl-file-as-scores" 1 -- "${train_ok[@]}" --scores $S --out run
 hcase -i real/scores.hdf5 "${ds_inputs[@]}" -e "scores\.hdf5.*missing dataset 'observations'" "score/scores-file-as-source" 1 -- \
-  otdf score --source real/scores.hdf5 --target $T --out out.hdf5 --quiet
+  otdf score --next-obs stored --source real/scores.hdf5 --target $T --out out.hdf5 --quiet
 hcase -i real/scores.hdf5 -i $T -i $CFG -e "scores\.hdf5.*missing dataset 'observations'" "train/scores-file-as-source" 1 -- \
   otdf train --source real/scores.hdf5 --target $T "${tiny_train[@]}" --config $CFG --out run
 hcase -i real/scores.hdf5 -e "scores\.hdf5.*missing dataset 'observations'" -j "replay/scores-file-as-data" 1 -- \
@@ -340,8 +340,9 @@ for entry in "${cf_errors[@]}"; do
   fi
 done
 # an empty config is an empty mapping: defaults (flags shrink the run)
-hcase -i $S -i $T -i config/empty.yaml -n '^\./run(/|$)' "config/empty-is-defaults" 0 -- \
-  otdf train --source $S --target $T "${tiny_train[@]}" --config config/empty.yaml --steps 2 --eval-every 2 \
+# (next_obs official: data in episode order)
+hcase -i data/src_ep.hdf5 -i data/tar_ep.hdf5 -i config/empty.yaml -n '^\./run(/|$)' "config/empty-is-defaults" 0 -- \
+  otdf train --source data/src_ep.hdf5 --target data/tar_ep.hdf5 "${tiny_train[@]}" --config config/empty.yaml --steps 2 --eval-every 2 \
   --vae-steps 2 --eval-episodes 1 --out run
 
 # ---- 4. checkpoints (eval of a run whose newest checkpoint is bad) -----------------------------
@@ -442,7 +443,7 @@ hcase "${ds_inputs[@]}" -b "ln -s src.hdf5 data/link.hdf5" -e "link\.hdf5" -e "(
 hcase "${ds_inputs[@]}" -b "mkdir sub" -e "(input|--source|same file)" "score/out-relative-path-to-source" 2 -- "${score_ok[@]}" --out sub/../data/./src.hdf5
 hcase "${ds_inputs[@]}" -b "ln data/src.hdf5 data/hard.hdf5" -e "hard\.hdf5" -e "(input|--source|same file)" "score/out-hardlink-to-source" 2 -- "${score_ok[@]}" --out data/hard.hdf5
 hcase "${ds_inputs[@]}" -b "ln -s data/src.hdf5 src-link.hdf5" -e "(input|--source|same file)" "score/source-symlink-out-real" 2 -- \
-  otdf score --source src-link.hdf5 --target $T --out data/src.hdf5 --quiet
+  otdf score --next-obs stored --source src-link.hdf5 --target $T --out data/src.hdf5 --quiet
 # an existing file that is not a score file: refused unless --force
 hcase -i data/notes.txt "${ds_inputs[@]}" -e "notes\.txt" -e "(not .*score file|--force)" "score/out-existing-text-file" 2 -- "${score_ok[@]}" --out data/notes.txt
 hcase -i data/other_src.hdf5 "${ds_inputs[@]}" -e "other_src\.hdf5" -e "(not .*score file|--force)" "score/out-existing-dataset" 2 -- "${score_ok[@]}" --out data/other_src.hdf5
@@ -450,10 +451,10 @@ hcase -i data/notes.txt "${ds_inputs[@]}" -c '^\./data/notes\.txt$' "score/out-e
   -p "$py -c \"import h5py; assert h5py.File('data/notes.txt')['cost'].shape == (300,)\"" -- "${score_ok[@]}" --out data/notes.txt --force
 # an existing score file is replaced, with a notice naming it
 hcase -i real/scores.hdf5 "${ds_inputs[@]}" -c '^\./real/scores\.hdf5$' -e "scores\.hdf5" -e "(replac|overwrit)" "score/out-existing-score-file-notice" 0 -- \
-  otdf score --source $S --target $T --out real/scores.hdf5 --quiet --chunk 100
+  otdf score --next-obs stored --source $S --target $T --out real/scores.hdf5 --quiet --chunk 100
 # a directory as --out: refused before solving (no solver progress on stderr)
 hcase "${ds_inputs[@]}" -b "mkdir outdir" -e "outdir" -e "(is a directory|directory)" -x "(chunk|sinkhorn|Sinkhorn|wrote|score: [0-9])" "score/out-is-a-directory" 2 -- \
-  otdf score --source $S --target $T --out outdir
+  otdf score --next-obs stored --source $S --target $T --out outdir
 hcase "${ds_inputs[@]}" -e "nodir" "score/out-in-missing-directory" "1|2" -x "wrote" -- "${score_ok[@]}" --out nodir/out.hdf5
 hcase "${ds_inputs[@]}" -n '^\./out\.hdf5$' "score/ok" 0 -- "${score_ok[@]}" --out out.hdf5
 

@@ -28,7 +28,7 @@ PY
 json_ok() { $py -c 'import json, sys; json.load(open(sys.argv[1]))' "$1"; }
 
 # 1. .npz datasets in, .npz / .npy scores out: the same scores as from HDF5
-score=("$bin" score --max-iterations 20 --chunk 200 --threads 1 --quiet)
+score=("$bin" score --max-iterations 20 --chunk 200 --threads 1 --quiet --next-obs stored)  # random rows, not episodes
 expect_exit 0 "score HDF5 -> HDF5" "${score[@]}" --source "$work/src.hdf5" --target "$work/tar.hdf5" --out "$work/s.hdf5"
 expect_exit 0 "score .npz datasets -> .npz, --json" "${score[@]}" --source "$work/src.npz" --target "$work/tar.npz" --out "$work/s.npz" --json
 cp "$work/out.txt" "$work/score.json"
@@ -217,8 +217,11 @@ check "... and evaluates the older one" $py -c "import json, sys; j = json.load(
 
 # 5. an official config/otdf/*.yaml drives a run: robot and shift from env:, proportion as it runs
 if [ -f "$official/config/otdf/halfcheetah.yaml" ]; then
-  expect_exit 0 "train --config official halfcheetah.yaml (no --env/--shift)" "$bin" train --source "$work/src.hdf5" \
-    --target "$work/tar.hdf5" --config "$official/config/otdf/halfcheetah.yaml" --steps 2 --vae-steps 2 \
+  # (its next_obs is the default, official: the tiny data rewritten as episodes)
+  cp "$work/src.hdf5" "$work/src_ep.hdf5"; $py "$tiny" episodes "$work/src_ep.hdf5"
+  cp "$work/tar.hdf5" "$work/tar_ep.hdf5"; $py "$tiny" episodes "$work/tar_ep.hdf5"
+  expect_exit 0 "train --config official halfcheetah.yaml (no --env/--shift)" "$bin" train --source "$work/src_ep.hdf5" \
+    --target "$work/tar_ep.hdf5" --config "$official/config/otdf/halfcheetah.yaml" --steps 2 --vae-steps 2 \
     --eval-episodes 1 --threads 1 --quiet --out "$work/official_run"
   check "... warns that proportion 0.25 is not what runs" grep -q "'proportion: 0.25' is not what the official code runs" "$work/err.txt"
   check "... and runs halfcheetah kinematic with proportion 0.8" $py - "$work/official_run/config.yaml" <<'PY'

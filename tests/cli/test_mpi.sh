@@ -24,7 +24,7 @@ $py "$src_dir/tests/cli/make_toy_data.py" "$work/tar.hdf5" 400 2
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/src_other.hdf5" 2300 5
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/nan.hdf5" 50 3 nan
 $py "$src_dir/tests/cli/make_toy_data.py" "$work/nokey.hdf5" 50 3 nokey
-io=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --quiet)
+io=(--source "$work/src.hdf5" --target "$work/tar.hdf5" --quiet --next-obs stored)  # random rows, not episodes
 args=("${io[@]}" --chunk 500)  # 5 chunks, the last of 300
 
 # Every dataset (values as bytes, dtype, shape) and every attribute of the two files equal.
@@ -73,7 +73,7 @@ expect_exit 2 "one rank with an invalid value (exit 2 = bad usage on every rank)
 check_err "the invalid value is named" "rank 1 of 2 failed: --epsilon must be finite"
 # MPMD: rank 1 reads another source of the same shape (a node-local copy that differs).
 expect_exit 1 "one rank reads other data" "${mpi[@]}" -np 1 "$bin" score "${args[@]}" --out "$work/bad.hdf5" \
-  : -np 1 "$bin" score --source "$work/src_other.hdf5" --target "$work/tar.hdf5" --chunk 500 --quiet --out "$work/bad.hdf5"
+  : -np 1 "$bin" score --source "$work/src_other.hdf5" --target "$work/tar.hdf5" --chunk 500 --quiet --next-obs stored --out "$work/bad.hdf5"
 check_err "... found before any chunk, naming the rank" "rank 1 of 2 was given other source and target data"
 expect_exit 2 "unknown flag under mpirun" "${mpi[@]}" -np 2 "$bin" score "${args[@]}" --out "$work/bad.hdf5" --bogus
 check "no partial output file" test ! -e "$work/bad.hdf5"

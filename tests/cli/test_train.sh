@@ -164,13 +164,15 @@ expect_exit 2 "q_weighting: mean is refused" "$bin" train "${noconfig[@]}" --con
 check_err "... naming the key" "q_weighting"
 # next_obs: official reads the data as the official code does: the source through
 # d4rl.qlearning_dataset (its time-limit rows and last row dropped), the target shifted
-$py -c "
-import h5py, numpy as np
-with h5py.File('$work/src.hdf5') as f, h5py.File('$work/src_to.hdf5', 'w') as g:
-    for k in f: g[k] = f[k][()]
-    t = np.zeros(600, bool); t[[199, 399]] = True; g['timeouts'] = t"
-{ cat "$work/tiny.yaml"; echo "next_obs: official"; } > "$work/tiny_official.yaml"
-expect_exit 0 "next_obs: official runs" "$bin" train --source "$work/src_to.hdf5" --target "$work/tar.hdf5" --env halfcheetah --shift kinematic --threads 1 --quiet --config "$work/tiny_official.yaml" --out "$work/official_loaders"
+# (both need rows in episode order: the tiny datasets rewritten as episodes)
+cp "$work/src.hdf5" "$work/src_to.hdf5"; $py "$tiny" episodes "$work/src_to.hdf5" 199 399
+cp "$work/tar.hdf5" "$work/tar_ep.hdf5"; $py "$tiny" episodes "$work/tar_ep.hdf5"
+grep -v '^next_obs:' "$work/tiny.yaml" > "$work/tiny_official.yaml"  # the default: official
+expect_exit 0 "next_obs: official (the default) runs" "$bin" train --source "$work/src_to.hdf5" --target "$work/tar_ep.hdf5" --env halfcheetah --shift kinematic --threads 1 --quiet --config "$work/tiny_official.yaml" --out "$work/official_loaders"
+check "... and records next_obs: official in the run's config" grep -Eq '^next_obs: "?official"?$' "$work/official_loaders/config.yaml"
+expect_exit 1 "the default on rows that are not episodes is refused" "$bin" train --source "$work/src.hdf5" --target "$work/tar_ep.hdf5" --env halfcheetah --shift kinematic --threads 1 --quiet --config "$work/tiny_official.yaml" --out "$work/official_refused"
+check_err "... naming the file and the way out" "'$work/src.hdf5': next_observations\[i\] is not observations\[i+1\] in .* use next_obs: stored"
+check "... and leaves no run directory" test ! -e "$work/official_refused"
 check "... scoring 597 source rows against 299 target rows" $py -c "
 import h5py; a = h5py.File('$work/official_loaders/scores.hdf5').attrs
 assert (a['source_rows'], a['target_rows']) == (597, 299), (a['source_rows'], a['target_rows'])"
@@ -203,11 +205,11 @@ done
 # 5. scores given explicitly; from other data they are refused
 expect_exit 0 "train with --scores" "$bin" train "${common[@]}" --out "$work/given" --scores "$work/a/scores.hdf5" --seed 3
 check "given scores == computed scores -> same result" cmp -s "$work/a/checkpoints/step-000000000060.ckpt" "$work/given/checkpoints/step-000000000060.ckpt"
-"$bin" score --source "$work/other.hdf5" --target "$work/tar.hdf5" --out "$work/other_scores.hdf5" --quiet
+"$bin" score --source "$work/other.hdf5" --target "$work/tar.hdf5" --out "$work/other_scores.hdf5" --quiet --next-obs stored
 expect_exit 1 "a score file from other source data is refused" "$bin" train "${common[@]}" --out "$work/refused" --scores "$work/other_scores.hdf5"
 check "... saying so" grep -q "other source data" "$work/err.txt"
 check "... and leaves no run directory" test ! -e "$work/refused"
-"$bin" score --source "$work/src.hdf5" --target "$work/other.hdf5" --out "$work/other_target_scores.hdf5" --quiet
+"$bin" score --source "$work/src.hdf5" --target "$work/other.hdf5" --out "$work/other_target_scores.hdf5" --quiet --next-obs stored
 expect_exit 1 "a score file against other target data is refused" "$bin" train "${common[@]}" --out "$work/refused" --scores "$work/other_target_scores.hdf5"
 check "... saying so" grep -q "computed against 600 target rows, but the target dataset has" "$work/err.txt"
 expect_exit 1 "uotdf scores for algo otdf are refused" "$bin" train "${common[@]}" --out "$work/refused" --scores "$work/uotdf/scores.hdf5"

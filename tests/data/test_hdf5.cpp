@@ -386,6 +386,92 @@ TEST_CASE("without timeouts, the step after a terminal counts as step 1 of the n
   for (std::size_t k = 0; k < 4; ++k) CHECK(d.observations(k, 0) == expect_rows[k]);
 }
 
+namespace {
+// Three episodes of 4, 3 and 5 rows (time limit, terminal, time limit), rows in order:
+// next_observations[i] = observations[i+1] inside each episode.
+otdf::data::TransitionDataset ordered_episodes() {
+  const std::size_t n = 12;
+  auto d = random_dataset(n, 2, 1, 7);
+  d.terminals.fill(0.0f);
+  d.timeouts = xt::xtensor<float, 1>(xt::zeros<float>({n}));
+  (*d.timeouts)(3) = 1.0f, d.terminals(6) = 1.0f, (*d.timeouts)(11) = 1.0f;
+  for (std::size_t i = 0; i + 1 < n; ++i)
+    if (i != 3 && i != 6)
+      for (std::size_t c = 0; c < 2; ++c) d.next_observations(i, c) = d.observations(i + 1, c);
+  return d;
+}
+std::string reading_error(const fs::path& p, otdf::data::DomainReading r) {
+  try {
+    (void)otdf::data::load_for_reading(p, r);
+  } catch (const otdf::DataError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST_CASE("s' = observations[i+1] readings refuse files whose rows are not in episode order") {
+  using otdf::data::NextObs;
+  const otdf::data::DomainReading stored{false, NextObs::stored}, shifted{false, NextObs::shifted},
+      qlearning{true, NextObs::stored};
+  auto d = ordered_episodes();
+  SUBCASE("rows in episode order: every reading loads; episode ends (flagged) are not counted") {
+    const auto r = otdf::data::episode_order(d, d.timeouts->data());
+    CHECK(r.inside == 9);  // 11 rows before the last, minus the time-limit row 3 and the terminal row 6
+    CHECK(r.mismatched == 0);
+    const auto p = scratch("ordered.hdf5");
+    otdf::data::save_d4rl(d, p);
+    CHECK(reading_error(p, shifted).empty());
+    CHECK(reading_error(p, qlearning).empty());
+    CHECK(otdf::data::load_for_reading(p, qlearning).size() == 10);  // the time-limit row 3 and the last row dropped
+  }
+  SUBCASE("shuffled rows: refused by shifted and qlearning, naming the file, the count and the first row") {
+    otdf::Rng rng(3);
+    std::vector<std::size_t> order(d.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[rng.below(i)]);
+    auto s = d;
+    for (std::size_t r = 0; r < order.size(); ++r) {
+      for (std::size_t c = 0; c < 2; ++c) {
+        s.observations(r, c) = d.observations(order[r], c);
+        s.next_observations(r, c) = d.next_observations(order[r], c);
+      }
+      s.terminals(r) = d.terminals(order[r]);
+      (*s.timeouts)(r) = (*d.timeouts)(order[r]);
+    }
+    const auto r = otdf::data::episode_order(s, s.timeouts->data());
+    CHECK(r.mismatched > r.inside / 2);
+    CHECK_FALSE(r.in_order());
+    const auto p = scratch("shuffled.hdf5");
+    otdf::data::save_d4rl(s, p);
+    for (const auto& reading : {shifted, qlearning}) {
+      const std::string e = reading_error(p, reading);
+      CHECK(e.find("'" + p.string() + "'") == 0);
+      CHECK(e.find("rows inside episodes (first at row " + std::to_string(r.first) + ")") != std::string::npos);
+      CHECK(e.find("use next_obs: stored") != std::string::npos);
+    }
+    CHECK(reading_error(p, stored).empty());  // the stored next_observations are right as they are
+    CHECK(otdf::data::load_for_reading(p, stored).size() == d.size());
+  }
+  SUBCASE("up to 1 % of the rows inside episodes may differ (unflagged time limits)") {
+    const std::size_t n = 201;  // 200 rows before the last, no flags
+    auto big = random_dataset(n, 1, 1, 11);
+    big.terminals.fill(0.0f);
+    for (std::size_t i = 0; i + 1 < n; ++i) big.next_observations(i, 0) = big.observations(i + 1, 0);
+    big.next_observations(10, 0) += 1.0f, big.next_observations(20, 0) += 1.0f;
+    auto r = otdf::data::episode_order(big, nullptr);
+    CHECK(r.inside == 200);
+    CHECK(r.mismatched == 2);
+    CHECK(r.first == 10);
+    CHECK(r.in_order());
+    big.next_observations(30, 0) += 1.0f;
+    CHECK_FALSE(otdf::data::episode_order(big, nullptr).in_order());
+    // a tiny float difference is the same state
+    big.next_observations(30, 0) = big.observations(31, 0) * (1.0f + 1e-7f);
+    CHECK(otdf::data::episode_order(big, nullptr).in_order());
+  }
+}
+
 TEST_CASE("all 36 official OTDF target datasets load") {
   const fs::path dir = fs::path(OTDF_SHARED_DEFAULT) / "data" / "otdf-target";
   if (!fs::is_directory(dir)) {
@@ -404,6 +490,13 @@ TEST_CASE("all 36 official OTDF target datasets load") {
     CHECK_MESSAGE(d.size() >= 3000, name);
     CHECK_MESSAGE(d.size() <= 5000, name);
     CHECK_MESSAGE(d.extras.count("metadata/algorithm") == 1, name);
+    // The official code's readings (target shifted, and qlearning for a file used as source)
+    // accept them: their rows follow their episodes.
+    const auto order = otdf::data::episode_order(d, d.timeouts ? d.timeouts->data() : nullptr);
+    CHECK_MESSAGE(order.in_order(), name << ": " << order.mismatched << " of " << order.inside);
+    const auto plan = otdf::data::TransitionsPlan::official;
+    CHECK_MESSAGE(otdf::data::load_for_reading(entry.path(), otdf::data::target_reading(plan)).size() == d.size(), name);
+    CHECK_MESSAGE(otdf::data::load_for_reading(entry.path(), otdf::data::source_reading(plan)).size() < d.size(), name);
     ++files;
   }
   CHECK(files == 36);

@@ -21,6 +21,8 @@ def test_score_and_train_example(tmp_path):
                          check=True, capture_output=True, text=True)
     r = json.loads(out.stdout)
     assert r["robot"] == "hopper" and r["shift"] == "kinematic" and r["source_rows"] == 1500
+    # the official source reading drops the time-limit rows (horizon 50) and the last row
+    assert 1500 - 1500 // 50 <= r["scored_rows"] < 1500
     assert r["target_rows"] > 1000 and r["score_max"] <= 0 and r["train_steps"] == 40
     assert r["eval_mean_return"] == r["eval_mean_return"]  # a number, not NaN
     assert "score" in out.stderr  # progress on stderr

@@ -129,7 +129,8 @@ def test_score_mappings_like_dicts_and_paths_refused(data_dir, tmp_path):
     a path is refused with what to pass instead (it was "could not convert string to float")."""
     src, tar = otdf.load_d4rl(data_dir / "source.hdf5"), otdf.load_d4rl(data_dir / "target.hdf5")
     expected = otdf.score(src, tar)
-    np.savez(tmp_path / "source.npz", **{k: src[k] for k in ("observations", "actions", "next_observations")})
+    np.savez(tmp_path / "source.npz", **{k: src[k] for k in ("observations", "actions", "next_observations", "terminals",
+                                                             "timeouts")})
     with np.load(tmp_path / "source.npz") as npz:
         assert np.array_equal(otdf.score(npz, tar), expected)
     import h5py
@@ -143,13 +144,28 @@ def test_score_mappings_like_dicts_and_paths_refused(data_dir, tmp_path):
 def test_score_dicts_features_and_layouts(data_dir):
     src, tar = otdf.load_d4rl(data_dir / "source.hdf5"), otdf.load_d4rl(data_dir / "target.hdf5")
     feats = lambda d: np.concatenate([d["observations"], d["actions"], d["next_observations"]], 1).astype(np.float64)
-    from_dicts, log = otdf.score(src, tar, log=True)
+    from_dicts, log = otdf.score(src, tar, next_obs="stored", log=True)
     assert np.array_equal(from_dicts, otdf.score(feats(src), feats(tar)))
     # A Fortran-ordered or float32 matrix is converted, with the same result.
     assert np.array_equal(from_dicts, otdf.score(np.asfortranarray(feats(src)), feats(tar)))
     assert [c["rows"] for c in log["chunks"]] == [600] and log["settings"]["cost_fn"] == "cosine"
     shifted = otdf.score(src, tar, next_obs="shifted")
     assert shifted.shape == (599,)
+    # The default is the official code's loaders: the source as d4rl.qlearning_dataset makes it
+    # (time-limit rows and the last row dropped), the target shifted.
+    official = otdf.score(src, tar)
+    assert np.array_equal(official, otdf.score(src, tar, next_obs="official"))
+    assert official.shape == (599 - int(src["timeouts"][:-1].sum()),) and src["timeouts"][:-1].any()
+    # Rows out of episode order would pair states of different episodes under s' = obs[i+1].
+    order = np.random.default_rng(0).permutation(600)
+    shuffled = {k: v[order] for k, v in src.items()}
+    for reading in ("official", "qlearning", "shifted"):
+        with pytest.raises(ValueError, match=r"^source: next_observations\[i\] is not observations\[i\+1\] in \d+ of"):
+            otdf.score(shuffled, tar, next_obs=reading)
+    assert otdf.score(shuffled, tar, next_obs="stored").shape == (600,)
+    # A dict without terminals cannot be converted; the message says what reads it as it is.
+    with pytest.raises(ValueError, match=r"^source: missing key 'terminals' .*next_obs='stored'"):
+        otdf.score({k: src[k] for k in ("observations", "actions", "next_observations")}, tar)
 
 
 def test_uotdf_score_matches_independent_unbalanced_sinkhorn():
@@ -225,7 +241,7 @@ def test_score_refuses_dicts_of_other_dims():
     """(obs 3, act 2) against (obs 2, act 4): the same 8 feature columns, but not the same
     robot; refused with `otdf score`'s words (it was scored)."""
     with pytest.raises(ValueError, match=r"^source has \(obs 3, act 2\) dims but target has \(obs 2, act 4\)$"):
-        otdf.score(dataset(20, 3, 2, 0), dataset(10, 2, 4, 1))
+        otdf.score(dataset(20, 3, 2, 0), dataset(10, 2, 4, 1), next_obs="stored")
 
 
 def test_mask_dims_only_with_rule_uotdf():
@@ -265,9 +281,9 @@ def test_uotdf_ant_mask_from_a_dict_beside_a_matrix(ant_subsets):
     """UOTDF keeps the Ant's first 13 feature dims: a source matrix takes the mask from the
     target dict (it got half the columns, scores unlike `otdf score`'s)."""
     src, tar = ant_subsets
-    from_dicts = otdf.score(src, tar, rule="uotdf")
-    assert np.array_equal(otdf.score(features(src), tar, rule="uotdf"), from_dicts)
-    assert np.array_equal(otdf.score(src, features(tar), rule="uotdf"), from_dicts)
+    from_dicts = otdf.score(src, tar, rule="uotdf", next_obs="stored")
+    assert np.array_equal(otdf.score(features(src), tar, rule="uotdf", next_obs="stored"), from_dicts)
+    assert np.array_equal(otdf.score(src, features(tar), rule="uotdf", next_obs="stored"), from_dicts)
     assert np.array_equal(otdf.score(features(src), features(tar), rule="uotdf", mask_dims=13), from_dicts)
     assert not np.array_equal(otdf.score(features(src), features(tar), rule="uotdf", mask_dims=0), from_dicts)
 
@@ -277,11 +293,12 @@ def test_uotdf_ant_equals_the_program(ant_subsets, otdf_bin, tmp_path):
     for name, d in (("s", src), ("t", tar)):
         otdf.save_d4rl(tmp_path / f"{name}.hdf5", d)
     subprocess.run([otdf_bin, "score", "--source", str(tmp_path / "s.hdf5"), "--target", str(tmp_path / "t.hdf5"),
-                    "--out", str(tmp_path / "scores.hdf5"), "--rule", "uotdf", "--quiet"], check=True)
+                    "--out", str(tmp_path / "scores.hdf5"), "--rule", "uotdf", "--next-obs", "stored", "--quiet"],
+                   check=True)
     import h5py
     with h5py.File(tmp_path / "scores.hdf5", "r") as f:
         cli = f["cost"][()]
-    assert np.array_equal(otdf.score(features(src), tar, rule="uotdf"), cli)
+    assert np.array_equal(otdf.score(features(src), tar, rule="uotdf", next_obs="stored"), cli)
 
 
 @pytest.mark.parametrize("args,kw", [([], {}), (["--rule", "uotdf"], {"rule": "uotdf"}),

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "otdf/data/array_file.hpp"
+#include "otdf/data/features.hpp"
 #include "otdf/data/hdf5.hpp"
 
 namespace otdf::data {
@@ -99,7 +100,7 @@ inline TransitionDataset load_npz_d4rl(const std::filesystem::path& path, const 
                                              "next_observations"};
   for (const auto& [key, a] : z)
     if (!core.count(key)) d.extras[key] = detail::npz_extra(a, "'" + file + "': array '" + key + "'");
-  if (!has_next || options.qlearning) detail::convert_loaded(d, file, options);
+  if (!has_next || options.qlearning) detail::convert_loaded(d, has_next, file, options);
   return d;
 }
 
@@ -130,6 +131,16 @@ inline void save_npz_d4rl(const TransitionDataset& d, const std::filesystem::pat
 inline TransitionDataset load_dataset(const std::filesystem::path& path, const LoadOptions& options = {}) {
   return npy::is_npz(path) ? load_npz_d4rl(path, options) : load_d4rl(path, options);
 }
+// A dataset file read as one domain of a TransitionsPlan (features.hpp): converted at load for
+// the qlearning readings, and checked to follow its episodes before a shifted reading takes
+// s' = observations[i+1] (the loader checks the qlearning ones).
+inline TransitionDataset load_for_reading(const std::filesystem::path& path, const DomainReading& reading) {
+  TransitionDataset d = load_dataset(path, LoadOptions::with_qlearning(reading.qlearning));
+  if (reading.mode == NextObs::shifted && !reading.qlearning)
+    require_episode_order(d, d.timeouts ? d.timeouts->data() : nullptr, "'" + path.string() + "'");
+  return d;
+}
+
 inline void save_dataset(const TransitionDataset& d, const std::filesystem::path& path) {
   if (npy::is_npz(path)) save_npz_d4rl(d, path);
   else save_d4rl(d, path);

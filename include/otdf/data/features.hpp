@@ -35,6 +35,11 @@ namespace otdf::data {
 // (utils.call_tar_dataset), which also bootstraps across the target's episode ends.
 enum class TransitionsPlan { stored, shifted, qlearning, official };
 
+// The programs' default (`otdf train`'s next_obs, `otdf score --next-obs`, otdf.score): the
+// official code's loaders, as the project's rule for official code against paper asks (the
+// paper's s' is the true next state everywhere: `stored`, an option; docs/algorithms.md).
+inline constexpr TransitionsPlan default_transitions_plan = TransitionsPlan::official;
+
 }  // namespace otdf::data
 
 template <>

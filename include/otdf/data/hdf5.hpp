@@ -12,6 +12,7 @@
 
 #include "otdf/core/atomic_file.hpp"
 #include "otdf/data/dataset.hpp"
+#include "otdf/data/episode_order.hpp"
 #include "otdf/data/h5file.hpp"
 
 namespace otdf::data {
@@ -212,10 +213,11 @@ inline void check_loaded(TransitionDataset& d, bool has_next, const std::string&
 }
 
 // A file without next_observations (or any, with LoadOptions::qlearning) becomes
-// transitions like d4rl.qlearning_dataset.
-inline void convert_loaded(TransitionDataset& d, const std::string& file, const LoadOptions& options) {
+// transitions like d4rl.qlearning_dataset; one with them must follow its episodes.
+inline void convert_loaded(TransitionDataset& d, bool has_next, const std::string& file, const LoadOptions& options) {
   if (d.size() < 2)
     throw DataError("'" + file + "': the qlearning conversion (s' = observations[i+1]) needs at least 2 rows");
+  if (has_next) require_episode_order(d, d.timeouts ? d.timeouts->data() : nullptr, "'" + file + "'");
   convert_qlearning(d, options.max_episode_steps);
   if (d.size() == 0) throw DataError("'" + file + "': no transitions left after the qlearning conversion");
 }
@@ -247,7 +249,7 @@ inline TransitionDataset load_d4rl(const std::filesystem::path& path, const Load
     if (!core.count(key)) d.extras[key] = detail::read_extra(f, key);
   for (const auto& key : f.attribute_names("/")) d.root_attributes[key] = detail::read_root_attribute(f, key);
 
-  if (!has_next || options.qlearning) detail::convert_loaded(d, file, options);
+  if (!has_next || options.qlearning) detail::convert_loaded(d, has_next, file, options);
   return d;
 }
 

@@ -61,7 +61,7 @@ struct TrainConfig {
   std::string algo = "otdf";    // otdf | uotdf | iql | iql-star
   std::string backbone = "iql"; // iql | td3bc | cql
   std::uint64_t seed = 0;
-  std::string next_obs = "stored";  // s' of the transitions: stored | shifted (official loader)
+  std::string next_obs{to_string(data::default_transitions_plan)};  // data::TransitionsPlan
 
   // ---- official OTDF keys (values the official code actually runs with) ----
   long long batch_size = 128;  // per domain: 128 source + 128 target

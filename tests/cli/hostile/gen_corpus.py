@@ -58,6 +58,12 @@ def base(d):
     write(p("src.hdf5"), arrays(SRC_ROWS, 1))
     write(p("tar.hdf5"), arrays(TAR_ROWS, 2))
     write(p("other_src.hdf5"), arrays(SRC_ROWS, 3))  # same shape, other content (other hash)
+    # The files above are random transitions (the cases read them with next_obs stored); these
+    # are episodes (next_observations[i] = observations[i+1]), for the default reading.
+    for name, rows, seed in (("src_ep.hdf5", SRC_ROWS, 1), ("tar_ep.hdf5", TAR_ROWS, 2)):
+        a = arrays(rows, seed)
+        a["next_observations"][:-1] = a["observations"][1:]
+        write(p(name), a)
     for robot in ["hopper", "walker2d", "ant", "ant27"]:
         write(p(f"{robot}.hdf5"), arrays(SRC_ROWS, 4, robot))
 
@@ -171,7 +177,7 @@ def base(d):
 
     # ---- configs -------------------------------------------------------------------------
     tiny = ("hidden_sizes: 16\nbatch_size: 16\nvae_steps: 20\nvae_hidden: 16\neval_episodes: 2\n"
-            "eval_horizon: 25\nsteps: 60\neval_freq: 20\n")
+            "eval_horizon: 25\nsteps: 60\neval_freq: 20\nnext_obs: stored\n")
     configs = {
         "tiny.yaml": tiny,
         "tiny8.yaml": tiny.replace("hidden_sizes: 16", "hidden_sizes: 8"),
