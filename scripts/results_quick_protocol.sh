@@ -43,9 +43,11 @@ if [ ! -f "$source" ]; then
   run collect --env halfcheetah --recipe medium --size "$source_size" "${sac[@]}" --out "$source" \
     --work "$work/sac" --seed 0 --threads "$threads"
 fi
-# 2. OT scores (cached)
-scores=$work/data/scores_${source_size}.hdf5
-[ -f "$scores" ] || run score --source "$source" --target "$target" --out "$scores" --threads "$threads"
+# 2. OT scores (cached; the reading is in the name: the runs of the work directory read the data
+# as their config.yaml says, the default official since session 14, stored before, and a
+# score file of the other reading is refused)
+scores=$work/data/scores_${source_size}_official.hdf5
+[ -f "$scores" ] || run score --source "$source" --target "$target" --out "$scores" --next-obs official --threads "$threads"
 # 3. runs (--resume: continue interrupted runs, skip finished ones)
 extra=()
 [ -n "${EXTRA_CONFIG:-}" ] && extra=(--config "$(realpath "$EXTRA_CONFIG")")

@@ -158,7 +158,7 @@ ot::ScoreRule score_rule(const io::TrainConfig& c) { return c.algo == "uotdf" ? 
 data::ScoreTarget scores_target(const io::TrainConfig& c, const RunData& d) {
   const auto mode = data::target_reading(data::parse_transitions_plan(c.next_obs)).mode;
   return {static_cast<std::int64_t>(data::feature_rows(d.target, mode)), d.target_hash,
-          std::string(to_string(score_rule(c)))};
+          std::string(to_string(score_rule(c))), c.next_obs};
 }
 
 // OT scores of the source data: the given file (checked against the data) or

@@ -67,21 +67,26 @@ xt::xtensor<float, 1> dict_column(const pyb::object& d, const char* key, const s
 }
 
 // As the program's loaders (data::require_episode_order): a dict that stores next_observations
-// and terminals must follow its episodes before s' = observations[i+1] replaces them.
+// must follow its episodes before s' = observations[i+1] replaces them (without terminals, every
+// row but the last counts as inside an episode).
 void require_dict_episode_order(const pyb::object& x, const FloatArray& obs, const FloatArray& act,
                                 const std::string& what) {
-  if (!x.contains("next_observations") || !x.contains("terminals")) return;
+  if (!x.contains("next_observations")) return;
   const FloatArray next = dict_matrix(x, "next_observations", what);
-  const xt::xtensor<float, 1> terminals = dict_column(x, "terminals", what);
-  std::optional<xt::xtensor<float, 1>> timeouts;
-  if (x.contains("timeouts")) timeouts = dict_column(x, "timeouts", what);
-  const auto n = static_cast<Index>(obs.shape(0));
-  const data::TransitionView view(float_view(obs), float_view(act), ConstVectorMap<float>(terminals.data(), n),
-                                  float_view(next), ConstVectorMap<float>(terminals.data(), n));
+  const auto n = static_cast<std::size_t>(obs.shape(0));
+  const auto column = [&](const char* key) {
+    xt::xtensor<float, 1> c = x.contains(key) ? dict_column(x, key, what) : xt::zeros<float>({n});
+    if (c.size() != n)
+      throw pyb::value_error(what + ": '" + key + "' has " + std::to_string(c.size()) + " rows, 'observations' has " +
+                             std::to_string(n));
+    return c;
+  };
+  const xt::xtensor<float, 1> terminals = column("terminals"), timeouts = column("timeouts");
+  const auto rows = static_cast<Index>(n);
+  const data::TransitionView view(float_view(obs), float_view(act), ConstVectorMap<float>(terminals.data(), rows),
+                                  float_view(next), ConstVectorMap<float>(terminals.data(), rows));
   view.check_shapes(what);
-  if (timeouts && static_cast<Index>(timeouts->size()) != n)
-    throw pyb::value_error(what + ": 'timeouts' has " + std::to_string(timeouts->size()) + " rows, expected " + std::to_string(n));
-  data::require_episode_order(view, timeouts ? timeouts->data() : nullptr, what);
+  data::require_episode_order(view, timeouts.data(), what, "pass next_obs=\"stored\"");
 }
 
 // The dict's rows as d4rl.qlearning_dataset makes them (the official source loader: time-limit

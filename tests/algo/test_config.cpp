@@ -263,6 +263,7 @@ TEST_CASE("run length (steps) and actor-LR horizon (max_step) are two keys; acto
   drop_line("steps");
   drop_line("actor_weighting");
   drop_line("q_weighting");
+  drop_line("next_obs");
   const auto at = legacy.find("max_step: 1000000");
   REQUIRE(at != std::string::npos);
   legacy.replace(at, 17, "max_step: 5000");
@@ -274,6 +275,8 @@ TEST_CASE("run length (steps) and actor-LR horizon (max_step) are two keys; acto
   CHECK(old.max_step == 5000);
   CHECK(old.actor_weighting == "per_sample");
   CHECK(old.q_weighting == "kept_rows");  // uotdf runs of then dropped rejected rows: resumed alike
+  CHECK(old.next_obs == "stored");        // the default before the official loaders
+  CHECK(TrainConfig{}.next_obs == "official");
   // a current run directory loads as written
   TrainConfig now = valid_config();
   now.steps = 5000;

@@ -3,7 +3,10 @@
 
   * a header includes headers of its own folder and of LOWER layers only;
   * xtensor is reached (directly or through other otdf headers) only from data/ and from the
-    layers that read or write dataset files (algo/checked_scores.hpp, collect/).
+    layers that read or write dataset files (algo/checked_scores.hpp, collect/);
+  * MuJoCo is reached only from env/ and collect/, and not from the MuJoCo-free env headers
+    (the Environment concept, evaluation of any environment, robot names, normalized scores),
+    so a custom environment and the io component need no MuJoCo.
 
 Usage: check_layers.py INCLUDE_DIR        exit 1 and one line per violation
        check_layers.py --selftest         the checker itself catches planted violations
@@ -17,6 +20,8 @@ import planted
 # each other.
 RANK = {"core": 0, "nn": 1, "ot": 1, "data": 2, "mpi": 2, "behavior": 3, "env": 3, "rl": 4, "algo": 5, "io": 6, "collect": 7}
 NO_XTENSOR = ("core", "nn", "ot", "mpi", "io", "behavior", "env", "rl")
+MUJOCO_FREE_ENV = ("otdf/env/environment.hpp", "otdf/env/episodes.hpp", "otdf/env/mujoco_warnings.hpp",
+                   "otdf/env/robot.hpp", "otdf/env/normalized_score.hpp")
 TOP_LEVEL = ("otdf.hpp", "version.hpp")  # umbrella and version: outside the layers
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]', re.M)
 
@@ -36,13 +41,15 @@ def layer_of(rel):  # "otdf/ot/detail/blocks.hpp" -> "ot"
 
 
 def check(root):
-    graph, direct_xt, errors = {}, set(), []
+    graph, direct_xt, direct_mj, errors = {}, set(), set(), []
     for rel, path in headers(root):
         text = open(path, encoding="utf-8").read()
         incs = INCLUDE.findall(text)
         graph[rel] = [name for kind, name in incs if kind == '"' and name.startswith("otdf/")]
         if any(name.startswith("xtensor/") for _, name in incs):
             direct_xt.add(rel)
+        if any(name.startswith("mujoco/") for _, name in incs):
+            direct_mj.add(rel)
     for rel, deps in sorted(graph.items()):
         src = layer_of(rel)
         if src is None:
@@ -56,29 +63,36 @@ def check(root):
                 errors.append(f"{rel}: includes '{dep}', which does not exist")
             elif dst is not None and dst != src and dst in RANK and RANK[dst] >= RANK[src]:
                 errors.append(f"{rel}: layer '{src}' (rank {RANK[src]}) includes '{dep}' of layer '{dst}' (rank {RANK[dst]})")
-    # transitive xtensor reach
-    memo = {}
+    def reach(direct):  # rel -> the include chain to a header in `direct`, or None
+        memo = {}
 
-    def reaches(rel, stack=()):
-        if rel in memo:
-            return memo[rel]
-        if rel in stack:
-            return None
-        chain = [rel] if rel in direct_xt else None
-        for dep in graph.get(rel, []):
-            if chain:
-                break
-            sub = reaches(dep, stack + (rel,))
-            if sub:
-                chain = [rel] + sub
-        memo[rel] = chain
-        return chain
+        def reaches(rel, stack=()):
+            if rel in memo:
+                return memo[rel]
+            if rel in stack:
+                return None
+            chain = [rel] if rel in direct else None
+            for dep in graph.get(rel, []):
+                if chain:
+                    break
+                sub = reaches(dep, stack + (rel,))
+                if sub:
+                    chain = [rel] + sub
+            memo[rel] = chain
+            return chain
+        return reaches
 
+    reaches_xt, reaches_mj = reach(direct_xt), reach(direct_mj)
     for rel in sorted(graph):
         if layer_of(rel) in NO_XTENSOR:
-            chain = reaches(rel)
+            chain = reaches_xt(rel)
             if chain:
                 errors.append(f"{rel}: reaches xtensor through {' -> '.join(chain)} (only data/ may use xtensor)")
+        if layer_of(rel) in RANK and (layer_of(rel) not in ("env", "collect") or rel in MUJOCO_FREE_ENV):
+            chain = reaches_mj(rel)
+            if chain:
+                errors.append(f"{rel}: reaches MuJoCo through {' -> '.join(chain)} (only env/ and collect/ may, "
+                              "and not the MuJoCo-free env headers)")
     return errors
 
 
@@ -91,6 +105,11 @@ def selftest():
                                   "otdf/rl/r.hpp": '#include "otdf/data/d.hpp"'}, 1),
         "xtensor in data": ({"otdf/data/d.hpp": "#include <xtensor/xtensor.hpp>"}, 0),
         "unknown folder": ({"otdf/gui/w.hpp": ""}, 1),
+        "mujoco in env": ({"otdf/env/m.hpp": "#include <mujoco/mujoco.h>"}, 0),
+        "mujoco through env": ({"otdf/env/m.hpp": "#include <mujoco/mujoco.h>",
+                                "otdf/io/c.hpp": '#include "otdf/env/m.hpp"'}, 1),
+        "mujoco in a mujoco-free env header": ({"otdf/env/m.hpp": "#include <mujoco/mujoco.h>",
+                                                "otdf/env/episodes.hpp": '#include "otdf/env/m.hpp"'}, 1),
     }
     return planted.run_cases(cases, check)
 

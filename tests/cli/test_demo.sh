@@ -10,7 +10,9 @@ src_dir=${OTDF_SOURCE_DIR:?}
 py=/usr/bin/python3
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 skip_without_command demo
-$py "$src_dir/tests/cli/tiny_runs.py" config "$work/tiny.yaml"
+$py "$src_dir/tests/cli/tiny_runs.py" config "$work/tiny_runs.yaml"
+# without tiny_runs' next_obs: the demo itself reads its shuffled mixed source with stored
+grep -v '^next_obs:' "$work/tiny_runs.yaml" > "$work/tiny.yaml"
 mkdir "$work/cwd"
 tiny=(--shared "$work/no-shared" --sac-steps 300 --source-size 600 --target-size 300 --matching-size 300 --steps 40
       --eval-every 20 --eval-episodes 1 --vae-steps 20 --vae-hidden 16 --filter-batches 300 --threads 1
@@ -83,6 +85,13 @@ check "histogram and curves rendered to PNG: nothing clipped at the canvas edge"
   "import sys, svg_png; [svg_png.check_nothing_clipped(sys.argv[1] + f) for f in ('/score_histogram.svg', '/curves.svg')]" "$demo"
 (cd "$work/cwd" && OTDF_SHARED= "$bin" demo "${tiny[@]}" > "$work/out2.txt" 2> "$work/err2.txt")
 check "a re-run succeeds and reuses the runs" grep -q "already finished" "$work/err2.txt"
+check "both runs and the score file read the data with next_obs stored (the mixed source is shuffled)" $py - "$demo" <<'PY'
+import glob, h5py, sys, yaml
+runs = glob.glob(sys.argv[1] + "/runs/*/config.yaml")
+assert len(runs) == 2 and all(yaml.safe_load(open(r))["next_obs"] == "stored" for r in runs), runs
+n = h5py.File(sys.argv[1] + "/data/mixed_scores.hdf5").attrs["next_obs"]
+assert (n.decode() if isinstance(n, bytes) else n) == "stored", n
+PY
 check "... collects and scores nothing again" bash -c "! grep -qE '^\\$ otdf (collect|score)' \"$work/err2.txt\""
 check "... and prints the same report (but the time)" bash -c "cmp -s <(grep -v '^report:' \"$work/out1.txt\") <(grep -v '^report:' \"$work/out2.txt\")"
 
@@ -92,6 +101,11 @@ bad=("${tiny[@]}")
 bad[${#bad[@]}-1]=$work/bad.yaml  # the --config value
 expect_exit 2 "a --config with an unknown key is refused" env OTDF_SHARED= "$bin" demo "${bad[@]}" --work "$work/bad-demo"
 check_err "... naming the file and the key" "bad.yaml.*no_such_key"
+check "... before anything is written under --work" test ! -e "$work/bad-demo"
+{ cat "$work/tiny.yaml"; echo "next_obs: official"; } > "$work/official.yaml"
+bad[${#bad[@]}-1]=$work/official.yaml
+expect_exit 2 "a --config with another next_obs is refused" env OTDF_SHARED= "$bin" demo "${bad[@]}" --work "$work/bad-demo"
+check_err "... naming the file and why" "official.yaml.*next_obs 'official': the demo's mixed source is shuffled transitions"
 check "... before anything is written under --work" test ! -e "$work/bad-demo"
 expect_exit 2 "--eval-episodes beyond train's range is refused at once" env OTDF_SHARED= "$bin" demo "${tiny[@]}" --eval-episodes 100001 --work "$work/bad-demo"
 expect_exit 2 "--shifted-size 0 is refused" env OTDF_SHARED= "$bin" demo "${tiny[@]}" --shifted-size 0 --work "$work/bad-demo"

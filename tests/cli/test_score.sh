@@ -89,6 +89,9 @@ with h5py.File(tar) as f:
 PY
 expect_exit 0 "--next-obs official" "$bin" score --source "$work/src_to.hdf5" --target "$work/tar_ep.hdf5" --out "$work/s_official.hdf5" --next-obs official --kernel-precision double --quiet
 expect_exit 0 "... the default" "$bin" score --source "$work/src_to.hdf5" --target "$work/tar_ep.hdf5" --out "$work/s_default.hdf5" --kernel-precision double --quiet
+expect_exit 1 "the default with a target out of episode order is refused" "$bin" score --source "$work/src_to.hdf5" --target "$work/tar.hdf5" --out "$work/refused.hdf5" --quiet
+check_err "... naming the target" "'$work/tar.hdf5': next_observations\[i\] is not observations\[i+1\] in [0-9]* of 399 rows"
+check "... writing nothing" test ! -e "$work/refused.hdf5"
 check "... gives the same file but for its write time" $py -c "
 import h5py, numpy as np
 a, b = h5py.File('$work/s_official.hdf5'), h5py.File('$work/s_default.hdf5')

@@ -173,6 +173,9 @@ check "... and records next_obs: official in the run's config" grep -Eq '^next_o
 expect_exit 1 "the default on rows that are not episodes is refused" "$bin" train --source "$work/src.hdf5" --target "$work/tar_ep.hdf5" --env halfcheetah --shift kinematic --threads 1 --quiet --config "$work/tiny_official.yaml" --out "$work/official_refused"
 check_err "... naming the file and the way out" "'$work/src.hdf5': next_observations\[i\] is not observations\[i+1\] in .* use next_obs: stored"
 check "... and leaves no run directory" test ! -e "$work/official_refused"
+"$bin" score --source "$work/src_to.hdf5" --target "$work/tar_ep.hdf5" --out "$work/stored_scores.hdf5" --next-obs stored --quiet
+expect_exit 1 "scores of another reading (stored) for a default run are refused" "$bin" train --source "$work/src_to.hdf5" --target "$work/tar_ep.hdf5" --env halfcheetah --shift kinematic --threads 1 --quiet --config "$work/tiny_official.yaml" --scores "$work/stored_scores.hdf5" --out "$work/official_refused"
+check_err "... naming both readings and the command" "computed with next_obs 'stored', but the data are read with next_obs 'official' (otdf score --next-obs official)"
 check "... scoring 597 source rows against 299 target rows" $py -c "
 import h5py; a = h5py.File('$work/official_loaders/scores.hdf5').attrs
 assert (a['source_rows'], a['target_rows']) == (597, 299), (a['source_rows'], a['target_rows'])"

@@ -13,6 +13,7 @@ test -f "$work/prefix/include/otdf/otdf.hpp"
 cmake -S "$src/tests/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PATH="$work/prefix" > "$work/consumer.log"
 cmake --build "$work/consumer" -j2 >> "$work/consumer.log"
 "$work/consumer/consumer" | grep -q "^otdf $version"
+"$work/consumer/consumer" | grep -q "^return -0.968750"  # a policy on its own environment, core target only
 "$work/consumer/consumer_hdf5" "$work/d.hdf5" | grep -q "^rows 4"
 "$work/consumer/consumer_io" "$work/summary.json" | grep -q "^steps 7"
 if [ -x "$work/consumer/consumer_mpi" ]; then  # built where MPI is found; a singleton run: one rank, every chunk

@@ -444,25 +444,46 @@ TEST_CASE("s' = observations[i+1] readings refuse files whose rows are not in ep
     CHECK_FALSE(r.in_order());
     const auto p = scratch("shuffled.hdf5");
     otdf::data::save_d4rl(s, p);
-    for (const auto& reading : {shifted, qlearning}) {
-      const std::string e = reading_error(p, reading);
-      CHECK(e.find("'" + p.string() + "'") == 0);
-      CHECK(e.find("rows inside episodes (first at row " + std::to_string(r.first) + ")") != std::string::npos);
-      CHECK(e.find("use next_obs: stored") != std::string::npos);
-    }
-    CHECK(reading_error(p, stored).empty());  // the stored next_observations are right as they are
-    CHECK(otdf::data::load_for_reading(p, stored).size() == d.size());
+    const auto z = scratch("shuffled.npz");
+    otdf::data::save_dataset(s, z);
+    for (const auto& file : {p, z})
+      for (const auto& reading : {shifted, qlearning}) {
+        const std::string e = reading_error(file, reading);
+        CHECK(e.find("'" + file.string() + "'") == 0);
+        CHECK(e.find("rows inside episodes (first at row " + std::to_string(r.first) + ")") != std::string::npos);
+        CHECK(e.find("use next_obs: stored") != std::string::npos);
+        CHECK(reading_error(file, stored).empty());  // the stored next_observations are right as they are
+        CHECK(otdf::data::load_for_reading(file, stored).size() == d.size());
+      }
   }
-  SUBCASE("up to 1 % of the rows inside episodes may differ (unflagged time limits)") {
+  SUBCASE("a file without next_observations has nothing to check: converted, never refused") {
+    // 20 episodes of 5 steps ended by time limits: the conversion drops the time-limit rows, after
+    // which one converted row in 4 would look out of order, which is not the file's fault
+    const auto p = scratch("no_next_short_episodes.hdf5");
+    {
+      RawFile f(p);
+      std::vector<float> obs(100), timeouts(100, 0.0f);
+      for (std::size_t i = 0; i < 100; ++i) obs[i] = static_cast<float>(i % 5), timeouts[i] = i % 5 == 4 ? 1.0f : 0.0f;
+      f.f.write("observations", obs.data(), {100, 1});
+      f.f.write("timeouts", timeouts.data(), {100});
+      f.matrix("actions", 100, 1);
+      f.column("rewards", 100);
+      f.column("terminals", 100);
+    }
+    CHECK(otdf::data::load_for_reading(p, shifted).size() == 80);  // converted at load: time-limit rows dropped
+    CHECK(reading_error(p, shifted).empty());
+    CHECK(reading_error(p, qlearning).empty());
+  }
+  SUBCASE("up to 10 % of the rows inside episodes may differ (unflagged time limits)") {
     const std::size_t n = 201;  // 200 rows before the last, no flags
     auto big = random_dataset(n, 1, 1, 11);
     big.terminals.fill(0.0f);
     for (std::size_t i = 0; i + 1 < n; ++i) big.next_observations(i, 0) = big.observations(i + 1, 0);
-    big.next_observations(10, 0) += 1.0f, big.next_observations(20, 0) += 1.0f;
+    for (std::size_t i = 10; i <= 200; i += 10) big.next_observations(i - 1, 0) += 1.0f;  // rows 9, 19, ..., 199
     auto r = otdf::data::episode_order(big, nullptr);
     CHECK(r.inside == 200);
-    CHECK(r.mismatched == 2);
-    CHECK(r.first == 10);
+    CHECK(r.mismatched == 20);
+    CHECK(r.first == 9);
     CHECK(r.in_order());
     big.next_observations(30, 0) += 1.0f;
     CHECK_FALSE(otdf::data::episode_order(big, nullptr).in_order());
@@ -496,7 +517,9 @@ TEST_CASE("all 36 official OTDF target datasets load") {
     CHECK_MESSAGE(order.in_order(), name << ": " << order.mismatched << " of " << order.inside);
     const auto plan = otdf::data::TransitionsPlan::official;
     CHECK_MESSAGE(otdf::data::load_for_reading(entry.path(), otdf::data::target_reading(plan)).size() == d.size(), name);
-    CHECK_MESSAGE(otdf::data::load_for_reading(entry.path(), otdf::data::source_reading(plan)).size() < d.size(), name);
+    CHECK_MESSAGE(otdf::data::load_for_reading(entry.path(), otdf::data::source_reading(plan)).size() ==
+                      otdf::data::load_d4rl(entry.path(), otdf::data::LoadOptions::with_qlearning(true)).size(),
+                  name);
     ++files;
   }
   CHECK(files == 36);

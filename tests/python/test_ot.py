@@ -160,8 +160,18 @@ def test_score_dicts_features_and_layouts(data_dir):
     order = np.random.default_rng(0).permutation(600)
     shuffled = {k: v[order] for k, v in src.items()}
     for reading in ("official", "qlearning", "shifted"):
-        with pytest.raises(ValueError, match=r"^source: next_observations\[i\] is not observations\[i\+1\] in \d+ of"):
+        with pytest.raises(ValueError, match=r"^source: next_observations\[i\] is not observations\[i\+1\] in \d+ of"
+                                             r".*pass next_obs=\"stored\""):
             otdf.score(shuffled, tar, next_obs=reading)
+    # without terminals every row but the last counts as inside an episode; a flag column of
+    # another length is refused (it was read past its end)
+    no_flags = {k: shuffled[k] for k in ("observations", "actions", "next_observations")}
+    with pytest.raises(ValueError, match=r"^source: next_observations\[i\] is not observations"):
+        otdf.score(no_flags, tar, next_obs="shifted")
+    for key in ("terminals", "timeouts"):
+        short = dict(src, **{key: src[key][:-5]})
+        with pytest.raises(ValueError, match=rf"^source: '{key}' has 595 rows, 'observations' has 600$"):
+            otdf.score(short, tar, next_obs="shifted")
     assert otdf.score(shuffled, tar, next_obs="stored").shape == (600,)
     # A dict without terminals cannot be converted; the message says what reads it as it is.
     with pytest.raises(ValueError, match=r"^source: missing key 'terminals' .*next_obs='stored'"):

@@ -100,7 +100,7 @@ inline TransitionDataset load_npz_d4rl(const std::filesystem::path& path, const 
                                              "next_observations"};
   for (const auto& [key, a] : z)
     if (!core.count(key)) d.extras[key] = detail::npz_extra(a, "'" + file + "': array '" + key + "'");
-  if (!has_next || options.qlearning) detail::convert_loaded(d, has_next, file, options);
+  detail::finish_loaded(d, has_next, file, options);
   return d;
 }
 
@@ -132,13 +132,14 @@ inline TransitionDataset load_dataset(const std::filesystem::path& path, const L
   return npy::is_npz(path) ? load_npz_d4rl(path, options) : load_d4rl(path, options);
 }
 // A dataset file read as one domain of a TransitionsPlan (features.hpp): converted at load for
-// the qlearning readings, and checked to follow its episodes before a shifted reading takes
-// s' = observations[i+1] (the loader checks the qlearning ones).
-inline TransitionDataset load_for_reading(const std::filesystem::path& path, const DomainReading& reading) {
-  TransitionDataset d = load_dataset(path, LoadOptions::with_qlearning(reading.qlearning));
-  if (reading.mode == NextObs::shifted && !reading.qlearning)
-    require_episode_order(d, d.timeouts ? d.timeouts->data() : nullptr, "'" + path.string() + "'");
-  return d;
+// the qlearning readings, and, for every reading that takes s' = observations[i+1], checked to
+// follow its episodes first (LoadOptions::require_episode_order). What the programs load with;
+// a library user who pairs load_dataset with NextObs::shifted skips the check.
+inline TransitionDataset load_for_reading(const std::filesystem::path& path, const DomainReading& reading,
+                                          LoadOptions options = {}) {
+  options.qlearning = reading.qlearning;
+  options.require_episode_order = reading.qlearning || reading.mode == NextObs::shifted;
+  return load_dataset(path, options);
 }
 
 inline void save_dataset(const TransitionDataset& d, const std::filesystem::path& path) {

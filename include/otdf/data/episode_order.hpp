@@ -19,9 +19,10 @@ struct EpisodeOrder {
   std::size_t mismatched = 0;  // of those, rows whose next_observation is not observations[i+1]
   std::size_t first = 0;       // the first such row (when mismatched > 0)
 
-  // Up to 1 % of the rows may differ: files without a timeouts key end their time-limited
-  // episodes unflagged (0.1 % of rows for 1000-step episodes); shuffled rows differ nearly all.
-  [[nodiscard]] bool in_order() const { return mismatched * 100 <= inside; }
+  // Up to 10 % of the rows may differ: files without a timeouts key end their time-limited
+  // episodes unflagged (0.1 % of the rows for 1000-step episodes, 10 % for 10-step ones);
+  // shuffled or subsampled rows differ in nearly every row.
+  [[nodiscard]] bool in_order() const { return mismatched * 10 <= inside; }
 };
 
 // float32 values of one state written twice agree exactly; 1e-5 relative leaves room for a
@@ -45,15 +46,19 @@ inline EpisodeOrder episode_order(const TransitionView& d, const float* timeouts
   return r;
 }
 
-// Throws DataError naming `where` (the file) when its rows are not in episode order.
-inline void require_episode_order(const TransitionView& d, const float* timeouts, const std::string& where) {
+inline constexpr const char* kStoredReadingAdvice = "use next_obs: stored (otdf score --next-obs stored)";
+
+// Throws DataError naming `where` (the file) when its rows are not in episode order; `advice`
+// says how to read them as they are, in the caller's terms.
+inline void require_episode_order(const TransitionView& d, const float* timeouts, const std::string& where,
+                                  const std::string& advice = kStoredReadingAdvice) {
   const EpisodeOrder r = episode_order(d, timeouts);
   if (r.in_order()) return;
   throw DataError(where + ": next_observations[i] is not observations[i+1] in " + std::to_string(r.mismatched) +
                   " of " + std::to_string(r.inside) + " rows inside episodes (first at row " + std::to_string(r.first) +
                   "): the rows are not in episode order (shuffled or subsampled?), so s' = observations[i+1] "
                   "(next_obs official, the default, or qlearning / shifted) would pair states of different "
-                  "episodes; use next_obs: stored (otdf score --next-obs stored) to take the stored next_observations");
+                  "episodes; " + advice + " to take the stored next_observations");
 }
 
 }  // namespace otdf::data

@@ -32,6 +32,10 @@ struct LoadOptions {
   // Convert like d4rl.qlearning_dataset even when the file has next_observations (the
   // official OTDF code reads its source so: data::TransitionsPlan::official).
   bool qlearning = false;
+  // Refuse a file whose stored next_observations show rows out of episode order
+  // (data/episode_order.hpp), for a reading that takes s' = observations[i+1]; the qlearning
+  // conversion always checks. A file without next_observations has nothing to show.
+  bool require_episode_order = false;
 
   [[nodiscard]] static LoadOptions with_qlearning(bool on) {
     LoadOptions o;
@@ -213,13 +217,20 @@ inline void check_loaded(TransitionDataset& d, bool has_next, const std::string&
 }
 
 // A file without next_observations (or any, with LoadOptions::qlearning) becomes
-// transitions like d4rl.qlearning_dataset; one with them must follow its episodes.
-inline void convert_loaded(TransitionDataset& d, bool has_next, const std::string& file, const LoadOptions& options) {
+// transitions like d4rl.qlearning_dataset.
+inline void convert_loaded(TransitionDataset& d, const std::string& file, const LoadOptions& options) {
   if (d.size() < 2)
     throw DataError("'" + file + "': the qlearning conversion (s' = observations[i+1]) needs at least 2 rows");
-  if (has_next) require_episode_order(d, d.timeouts ? d.timeouts->data() : nullptr, "'" + file + "'");
   convert_qlearning(d, options.max_episode_steps);
   if (d.size() == 0) throw DataError("'" + file + "': no transitions left after the qlearning conversion");
+}
+
+// What every loader does once the arrays passed check_loaded: the episode-order check of the
+// stored next_observations where a reading replaces them, then the conversion.
+inline void finish_loaded(TransitionDataset& d, bool has_next, const std::string& file, const LoadOptions& options) {
+  if (has_next && (options.qlearning || options.require_episode_order))
+    require_episode_order(d, d.timeouts ? d.timeouts->data() : nullptr, "'" + file + "'");
+  if (!has_next || options.qlearning) convert_loaded(d, file, options);
 }
 
 }  // namespace detail
@@ -249,7 +260,7 @@ inline TransitionDataset load_d4rl(const std::filesystem::path& path, const Load
     if (!core.count(key)) d.extras[key] = detail::read_extra(f, key);
   for (const auto& key : f.attribute_names("/")) d.root_attributes[key] = detail::read_root_attribute(f, key);
 
-  if (!has_next || options.qlearning) detail::convert_loaded(d, has_next, file, options);
+  detail::finish_loaded(d, has_next, file, options);
   return d;
 }
 

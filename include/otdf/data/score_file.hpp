@@ -244,6 +244,7 @@ struct ScoreTarget {
   std::optional<std::int64_t> rows;
   std::string hash;
   std::string rule;
+  std::string next_obs;  // the reading of the data (data::TransitionsPlan name)
 };
 
 // Refuses scores computed for other source data (row count and feature hash must match), and
@@ -251,6 +252,14 @@ struct ScoreTarget {
 inline void check_scores_match(const ScoreFile& s, std::int64_t rows, const std::string& hash,
                                const std::string& score_path, const ScoreTarget& target = {}) {
   const std::string file = "score file '" + score_path + "'";
+  const auto setting = [&](const char* key) -> const std::string* {
+    const auto it = s.settings.find(key);
+    return it == s.settings.end() ? nullptr : std::get_if<std::string>(&it->second);
+  };
+  // First: another reading of the same files is why rows and hashes differ.
+  if (const std::string* n = setting("next_obs"); n && !target.next_obs.empty() && *n != target.next_obs)
+    throw DataError(file + " was computed with next_obs '" + *n + "', but the data are read with next_obs '" +
+                    target.next_obs + "' (otdf score --next-obs " + target.next_obs + ")");
   if (s.source_rows != rows)
     throw DataError(file + " was computed for " + std::to_string(s.source_rows) +
                     " source rows, but the source dataset has " + std::to_string(rows));
@@ -264,8 +273,7 @@ inline void check_scores_match(const ScoreFile& s, std::int64_t rows, const std:
     throw DataError(file + " was computed against other target data (content hash " + s.target_hash +
                     ", this target has " + target.hash + ")");
   if (!target.rule.empty()) {
-    const auto it = s.settings.find("rule");
-    const std::string* rule = it == s.settings.end() ? nullptr : std::get_if<std::string>(&it->second);
+    const std::string* rule = setting("rule");
     if (rule && *rule != target.rule)
       throw DataError(file + " holds '" + *rule + "' scores, but '" + target.rule + "' scores are needed (otdf score --rule " +
                       target.rule + ")");

@@ -1,9 +1,9 @@
 #pragma once
 // The environment concept: what SAC data collection (collect::SacRun) and evaluation
-// (env::evaluate_episodes, env/rollout.hpp) need from a simulator. GymEnv satisfies it; so does
-// any small task written for a test. This header needs no MuJoCo; rollout.hpp and the collector
-// include the MuJoCo harness, so using them with your own environment still needs the mujoco
-// component. RestorableEnvironment adds restore(obs): GymEnv's, which one-step replay
+// (env::evaluate_episodes, env/episodes.hpp) need from a simulator. GymEnv satisfies it; so does
+// any small task written for a test. This header and episodes.hpp need no MuJoCo; the collector
+// includes the MuJoCo harness, so SAC collection with your own environment still needs the
+// mujoco component. RestorableEnvironment adds restore(obs): GymEnv's, which one-step replay
 // (env::replay, env/state_replay.hpp, GymEnv only) uses.
 #include <concepts>
 #include <new>

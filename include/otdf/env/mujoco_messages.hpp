@@ -23,7 +23,11 @@
 
 #include <mujoco/mujoco.h>
 
+#include "otdf/env/mujoco_warnings.hpp"
+
 namespace otdf::env {
+
+static_assert(mjNWARNING == kMujocoWarningKinds, "new MuJoCo warning kinds: extend MujocoWarnings::kind_name");
 
 namespace detail {
 inline void mujoco_warning_to_stderr(const char* msg) {
@@ -42,47 +46,6 @@ inline void route_mujoco_messages_to_stderr() {
   mju_user_warning = &detail::mujoco_warning_to_stderr;
   mju_user_error = &detail::mujoco_error_exit;
 }
-
-// Warnings of one or more simulations, by MuJoCo's kinds (mjtWarning). MuJoCo prints the
-// first warning of each kind per mjData and counts all of them in mjData::warning[k].number.
-struct MujocoWarnings {
-  std::array<long long, mjNWARNING> number{};
-
-  [[nodiscard]] long long total() const {
-    long long t = 0;
-    for (long long n : number) t += n;
-    return t;
-  }
-  MujocoWarnings& operator+=(const MujocoWarnings& o) {
-    for (std::size_t k = 0; k < number.size(); ++k) number[k] += o.number[k];
-    return *this;
-  }
-  // Names of the kinds, in mjtWarning order.
-  [[nodiscard]] static const char* kind_name(std::size_t k) {
-    static constexpr std::array<const char*, 8> names = {"inertia",  "contact_full", "constraint_full", "vgeom_full",
-                                                         "bad_qpos", "bad_qvel",     "bad_qacc",        "bad_ctrl"};
-    static_assert(mjNWARNING == 8, "new MuJoCo warning kinds: extend kind_name");
-    return k < names.size() ? names[k] : "unknown";
-  }
-  // "N MuJoCo warnings (bad_qacc 3, contact_full 1)" for a summary line on stderr.
-  [[nodiscard]] std::string summary() const {
-    std::string s = std::to_string(total()) + " MuJoCo warning" + (total() == 1 ? "" : "s") + " (";
-    bool first = true;
-    for (std::size_t k = 0; k < number.size(); ++k)
-      if (number[k] > 0) {
-        s += (first ? "" : ", ") + std::string(kind_name(k)) + " " + std::to_string(number[k]);
-        first = false;
-      }
-    return s + ")";
-  }
-  // {"total": N, "by_kind": {"inertia": n0, ...}} with every kind, for --json outputs.
-  [[nodiscard]] std::string json() const {
-    std::string s = "{\"total\": " + std::to_string(total()) + ", \"by_kind\": {";
-    for (std::size_t k = 0; k < number.size(); ++k)
-      s += (k ? ", \"" : "\"") + std::string(kind_name(k)) + "\": " + std::to_string(number[k]);
-    return s + "}}";
-  }
-};
 
 // Counts the warnings of one mjData, called after every mj_step / mj_forward. MuJoCo zeroes
 // the counters in mj_resetData — also inside mj_step when a state turns non-finite, after

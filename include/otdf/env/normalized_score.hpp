@@ -5,7 +5,7 @@
 #include <string>
 
 #include "otdf/core/enum_names.hpp"
-#include "otdf/env/robots.hpp"
+#include "otdf/env/robot.hpp"
 
 namespace otdf::env {
 

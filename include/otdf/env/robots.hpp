@@ -8,12 +8,9 @@
 #include "otdf/core/enum_names.hpp"
 #include "otdf/core/error.hpp"
 #include "otdf/env/model.hpp"
+#include "otdf/env/robot.hpp"
 
 namespace otdf::env {
-
-enum class Robot { halfcheetah, hopper, walker2d, ant };
-
-inline constexpr Robot all_robots[] = {Robot::halfcheetah, Robot::hopper, Robot::walker2d, Robot::ant};
 
 // ---- descriptions ------------------------------------------------------------------------
 namespace detail {
@@ -376,20 +373,5 @@ inline const RobotSpec& robot_spec(Robot r) {
   };
   return specs[static_cast<int>(r)];
 }
-
-}  // namespace otdf::env
-
-template <>
-struct otdf::EnumNames<otdf::env::Robot> {
-  using R = otdf::env::Robot;
-  static constexpr const char* parameter = "robot";
-  static constexpr std::array<EnumName<R>, 5> names{
-      {{R::halfcheetah, "halfcheetah"}, {R::hopper, "hopper"}, {R::walker2d, "walker2d"}, {R::ant, "ant"}, {R::walker2d, "walker"}}};
-};
-
-namespace otdf::env {
-
-inline const char* robot_name(Robot r) { return to_string(r); }
-inline Robot robot_from_name(std::string_view name) { return parse_enum<Robot>(name); }
 
 }  // namespace otdf::env

@@ -37,7 +37,7 @@
 #include "otdf/core/parse_number.hpp"
 #include "otdf/data/features.hpp"
 #include "otdf/env/normalized_score.hpp"
-#include "otdf/env/robots.hpp"
+#include "otdf/env/robot.hpp"
 #include "otdf/rl/actor_weighting.hpp"
 
 namespace otdf::io {
@@ -393,6 +393,8 @@ inline TrainConfig load_run_config(const std::filesystem::path& path, const Warn
   if (root.IsMap() && !root["actor_weighting"]) c.actor_weighting = "per_sample";
   // Runs before q_weighting: uotdf dropped its rejected rows and weighted per sample.
   if (root.IsMap() && !root["q_weighting"]) c.q_weighting = "kept_rows";
+  // Before the official loaders became the default, a config without next_obs read stored.
+  if (root.IsMap() && !root["next_obs"]) c.next_obs = "stored";
   return c;
 }
 
