@@ -127,6 +127,32 @@ TEST_CASE("logger: a cut episode ends in a timeout, time-limit episodes are 1000
       CHECK(qpos.numbers[i * nq + k] == doctest::Approx(d.observations(i, k - 1)).epsilon(1e-6));
 }
 
+TEST_CASE("logger: a termination on the time limit's step is a timeout, as D4RL's collect_data.py labels it") {
+  // A Hopper under uniform actions falls within a few dozen steps: find the step T of the
+  // first termination, then log the same episode (same seed) with a time limit of exactly T.
+  const env::GymEnv free_run(env::Robot::hopper, env::EnvOptions{{}, env::Inertia::legacy, 1000});
+  collect::DatasetBuilder a(free_run.obs_dim(), free_run.act_dim(), free_run.model()->nq, free_run.model()->nv);
+  Rng rng_a(11);
+  collect::log_episodes(free_run, collect::uniform_policy(free_run), 200, rng_a, a, "test", false);
+  const data::TransitionDataset da = a.build();
+  std::size_t t = 0;
+  while (t < da.size() && da.terminals(t) == 0.0f) ++t;
+  REQUIRE(t < da.size());
+  REQUIRE((*da.timeouts)(t) == 0.0f);  // a termination before the limit: terminal, not timeout
+  const int limit = static_cast<int>(t) + 1;
+  const env::GymEnv limited(env::Robot::hopper, env::EnvOptions{{}, env::Inertia::legacy, limit});
+  collect::DatasetBuilder b(limited.obs_dim(), limited.act_dim(), limited.model()->nq, limited.model()->nv);
+  Rng rng_b(11);
+  collect::log_episodes(limited, collect::uniform_policy(limited), t + 1, rng_b, b, "test", false);
+  const data::TransitionDataset db = b.build();
+  REQUIRE(db.size() == t + 1);
+  for (std::size_t i = 0; i <= t; ++i) {
+    CHECK(db.rewards(i) == da.rewards(i));  // the same episode
+    CHECK(db.terminals(i) == 0.0f);
+    CHECK((*db.timeouts)(i) == (i == t ? 1.0f : 0.0f));
+  }
+}
+
 TEST_CASE("collect: deterministic, seed-dependent, medium-replay holds episodes of the run's buffer") {
   const auto work = std::filesystem::temp_directory_path() / ("otdf_test_collect_" + std::to_string(::getpid()));
   std::filesystem::remove_all(work);

@@ -10,8 +10,9 @@
 //  * medium-expert: medium up to the end of its last complete episode within the first half,
 //    then expert, as D4RL's stitch_dataset.py.
 // Episodes are at most 1000 steps: timeouts = 1 at the time limit, terminals = 1 on the
-// env's termination. When the row budget cuts an episode, its last row gets timeouts = 1
-// (the episode was truncated, not terminated). One SAC run (in the work directory) serves
+// env's termination before it (D4RL's collect_data.py: a termination on the time limit's own
+// step is labelled a timeout). When the row budget cuts an episode, its last row gets
+// timeouts = 1 (the episode was truncated, not terminated). One SAC run (in the work directory) serves
 // every recipe of an env, shift, seed and step budget, and resumes after interruptions.
 #include <algorithm>
 #include <cmath>
@@ -270,8 +271,10 @@ void log_episodes(const env::GymEnv& proto, Policy&& policy, std::size_t rows, R
       obs_f = obs.cast<float>();
       next_f = r.obs.cast<float>();
       a_f = a.cast<float>();
-      out.add(obs_f.data(), a_f.data(), static_cast<float>(r.reward), next_f.data(), r.terminal, r.timeout, logp,
-              qpos.data(), qvel.data());
+      // collect_data.py checks the time limit first: `if t == max_path: timeout elif done: terminal`
+      const bool at_limit = e.elapsed_steps() >= e.max_episode_steps();
+      out.add(obs_f.data(), a_f.data(), static_cast<float>(r.reward), next_f.data(), r.terminal && !at_limit,
+              r.timeout || at_limit, logp, qpos.data(), qvel.data());
       ret += r.reward;
       if (r.done()) {
         out.episode_returns.push_back(ret);

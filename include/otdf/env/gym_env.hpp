@@ -83,6 +83,7 @@ class GymEnv {
   [[nodiscard]] mjData* data() { return data_.get(); }
   [[nodiscard]] const mjData* data() const { return data_.get(); }
   [[nodiscard]] int elapsed_steps() const { return steps_; }
+  [[nodiscard]] int max_episode_steps() const { return max_steps_; }
   // MuJoCo warnings of this environment's simulation since it was made (or copied), over
   // every reset (mjData's counters restart at each reset; env/mujoco_messages.hpp).
   [[nodiscard]] const MujocoWarnings& mujoco_warnings() const { return warnings_.counts(); }
