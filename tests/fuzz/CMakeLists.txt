@@ -6,7 +6,8 @@
 #                            (and regressions/<name>); a crash writes the input under
 #                            <build>/fuzz-artifacts/<name>/
 #   fuzz_<name>_regressions  every input of regressions/<name> and seeds/<name> once
-# Both carry the ctest label "fuzz".
+# Both carry the ctest label "fuzz". fuzz_time_cap_fails checks that a run cut short by its
+# time cap fails rather than passing with fewer iterations than asked.
 option(OTDF_LIBFUZZER "Also build libfuzzer_<harness> executables (needs clang++)" OFF)
 
 set(_fuzz_dir ${CMAKE_CURRENT_SOURCE_DIR})
@@ -50,5 +51,10 @@ if(TARGET otdf_hdf5)
   otdf_add_fuzz(d4rl 1500 ctest otdf_hdf5)
   otdf_add_fuzz(score_file 800 ctest otdf_hdf5)
   otdf_add_fuzz(npz 2000 ctest otdf_hdf5)
+  add_test(NAME fuzz_time_cap_fails
+    COMMAND sh -c "out=$(\"$0\" --seed 1 --iterations 1000000000 --seconds 0.2 \"$1\" 2>&1); rc=$?; echo \"$out\" | tail -1; [ $rc -eq 1 ] && echo \"$out\" | grep -q 'time cap of 0.2 s reached after [0-9]* of 1000000000 iterations: the run is not the fixed one'"
+            $<TARGET_FILE:fuzz_npz> ${_fuzz_dir}/seeds/npz)
+  set_tests_properties(fuzz_time_cap_fails PROPERTIES LABELS fuzz TIMEOUT 60
+    ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
   otdf_add_fuzz(hdf5_raw 0 manual otdf_hdf5)
 endif()

@@ -8,7 +8,8 @@
 //
 // The run is reproducible: an explicit seeded generator, a fixed iteration count, inputs in
 // sorted order, and a pool that grows only by outcome (deterministic for one binary).
-// --seconds is a safety cap only; hitting it is reported. Before every input the driver
+// --seconds is a safety cap only: a run that hits it did not do its fixed iteration count, so
+// it fails (exit 1), saying how far it got. Before every input the driver
 // keeps a copy so that a crash (abort by a sanitizer, a failed check, a timeout) writes the
 // offending input to DIR/crash-<hash> and prints its path: copy it to
 // tests/fuzz/regressions/<harness>/ and it is replayed on every run.
@@ -313,9 +314,11 @@ int main(int argc, char** argv) {
   for (; done < iterations; ++done) {
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (elapsed > seconds) {
-      std::fprintf(stderr, "fuzz: time cap of %.0f s reached after %llu of %llu iterations\n", seconds,
-                   static_cast<unsigned long long>(done), static_cast<unsigned long long>(iterations));
-      break;
+      std::fprintf(stderr,
+                   "fuzz: time cap of %g s reached after %llu of %llu iterations: the run is not the fixed one "
+                   "(raise --seconds or lower --iterations)\n",
+                   seconds, static_cast<unsigned long long>(done), static_cast<unsigned long long>(iterations));
+      return 1;
     }
     const Bytes& base = pool[mut.below(pool.size())];
     const Bytes& other = pool[mut.below(pool.size())];
