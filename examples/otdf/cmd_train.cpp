@@ -360,11 +360,12 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
 
   constexpr bool traceable = std::is_same_v<typename Agent::Backbone, rl::IQL<float>>;
   if constexpr (traceable) {
-    if (trace && start >= 0) throw InvalidArgument("--trace records a new run from step 0, but '" + run.string() +
-                                                   "' has a checkpoint at step " + std::to_string(start));
+    if (trace && start >= 0)
+      throw InvalidArgument("--trace records a new run (trained from step 0, traced after --trace-from), but '" +
+                            run.string() + "' has a checkpoint at step " + std::to_string(start));
     if (trace) {
       trace->record_attributes(agent, c);
-      trace->snapshot(agent, "init", true, true);
+      if (trace->from() == 0) trace->snapshot(agent, "init", true, true);  // else after step --trace-from
     }
   } else if (trace) {
     throw InvalidArgument("--trace needs backbone iql (the official OTDF code's backbone)");
@@ -440,7 +441,7 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
       p.finish();
     }
     if constexpr (traceable)
-      if (trace && agent.constrained()) trace->snapshot(agent, "train_init", false, true);
+      if (trace && trace->from() == 0 && agent.constrained()) trace->snapshot(agent, "train_init", false, true);
     evaluate_and_save(0);
     start = 0;
   }
@@ -456,11 +457,11 @@ int train_agent(const io::TrainConfig& c, const RunData& d, std::vector<double> 
                   (run / run_files::checkpoints).string() + " (check the datasets and scores for extreme values)");
     losses.add(st);
     if constexpr (traceable)
-      if (trace && step <= trace->steps()) {
+      if (trace && step <= trace->last_step()) {
         trace->on_train_step(agent, step, st);
-        if (step == trace->steps()) {
+        if (step == trace->last_step()) {
           trace->write();
-          if (!quiet) std::fprintf(stderr, "otdf train: wrote the trace of steps 1-%lld\n", step);
+          if (!quiet) std::fprintf(stderr, "otdf train: wrote the trace of steps %lld-%lld\n", trace->from() + 1, step);
         }
       }
     if (step % c.eval_freq == 0 || step == c.steps) {
@@ -507,19 +508,24 @@ int run_train(const TrainArgs& a) {
   const bool resuming = a.resume && has_run;
   const io::TrainConfig c = resolve_config(a, run, resuming);
   std::unique_ptr<TrainTrace> trace;
-  if (!a.trace.empty() || a.trace_steps) {
-    if (a.trace.empty()) throw InvalidArgument("--trace-steps needs --trace FILE");
-    const long long k = a.trace_steps.value_or(20);
+  if (!a.trace.empty() || a.trace_steps || a.trace_from) {
+    if (a.trace.empty()) throw InvalidArgument(std::string(a.trace_steps ? "--trace-steps" : "--trace-from") + " needs --trace FILE");
+    const long long k = a.trace_steps.value_or(20), from = a.trace_from.value_or(0);
     if (k < 1 || k > c.steps)
       throw InvalidArgument("--trace-steps must be in [1, steps = " + std::to_string(c.steps) + "], got " + std::to_string(k));
+    if (from < 0 || from + k > c.steps)
+      throw InvalidArgument("--trace-from + --trace-steps must be at most steps = " + std::to_string(c.steps) + ", got " +
+                            std::to_string(from) + " + " + std::to_string(k));
     if (const auto preset = parse_enum<algo::Algo>(c.algo); preset != algo::Algo::otdf && preset != algo::Algo::iql_star)
       throw InvalidArgument("--trace supports algo otdf and iql-star (what the official OTDF code runs), got '" + c.algo + "'");
     if (c.backbone != "iql") throw InvalidArgument("--trace needs backbone iql (the official OTDF code's backbone)");
-    if (resuming) throw InvalidArgument("--trace records a new run from step 0; '" + run.string() + "' exists");
+    if (resuming)
+      throw InvalidArgument("--trace records a new run (trained from step 0, traced after --trace-from); '" +
+                            run.string() + "' exists");
     const fs::path tp = fs::absolute(a.trace);
     if (!fs::is_directory(tp.parent_path()))
       throw InvalidArgument("--trace: directory '" + tp.parent_path().string() + "' does not exist");
-    trace = std::make_unique<TrainTrace>(tp, k);
+    trace = std::make_unique<TrainTrace>(tp, k, from);
   }
 
   if (resuming && fs::exists(run / run_files::summary)) {
@@ -647,11 +653,16 @@ Command add_train_command(CLI::App& parent) {
   app->add_flag("--quiet", a->quiet, "No progress output");
   app->add_flag("--json", a->json, "Print the final summary (summary.json) as one JSON document on stdout");
   app->add_option("--trace", a->trace,
-                  "Write an HDF5 trace of the first --trace-steps steps (weights, batches, noise, losses) for "
+                  "Write an HDF5 trace of --trace-steps steps (weights, batches, noise, losses) for "
                   "tests/reference/check_official.py");
   app->add_option("--trace-steps", a->trace_steps, "Training (and pre-training) steps the trace records")
       ->check(integer_in(1LL))
       ->default_str("20");
+  app->add_option("--trace-from", a->trace_from,
+                  "Training steps before the trace starts (> 0: it starts from the weights and optimizer state "
+                  "after them, without pre-training)")
+      ->check(integer_in(0LL))
+      ->default_str("0");
   return {app, [a] { return run_train(*a); }};
 }
 

@@ -38,6 +38,22 @@ void put_official_mlp(const OfficialPut& put, const std::string& prefix, const M
     put_official_layer(put, prefix + "." + std::to_string(2 * l), m.layer(l), 0, m.layer(l).out_features());
 }
 
+// The IQL backbone's networks under their official module names (OTDF.policy, .q_funcs,
+// .v_func; the target Qs are a TwinQ under "target_q_funcs").
+template <class Policy>
+void put_official_policy(const OfficialPut& put, Policy& actor) {
+  put_official_mlp(put, "policy/network.network", actor.net());
+}
+template <class TwinQ>
+void put_official_twin_q(const OfficialPut& put, const std::string& module, TwinQ& q) {
+  put_official_mlp(put, module + "/network1.network", q.q1.net());
+  put_official_mlp(put, module + "/network2.network", q.q2.net());
+}
+template <class Value>
+void put_official_value(const OfficialPut& put, Value& v) {
+  put_official_mlp(put, "v_func/network.network", v.net());
+}
+
 }  // namespace official
 
 // The backbone's networks (policy, q_funcs, target_q_funcs, v_func) and/or the behavior
@@ -46,12 +62,10 @@ template <class Agent>
 void for_each_official_parameter(Agent& agent, bool backbone, bool behavior, const OfficialPut& put) {
   if (backbone) {
     auto& bb = agent.backbone();
-    official::put_official_mlp(put, "policy/network.network", bb.actor().net());
-    official::put_official_mlp(put, "q_funcs/network1.network", bb.q().q1.net());
-    official::put_official_mlp(put, "q_funcs/network2.network", bb.q().q2.net());
-    official::put_official_mlp(put, "target_q_funcs/network1.network", bb.q_target().q1.net());
-    official::put_official_mlp(put, "target_q_funcs/network2.network", bb.q_target().q2.net());
-    official::put_official_mlp(put, "v_func/network.network", bb.v().net());
+    official::put_official_policy(put, bb.actor());
+    official::put_official_twin_q(put, "q_funcs", bb.q());
+    official::put_official_twin_q(put, "target_q_funcs", bb.q_target());
+    official::put_official_value(put, bb.v());
   }
   if (behavior) {
     auto& m = agent.behavior_model();

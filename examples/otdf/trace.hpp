@@ -1,15 +1,18 @@
 #pragma once
-// `otdf train --trace FILE --trace-steps K`: a record of the first K steps of a real run that
-// tests/reference/check_official.py replays through the official OTDF PyTorch code.
+// `otdf train --trace FILE --trace-steps K [--trace-from S]`: a record of steps S+1..S+K of a
+// real run that tests/reference/check_official.py replays through the official OTDF PyTorch code.
 //
 // It holds every network's parameters under the official state_dict names and shapes
-// (policy, q_funcs, target_q_funcs, v_func, vae_policy) at construction, the first
+// (policy, q_funcs, target_q_funcs, v_func, vae_policy) at construction (S = 0), or after step
+// S together with the three Adam optimizers' moments under the same names (S > 0: the state a
+// replay needs to continue a run where advantages are large enough for the clip), the first
 // P = min(K, vae_steps) CVAE pre-training steps (batch, encoder noise, loss) and the CVAE
 // after P steps and after all of pre-training, then for each of the first K training steps the
 // sampled source batch before filtering (with its OT scores), the target batch, where the kept
 // source rows sit in the sampled batch, every random draw the step consumed (policy
 // reparameterization noise, the CVAE's latent noise in dataset_prob), the step's losses and
-// actor learning rate, and finally the parameters after step K. The layout is documented in
+// actor learning rate, and finally the parameters after step S+K. With S > 0 pre-training is
+// not recorded. The layout is documented in
 // docs/algorithms.md ("Equivalence with the official code").
 #include <cmath>
 #include <cstdint>
@@ -37,11 +40,15 @@ struct TraceArray {
 
 class TrainTrace {
  public:
-  TrainTrace(std::filesystem::path path, long long steps) : path_(std::move(path)), steps_(steps) {
+  TrainTrace(std::filesystem::path path, long long steps, long long from = 0)
+      : path_(std::move(path)), steps_(steps), from_(from) {
     detail::require(steps_ >= 1, "--trace-steps must be >= 1");
+    detail::require(from_ >= 0, "--trace-from must be >= 0");
   }
 
   [[nodiscard]] long long steps() const { return steps_; }
+  [[nodiscard]] long long from() const { return from_; }
+  [[nodiscard]] long long last_step() const { return from_ + steps_; }
 
   // ---- recording -----------------------------------------------------------------------
   template <class Agent>
@@ -56,6 +63,7 @@ class TrainTrace {
     ints_["action_dim"] = agent.target().action_dim();
     ints_["batch_size"] = a.batch;
     ints_["trace_steps"] = steps_;
+    ints_["trace_from"] = from_;
     // The trace's rules are TopFractionFilter (otdf) and KeepAll (iql-star: xi 1, no weights).
     const ot::TopFractionFilter* top = nullptr;
     if constexpr (requires { agent.rule().template get_if<ot::TopFractionFilter>(); })
@@ -73,12 +81,14 @@ class TrainTrace {
     numbers_["tau"] = b.tau;
     numbers_["lam"] = b.expectile;
     numbers_["temp"] = b.temperature;
+    numbers_["exp_adv_max"] = b.exp_adv_max;
     numbers_["actor_lr"] = b.actor_lr;
     numbers_["critic_lr"] = b.q_lr;
     numbers_["vae_lr"] = a.behavior_fit.lr;
     numbers_["max_step"] = static_cast<double>(b.max_steps);
     ints_["samples"] = agent.behavior_model().config().samples;
     ints_["latent_dim"] = agent.behavior_model().latent_dim();
+    ints_["vae_hidden"] = agent.behavior_model().config().hidden;
     pretrain_total_ = agent.constrained() ? a.behavior_fit.steps : 0;
     next_actor_lr_ = agent.backbone().actor_lr();
   }
@@ -103,13 +113,14 @@ class TrainTrace {
     pretrain_loss_.push_back(loss);
     if (t + 1 == pretrain_traced()) snapshot(agent, "pretrain/params_after", false, true);
   }
-  [[nodiscard]] long long pretrain_traced() const { return std::min(steps_, pretrain_total_); }
+  [[nodiscard]] long long pretrain_traced() const { return from_ > 0 ? 0 : std::min(steps_, pretrain_total_); }
 
   // After training step `step` (from 1).
   template <class Agent, class Stats>
   void on_train_step(Agent& agent, long long step, const Stats& st) {
+    if (step == from_) return record_start(agent);
+    if (step <= from_ || step > last_step()) return;
     const auto scores = agent.scores();
-    if (step > steps_) return;
     const auto& src = agent.source();
     const auto& tar = agent.target();
     const auto src_rows = agent.last_source_rows();
@@ -133,7 +144,7 @@ class TrainTrace {
     losses_["steps/q_loss"].push_back(st.losses.q);
     losses_["steps/actor_loss"].push_back(st.losses.actor);
     losses_["steps/mean_log_prob"].push_back(st.mean_log_prob);
-    if (step == steps_) snapshot(agent, "final", true, false);
+    if (step == last_step()) snapshot(agent, "final", true, false);
   }
 
   // Writes the file (temp file, then rename). Call after step K.
@@ -157,6 +168,46 @@ class TrainTrace {
   }
 
  private:
+  // The state after step S > 0: every network, and the Adam moments of policy, Qs and V.
+  template <class Agent>
+  void record_start(Agent& agent) {
+    snapshot(agent, "init", true, true);
+    if (agent.constrained()) snapshot(agent, "train_init", false, true);
+    auto& bb = agent.backbone();
+    snapshot_moments(bb.actor(), bb.actor_optimizer(),
+                     [](const OfficialPut& put, auto& net) { official::put_official_policy(put, net); });
+    snapshot_moments(bb.q(), bb.q_optimizer(),
+                     [](const OfficialPut& put, auto& net) { official::put_official_twin_q(put, "q_funcs", net); });
+    snapshot_moments(bb.v(), bb.v_optimizer(),
+                     [](const OfficialPut& put, auto& net) { official::put_official_value(put, net); });
+    const long long n = bb.actor_optimizer().steps();
+    detail::require(bb.q_optimizer().steps() == n && bb.v_optimizer().steps() == n,
+                    "trace: the IQL optimizers have taken different step counts");
+    ints_["optimizer_steps"] = n;
+    next_actor_lr_ = bb.actor_lr();
+  }
+
+  // An optimizer's exp_avg and exp_avg_sq under the official parameter names: a copy of the
+  // network holding the moment in place of its weights goes through the weights' own mapping.
+  template <class Net, class Opt, class PutNet>
+  void snapshot_moments(const Net& net, const Opt& opt, PutNet put_net) {
+    const std::pair<const char*, const std::vector<Eigen::Array<float, Eigen::Dynamic, 1>>*> moments[] = {
+        {"init_optimizer/exp_avg/", &opt.first_moments()}, {"init_optimizer/exp_avg_sq/", &opt.second_moments()}};
+    for (const auto& [group, values] : moments) {
+      Net holder = net;
+      auto params = holder.parameters();
+      detail::require(params.size() == values->size(), "trace: optimizer and network differ in tensor count");
+      for (std::size_t i = 0; i < params.size(); ++i) {
+        detail::require(params[i].name == opt.parameters()[i].name && params[i].size() == (*values)[i].size(),
+                        "trace: optimizer tensor '" + opt.parameters()[i].name + "' is not the network's");
+        params[i].values() = (*values)[i];
+      }
+      put_net([&, g = std::string(group)](const std::string& name, const std::vector<std::size_t>& shape,
+                                          std::vector<float> v) { arrays_[g + name] = TraceArray{shape, std::move(v)}; },
+              holder);
+    }
+  }
+
   static std::size_t product(const std::vector<std::size_t>& s) {
     std::size_t p = 1;
     for (auto d : s) p *= d;
@@ -196,6 +247,7 @@ class TrainTrace {
 
   std::filesystem::path path_;
   long long steps_;
+  long long from_;
   long long pretrain_total_ = 0;
   double next_actor_lr_ = 0;
   std::map<std::string, TraceArray> arrays_;

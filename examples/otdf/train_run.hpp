@@ -12,7 +12,7 @@ namespace otdf::cli {
 struct TrainArgs {
   std::string source, target, robot, shift, out, algo, backbone, scores, config, trace;
   std::optional<double> proportion, reg_weight;
-  std::optional<long long> steps, eval_every, eval_episodes, threads, vae_steps, trace_steps;
+  std::optional<long long> steps, eval_every, eval_episodes, threads, vae_steps, trace_steps, trace_from;
   std::optional<std::uint64_t> seed;
   bool no_weight = false, resume = false, quiet = false;
   bool accept_foreign_scores = false, json = false;  // --accept-foreign-scores, --json

@@ -161,6 +161,7 @@ C backbone_config(const io::TrainConfig& t) {
   if constexpr (requires { c.value_lr; }) c.value_lr = t.critic_lr;
   if constexpr (requires { c.expectile; }) c.expectile = t.lam;
   if constexpr (requires { c.temperature; }) c.temperature = t.temp;
+  if constexpr (requires { c.exp_adv_max; }) c.exp_adv_max = t.exp_adv_max;
   if constexpr (requires { c.hidden.width; }) c.hidden.width = static_cast<Eigen::Index>(t.hidden_sizes);
   if constexpr (requires { c.max_steps; }) c.max_steps = t.max_step;  // LR horizon, not the run length
   if constexpr (requires { c.actor_weighting; }) c.actor_weighting = parse_enum<rl::ActorWeighting>(t.actor_weighting);

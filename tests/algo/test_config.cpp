@@ -153,6 +153,8 @@ TEST_CASE("unknown keys, wrong types and out-of-range values name the key") {
   CHECK(range_error([](TrainConfig& c) { c.backbone = "awac"; }).find("'backbone'") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.reg_weight = INFINITY; }).find("'reg_weight' must be finite") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.temp = INFINITY; }).find("'temp' must be finite") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.exp_adv_max = 0; }).find("'exp_adv_max' must be > 0") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.exp_adv_max = 1000; }).empty());
   CHECK(range_error([](TrainConfig& c) { c.steps = 1000000000000LL; }).find("'steps'") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.steps = 999999999999LL; }).empty());
   // uotdf's filter has no top fraction and clamps its weights: changing them would be ignored
@@ -264,6 +266,7 @@ TEST_CASE("run length (steps) and actor-LR horizon (max_step) are two keys; acto
   drop_line("actor_weighting");
   drop_line("q_weighting");
   drop_line("next_obs");
+  drop_line("exp_adv_max");
   const auto at = legacy.find("max_step: 1000000");
   REQUIRE(at != std::string::npos);
   legacy.replace(at, 17, "max_step: 5000");
@@ -276,6 +279,7 @@ TEST_CASE("run length (steps) and actor-LR horizon (max_step) are two keys; acto
   CHECK(old.actor_weighting == "per_sample");
   CHECK(old.q_weighting == "kept_rows");  // uotdf runs of then dropped rejected rows: resumed alike
   CHECK(old.next_obs == "stored");        // the default before the official loaders
+  CHECK(old.exp_adv_max == 100.0);        // the clip every run had before the key existed
   CHECK(TrainConfig{}.next_obs == "official");
   // a current run directory loads as written
   TrainConfig now = valid_config();

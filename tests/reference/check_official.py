@@ -16,6 +16,13 @@ Usage: check_official.py TRACE.hdf5 [--official DIR] [--rtol 1e-4] [--skip-missi
 Optional trace dataset understood beyond otdf-trace-1: steps/actor_lr (K,) float64, the actor
 LR used in each step (compared at 1e-10: the only way a wrong cosine horizon shows in a short
 trace).
+Optional attribute trace_from S (default 0): the trace starts after S training steps. init/* then
+holds the networks after step S, init_optimizer/{exp_avg,exp_avg_sq}/<module>/<key> the Adam
+moments of policy, q_funcs and v_func, optimizer_steps their step count (= S); the replay loads
+them into the official optimizers, steps the official LR scheduler S times, and pre-training is
+not replayed (P = 0).
+--expect-terminals / --expect-clip fail the check unless the replayed batches hold a row with
+not_done = 0 / an exp-advantage the official clamp(max=100) cuts (so a test knows it covers them).
 Exit: 0 PASS, 1 FAIL (a quantity out of tolerance or a semantic/format difference),
       2 error (official code missing without --skip-missing, or a crash of the checker).
       --expect-fail swaps 0 and 1 (negative tests); 2 stays 2.
@@ -317,6 +324,7 @@ def compare_hyper(f, config, agent, rep):
     off = {
         "gamma": config["gamma"], "tau": config["tau"], "lam": config["lam"],
         "temp": config["temp"], "actor_lr": config["actor_lr"], "critic_lr": config["critic_lr"],
+        "exp_adv_max": 100.0,  # update_policy: torch.exp(self.temp * adv).clamp(max=100.0)
         "max_step": config["max_step"], "batch_size": config["batch_size"],
         "hidden_sizes": config["hidden_sizes"],
         "vae_lr": agent.vae_policy_optimizer.param_groups[0]["lr"],
@@ -433,7 +441,36 @@ def match_kept(t, cn, idx_off, kept, src_rows):
     return np.array([pos[subst.get(j, j)] for j in off], dtype=np.int64)
 
 
-def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K):
+def load_optimizers(f, agent, S):
+    """The Adam state after S steps (trace_from > 0) into the official optimizers, and the official
+    cosine schedule stepped S times on its own (so the replayed LR is the official one)."""
+    import warnings
+    import torch
+    n = attr(f, "optimizer_steps", int)
+    if n != S:
+        fail(f"trace: optimizer_steps {n} != trace_from {S}: the official optimizers step once per train()")
+    for opt, module in ((agent.policy_optimizer, "policy"), (agent.q_optimizer, "q_funcs"),
+                        (agent.v_optimizer, "v_func")):
+        m = group_params(f, f"init_optimizer/exp_avg/{module}")
+        v = group_params(f, f"init_optimizer/exp_avg_sq/{module}")
+        named = dict(getattr(agent, module).named_parameters())
+        if set(m) != set(named) or set(v) != set(named):
+            fail(f"init_optimizer/*/{module}: names differ from the official parameters: "
+                 f"{sorted((set(m) | set(v)) ^ set(named))}")
+        for k, p in named.items():
+            for what, a in (("exp_avg", m[k]), ("exp_avg_sq", v[k])):
+                if tuple(a.shape) != tuple(p.shape):
+                    fail(f"init_optimizer/{what}/{module}/{k}: shape {a.shape}, official {tuple(p.shape)}")
+            opt.state[p] = {"step": torch.tensor(float(S)), "exp_avg": torch.from_numpy(m[k].copy()),
+                            "exp_avg_sq": torch.from_numpy(v[k].copy())}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "lr_scheduler.step() before optimizer.step()"
+        for _ in range(S):
+            agent.policy_lr_schedule.step()
+    agent.total_it = S
+
+
+def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K, args):
     import numpy as np
     import torch
     constraint = not config["noreg"]
@@ -467,7 +504,7 @@ def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K):
     ours = {q: dset(f, f"steps/{q}", (K,)) for q in ("v_loss", "q_loss", "actor_loss", "mean_log_prob")}
     ours_lr = dset(f, "steps/actor_lr", (K,)) if "steps/actor_lr" in f else None
 
-    rec = {"v": [], "q": [], "pi": [], "logp": [], "lr": [], "state": []}
+    rec = {"v": [], "q": [], "pi": [], "logp": [], "lr": [], "state": [], "clipped": 0, "terminals": 0}
     orig_v, orig_q, orig_pi = agent.update_v_function, agent.update_q_functions, agent.update_policy
     orig_dp = agent.vae_policy.dataset_prob
 
@@ -482,9 +519,10 @@ def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K):
         rec["q"].append(float(loss.item()))
         return loss
 
-    def pi_wrap(*a, **kw):
+    def pi_wrap(advantage_batch, *a, **kw):
         rec["lr"].append(float(agent.policy_optimizer.param_groups[0]["lr"]))
-        loss = orig_pi(*a, **kw)
+        rec["clipped"] += int((torch.exp(agent.temp * advantage_batch.detach()) > 100.0).sum().item())
+        loss = orig_pi(advantage_batch, *a, **kw)
         rec["pi"].append(float(loss.item()))
         return loss
 
@@ -529,6 +567,8 @@ def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K):
             if constraint:
                 feeder.expect("standard_normal", T(pol_noise[t][perm]))
                 feeder.expect("randn_like", T(vae_noise[t][perm]))
+            rec["terminals"] += int((g["src_not_done"][t][idx_off.numpy()] == 0).sum()
+                                    + (g["tar_not_done"][t] == 0).sum())
             agent.train(src, tar, config["batch_size"], None)
             feeder.assert_consumed()
             # Harness self-check: the official code must have built the batch we expected.
@@ -556,6 +596,12 @@ def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K):
             # (3.6e-7 at t=20 for T_max=5e4), far below what the parameters can show, but
             # both sides compute the LR in double: compare it at 1e-10.
             rep.exact("actor_lr (optional)", t, ours_lr[t], rec["lr"][t], LR_RTOL)
+    print(f"coverage: {rec['terminals']} rows with not_done = 0 and {rec['clipped']} of {K * N} "
+          f"exp-advantages clipped at 100 in the {K} replayed batches")
+    if args.expect_terminals and rec["terminals"] == 0:
+        fail("--expect-terminals: no replayed batch holds a row with not_done = 0")
+    if args.expect_clip and rec["clipped"] == 0:
+        fail("--expect-clip: the official clamp(max=100) cut no exp-advantage in the replay")
     vae_after = snapshot(agent.vae_policy)
     for n in vae_before:
         if not np.array_equal(vae_before[n], vae_after[n]):
@@ -576,9 +622,12 @@ def check(args, rep):
         B, S, A = attr(f, "batch_size", int), attr(f, "state_dim", int), attr(f, "action_dim", int)
         L, M = attr(f, "latent_dim", int), attr(f, "samples", int)
         K, P = attr(f, "trace_steps", int), attr(f, "pretrain_steps_traced", int)
+        start = attr(f, "trace_from", int, required=False) or 0
         vae_steps = attr(f, "vae_steps", int)
+        if start < 0 or (start > 0 and P != 0):
+            fail(f"trace: trace_from {start} with {P} pre-training steps (a trace from S > 0 has none)")
         print(f"trace {args.trace}: algo={algo} robot={attr(f, 'robot', str)} "
-              f"shift={attr(f, 'shift', str)} K={K} P={P} vae_steps={vae_steps} "
+              f"shift={attr(f, 'shift', str)} from step {start}, K={K} P={P} vae_steps={vae_steps} "
               f"weight={int(config['weight'])} proportion={config['proportion']} "
               f"noreg={int(config['noreg'])} reg_weight={config['reg_weight']}")
         print(f"official config: {ypath}")
@@ -600,7 +649,7 @@ def check(args, rep):
                 continue
             init[net] = group_params(f, f"init/{net}")
             load_net(getattr(agent, net), init[net], f"init/{net}")
-        for n in init["q_funcs"]:
+        for n in init["q_funcs"] if start == 0 else []:
             if not np.array_equal(init["q_funcs"][n], init["target_q_funcs"][n]):
                 fail(f"init/target_q_funcs/{n} != init/q_funcs/{n}: the official target is a "
                      f"deep copy of Q at construction")
@@ -626,7 +675,9 @@ def check(args, rep):
         elif "train_init" in f:
             rep.notes.append("train_init present without the constraint (ignored)")
 
-        run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K)
+        if start > 0:
+            load_optimizers(f, agent, start)
+        run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K, args)
 
         final = {net: snapshot(getattr(agent, net)) for net in TRAINED_NETS}
         for net in TRAINED_NETS:
@@ -662,6 +713,10 @@ def main():
     ap.add_argument("--pretrain-rtol", type=float, default=1e-3,
                     help="tolerance of the VAE parameters after pre-training (at least --rtol)")
     ap.add_argument("--skip-missing", action="store_true")
+    ap.add_argument("--expect-terminals", action="store_true",
+                    help="fail unless a replayed batch holds a row with not_done = 0")
+    ap.add_argument("--expect-clip", action="store_true",
+                    help="fail unless the official clamp(max=100) cuts an exp-advantage in the replay")
     ap.add_argument("--expect-fail", action="store_true")
     args = ap.parse_args()
     args.official = os.path.normpath(args.official)

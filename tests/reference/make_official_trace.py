@@ -222,7 +222,8 @@ def main():
             f.attrs[n] = np.int64(v)
         fl = dict(max_action=1.0, proportion=prop, reg_weight=a.reg_weight, gamma=config["gamma"],
                   tau=config["tau"], lam=config["lam"], temp=config["temp"], actor_lr=config["actor_lr"],
-                  critic_lr=config["critic_lr"], vae_lr=1e-3, max_step=yaml_max_step)
+                  critic_lr=config["critic_lr"], vae_lr=1e-3, max_step=yaml_max_step,
+                  exp_adv_max=100.0)
         for n, v in fl.items():
             f.attrs[n] = np.float64(v)
         for n in NETS:

@@ -69,6 +69,7 @@ struct TrainConfig {
   double gamma = 0.99, tau = 0.005;
   double lam = 0.7;   // IQL expectile
   double temp = 3.0;  // IQL advantage inverse temperature
+  double exp_adv_max = 100.0;  // IQL: exp(temp * advantage) clipped here (official update_policy, CORL's EXP_ADV_MAX)
   long long hidden_sizes = 256;
   long long max_step = 1000000;  // T_max of the cosine actor-LR schedule (official: independent of steps)
   long long eval_freq = 10000;   // evaluate (and checkpoint) every this many steps
@@ -216,6 +217,7 @@ inline const std::vector<KeySpec>& key_specs() {
     s.push_back(number_key("tau", &TrainConfig::tau));
     s.push_back(number_key("lam", &TrainConfig::lam));
     s.push_back(number_key("temp", &TrainConfig::temp));
+    s.push_back(number_key("exp_adv_max", &TrainConfig::exp_adv_max));
     s.push_back(number_key("hidden_sizes", &TrainConfig::hidden_sizes));
     s.push_back(number_key("steps", &TrainConfig::steps));
     s.push_back(number_key("max_step", &TrainConfig::max_step));
@@ -428,6 +430,7 @@ inline void validate(const TrainConfig& c) {
   need(c.tau > 0 && c.tau <= 1, "tau", "must be in (0, 1]");
   need(c.lam > 0 && c.lam < 1, "lam", "must be in (0, 1)");
   need(std::isfinite(c.temp) && c.temp >= 0, "temp", "must be finite and >= 0");
+  need(c.exp_adv_max > 0, "exp_adv_max", "must be > 0 (the clip of exp(temp * advantage); official 100)");
   need(c.hidden_sizes >= 1 && c.hidden_sizes <= 65536, "hidden_sizes", "must be in [1, 65536]");
   // Below 1e12: checkpoint file names hold 12 digits (examples/otdf/run_checkpoints.hpp).
   need(c.steps >= 1 && c.steps < 1000000000000LL, "steps", "must be in [1, 1e12) (the run's gradient steps)");

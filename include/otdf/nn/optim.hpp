@@ -72,6 +72,9 @@ class Adam {
   [[nodiscard]] long long steps() const { return t_; }
   [[nodiscard]] const AdamConfig& config() const { return cfg_; }
   [[nodiscard]] const ParameterList<T>& parameters() const { return params_; }
+  // m and v per parameter, in the order of parameters() (torch's exp_avg, exp_avg_sq).
+  [[nodiscard]] const std::vector<Eigen::Array<T, Eigen::Dynamic, 1>>& first_moments() const { return m_; }
+  [[nodiscard]] const std::vector<Eigen::Array<T, Eigen::Dynamic, 1>>& second_moments() const { return v_; }
 
   // Moments, step count and learning rate (the parameters themselves are saved by their network).
   void save(Checkpoint& ck, const std::string& prefix) const {

@@ -171,6 +171,9 @@ class IQL : public nn::StateCheckpoint<IQL<T>> {
   nn::TwinQ<T>& q_target() { return q_target_; }
   nn::ValueNetwork<T>& v() { return v_; }
   [[nodiscard]] double actor_lr() const { return actor_opt_.lr(); }
+  [[nodiscard]] const nn::Adam<T>& actor_optimizer() const { return actor_opt_; }
+  [[nodiscard]] const nn::Adam<T>& q_optimizer() const { return q_opt_; }
+  [[nodiscard]] const nn::Adam<T>& v_optimizer() const { return v_opt_; }
   [[nodiscard]] const Vector<T>& advantage() const { return advantage_; }
   // Every trainable tensor (for determinism checks and tests).
   nn::ParameterList<T> parameters() {
