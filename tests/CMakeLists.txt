@@ -239,7 +239,9 @@ set_tests_properties(reference_checker_selftest PROPERTIES TIMEOUT 1200 SKIP_RET
 # `ctest -j2` start them first, so the rest of the suite runs beside them instead of after them.
 set_tests_properties(reference_checker_selftest PROPERTIES COST 900)
 if(TEST cli_test_official_trace)
-  set_tests_properties(cli_test_official_trace PROPERTIES COST 1000)
+  # 330 s beside the rest of the suite on a 2-core machine since it replays a 520-step Hopper
+  # run twice (session 15): more room than the other scripts' 900 s.
+  set_tests_properties(cli_test_official_trace PROPERTIES COST 1000 TIMEOUT 1500)
 endif()
 
 # The layer rule of docs/architecture.md: headers include only their own folder and lower

@@ -153,7 +153,8 @@ TEST_CASE("unknown keys, wrong types and out-of-range values name the key") {
   CHECK(range_error([](TrainConfig& c) { c.backbone = "awac"; }).find("'backbone'") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.reg_weight = INFINITY; }).find("'reg_weight' must be finite") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.temp = INFINITY; }).find("'temp' must be finite") != std::string::npos);
-  CHECK(range_error([](TrainConfig& c) { c.exp_adv_max = 0; }).find("'exp_adv_max' must be > 0") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.exp_adv_max = 0; }).find("'exp_adv_max' must be finite and > 0") != std::string::npos);
+  CHECK(range_error([](TrainConfig& c) { c.exp_adv_max = INFINITY; }).find("'exp_adv_max'") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.exp_adv_max = 1000; }).empty());
   CHECK(range_error([](TrainConfig& c) { c.steps = 1000000000000LL; }).find("'steps'") != std::string::npos);
   CHECK(range_error([](TrainConfig& c) { c.steps = 999999999999LL; }).empty());

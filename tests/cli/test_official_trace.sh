@@ -16,9 +16,10 @@ data=$shared/data/otdf-target
 py=/usr/bin/python3
 checker=$(dirname "$0")/../reference/check_official.py
 skip_without_command train
-if [ ! -f "$official/algo/OTDF.py" ] || [ ! -f "$data/halfcheetah_kinematic_medium.hdf5" ]; then
-  echo "SKIP: official OTDF code or target data not found under '$shared' (set OTDF_SHARED)"; exit 77
-fi
+for f in "$official/algo/OTDF.py" "$data/halfcheetah_kinematic_medium.hdf5" "$data/halfcheetah_morph_medium.hdf5" \
+  "$data/hopper_morph_medium.hdf5" "$data/hopper_gravity_0.5_medium.hdf5"; do
+  [ -f "$f" ] || { echo "SKIP: '$f' not found (official OTDF code and target data under OTDF_SHARED='$shared')"; exit 77; }
+done
 if ! $py -c "import torch, h5py, yaml" 2> /dev/null; then
   echo "FAIL - /usr/bin/python3 lacks torch, h5py or yaml (scripts/install-deps.sh installs python3-torch)"; exit 1
 fi
@@ -90,6 +91,7 @@ check "... is rejected by the checker" matches old_horizon --expect-fail
 printf 'eval_horizon: 20\nexp_adv_max: 1000\n' > "$work/clip1000.yaml"
 check "trace: Hopper from step $S with the advantage clipped at 1000" trace_from clip1000 "$work/clip1000.yaml"
 check "... is rejected by the checker" matches clip1000 --expect-fail
+check "... for its actor loss" grep -q "^FAIL .*actor_loss at step" "$work/check-clip1000.txt"
 
 # the trace flags' errors
 expect_exit 2 "--trace-from + --trace-steps beyond --steps is refused" "$bin" train --source "$source_file" \

@@ -430,7 +430,8 @@ inline void validate(const TrainConfig& c) {
   need(c.tau > 0 && c.tau <= 1, "tau", "must be in (0, 1]");
   need(c.lam > 0 && c.lam < 1, "lam", "must be in (0, 1)");
   need(std::isfinite(c.temp) && c.temp >= 0, "temp", "must be finite and >= 0");
-  need(c.exp_adv_max > 0, "exp_adv_max", "must be > 0 (the clip of exp(temp * advantage); official 100)");
+  need(std::isfinite(c.exp_adv_max) && c.exp_adv_max > 0, "exp_adv_max",
+       "must be finite and > 0 (the clip of exp(temp * advantage); official 100)");
   need(c.hidden_sizes >= 1 && c.hidden_sizes <= 65536, "hidden_sizes", "must be in [1, 65536]");
   // Below 1e12: checkpoint file names hold 12 digits (examples/otdf/run_checkpoints.hpp).
   need(c.steps >= 1 && c.steps < 1000000000000LL, "steps", "must be in [1, 1e12) (the run's gradient steps)");
