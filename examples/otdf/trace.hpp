@@ -6,20 +6,20 @@
 // (policy, q_funcs, target_q_funcs, v_func, vae_policy) at construction (S = 0), or after step
 // S together with the three Adam optimizers' moments under the same names (S > 0: the state a
 // replay needs to continue a run where advantages are large enough for the clip), the first
-// P = min(K, vae_steps) CVAE pre-training steps (batch, encoder noise, loss) and the CVAE
-// after P steps and after all of pre-training, then for each of the first K training steps the
-// sampled source batch before filtering (with its OT scores), the target batch, where the kept
-// source rows sit in the sampled batch, every random draw the step consumed (policy
-// reparameterization noise, the CVAE's latent noise in dataset_prob), the step's losses and
-// actor learning rate, and finally the parameters after step S+K. With S > 0 pre-training is
-// not recorded. The layout is documented in
-// docs/algorithms.md ("Equivalence with the official code").
+// P = min(K, vae_steps) CVAE pre-training steps (batch, encoder noise, loss; none when S > 0)
+// and the CVAE after P steps and after all of pre-training, then for each of the K traced
+// training steps the sampled source batch before filtering (with its OT scores), the target
+// batch, where the kept source rows sit in the sampled batch, every random draw the step
+// consumed (policy reparameterization noise, the CVAE's latent noise in dataset_prob), the
+// step's losses and actor learning rate, and finally the parameters after step S+K. The layout
+// is documented in docs/algorithms.md ("Equivalence with the official code").
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <map>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "otdf/core/atomic_file.hpp"
