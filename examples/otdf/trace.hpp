@@ -46,7 +46,6 @@ class TrainTrace {
     detail::require(from_ >= 0, "--trace-from must be >= 0");
   }
 
-  [[nodiscard]] long long steps() const { return steps_; }
   [[nodiscard]] long long from() const { return from_; }
   [[nodiscard]] long long last_step() const { return from_ + steps_; }
 
