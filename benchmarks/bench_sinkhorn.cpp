@@ -89,7 +89,7 @@ void otdf_score_chunk(benchmark::State& state, bool cold, KernelPrecision precis
 // solver's own kernels (ot::detail::SimdSweep) and block structure: `dots` streams K from
 // memory for the row dot products, `column_update` streams it for the column accumulation
 // alone, `fused` is the solver's sweep (dots of 4 rows from memory, then their column update
-// from L2). Against core/read_bandwidth/400MB at OMP_NUM_THREADS=1 they show what caps the
+// from L2; on a float K in float arithmetic, column updates of SimdSweep::single_rows rows). Against core/read_bandwidth/400MB at OMP_NUM_THREADS=1 they show what caps the
 // sweep (docs/performance.md, "Fourth round").
 enum class Phase { fused, dots, column_update };
 using SweepKernels = otdf::ot::detail::SimdSweep<otdf::simd::packet_bytes>;
@@ -100,15 +100,17 @@ template <class KS>
 [[gnu::noinline]] void row_dots(const KS* const (&rows)[4], const float* vf, const double* v, Index m, double (&d)[4]) {
   SweepKernels::row_dots(rows, vf, v, 2.0, m, std::is_same_v<KS, float>, d);
 }
-template <class KS>
-[[gnu::noinline]] void column_update(const KS* const (&rows)[4], const double (&u)[4], double* acc, Index m, bool first) {
+template <class KS, int R>
+[[gnu::noinline]] void column_update(const KS* const (&rows)[R], const double (&u)[R], double* acc, Index m, bool first) {
   SweepKernels::column_update(rows, u, acc, m, std::is_same_v<KS, float>, first);
 }
 
 template <class KS>
 void sweep_phase(benchmark::State& state, Phase phase) {
   constexpr Index n = 10000, m = 5000, block = 64;
-  std::vector<KS, HugePageAllocator<KS>> kernel(static_cast<std::size_t>(n * m));
+  constexpr Index ld = otdf::ot::detail::kernel_row_stride<KS>(m);  // the solver's row stride
+  constexpr int R = std::is_same_v<KS, float> ? SweepKernels::single_rows : 4;  // rows per column update
+  std::vector<KS, HugePageAllocator<KS>> kernel(static_cast<std::size_t>(n * ld));
   otdf::Rng rng(3);
   for (auto& k : kernel) k = static_cast<KS>(rng.uniform(0.01, 1.0));
   std::vector<double> v(m, 1.0), u(n, 1.0), parts(static_cast<std::size_t>((n + block - 1) / block * m));
@@ -117,17 +119,19 @@ void sweep_phase(benchmark::State& state, Phase phase) {
   for (auto _ : state) {
     for (Index r0 = 0; r0 < n; r0 += block) {
       double* acc = parts.data() + r0 / block * m;
-      for (Index i = r0; i + 4 <= std::min(n, r0 + block); i += 4) {
-        const KS* k0 = kernel.data() + i * m;
-        const KS* const rows[4] = {k0, k0 + m, k0 + 2 * m, k0 + 3 * m};
+      for (Index i = r0; i + R <= std::min(n, r0 + block); i += R) {
+        const KS* rows[R];
+        for (int r = 0; r < R; ++r) rows[r] = kernel.data() + (i + r) * ld;
         double* ui = u.data() + i;
-        if (phase != Phase::column_update) {
+        for (int q0 = 0; q0 < R && phase != Phase::column_update; q0 += 4) {
+          const KS* const four[4] = {rows[q0], rows[q0 + 1], rows[q0 + 2], rows[q0 + 3]};
           double d[4];
-          row_dots(rows, vf.data(), v.data(), m, d);
-          for (int q = 0; q < 4; ++q) ui[q] = 1.0 / d[q];
+          row_dots(four, vf.data(), v.data(), m, d);
+          for (int q = 0; q < 4; ++q) ui[q0 + q] = 1.0 / d[q];
         }
         if (phase == Phase::dots) continue;
-        const double ur[4] = {ui[0], ui[1], ui[2], ui[3]};
+        double ur[R];
+        for (int r = 0; r < R; ++r) ur[r] = ui[r];
         column_update(rows, ur, acc, m, i == r0);
       }
     }

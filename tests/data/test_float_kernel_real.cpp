@@ -1,8 +1,8 @@
 // The float Sinkhorn kernel (the `otdf score` default) on real data: OTDF scores of one real
 // dataset against another (official defaults: cosine cost, max_cost scaling, default ε, 100
 // iterations, threshold 1e-9) within 1e-6 relative of the double kernel, row by row. Measured
-// here with the float-arithmetic sweep of ISA builds: 2.5e-8 .. 7e-8 on six pairs
-// (docs/performance.md). Skips without ../shared.
+// here with the float-arithmetic sweep of ISA builds (8-row column updates, float row costs):
+// 5.3e-8 .. 1.0e-7 on six pairs (docs/performance.md, eighth round). Skips without ../shared.
 #include <doctest/doctest.h>
 
 #include <filesystem>

@@ -424,6 +424,40 @@ TEST_CASE("sinkhorn: row costs from inside the solve (stored K, C = -eps log K) 
   }
 }
 
+// K's rows are kernel_row_stride apart (whole cache lines); the fill gives every entry the
+// same bits wherever its row starts, so the stored kernel and the per-block recomputed one give
+// the same iterates bit for bit, for widths that are not whole lines and for both storages.
+// The float kernel's in-solve row costs (K log K in float) stay within float rounding of its plan's.
+TEST_CASE("sinkhorn: stored and recomputed kernels agree bit for bit at any width; float row costs") {
+  otdf::Rng rng(48);
+  for (Index m : {1, 13, 16, 85, 1001}) {
+    CAPTURE(m);
+    const Mat x = gaussian(140, 5, rng), y = gaussian(m, 5, rng);
+    const PointCloud<> geom(x, y, {.storage = Storage::online});
+    const LinearProblem prob(geom, random_weights(140, rng), random_weights(m, rng));
+    for (auto precision : {KernelPrecision::scalar, KernelPrecision::single}) {
+      CAPTURE(precision == KernelPrecision::single);
+      SinkhornOptions o = with_path(exact100, SinkhornPath::kernel);
+      o.kernel_precision = precision;
+      o.row_costs = true;
+      const auto stored = sinkhorn(prob, o);
+      auto two = o;  // 2 threads: other scratch buffers, the same bits
+      two.threads = 2;
+      two.min_entries_per_thread = 0;
+      CHECK(sinkhorn(prob, two).row_costs == stored.row_costs);
+      o.kernel_memory_budget_bytes = 1;
+      const auto recomputed = sinkhorn(prob, o);
+      REQUIRE(stored.row_costs.size() == 140);
+      CHECK(stored.f == recomputed.f);
+      CHECK(stored.g == recomputed.g);
+      CHECK(stored.float_kernel == (precision == KernelPrecision::single));
+      // the plan from the potentials in double, against the in-solve row costs of this K
+      const Vec direct = stored.plan().cwiseProduct(cost_matrix(geom, CostView::unscaled)).rowwise().sum();
+      CHECK(rel_diff(stored.row_costs, direct) < (precision == KernelPrecision::single ? 1e-6 : 1e-12));
+    }
+  }
+}
+
 TEST_CASE("sinkhorn: float scalar follows double") {
   otdf::Rng rng(47);
   const Mat x = gaussian(90, 6, rng), y = gaussian(60, 6, rng);

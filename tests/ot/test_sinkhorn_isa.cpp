@@ -69,25 +69,33 @@ TEST_CASE("sinkhorn sweep: the first group's column update stores what an update
   Rng rng(5);
   for (Index m : {1, 9, 64, 1001}) {
     CAPTURE(m);
-    std::vector<double> kd(static_cast<std::size_t>(4 * m));
+    constexpr int R = K::single_rows;
+    std::vector<double> kd(static_cast<std::size_t>(R * m));
     std::vector<float> kf(kd.size());
     for (std::size_t i = 0; i < kd.size(); ++i) kd[i] = kf[i] = static_cast<float>(rng.uniform(0.0, 1.0));
     const double* const rd[4] = {kd.data(), kd.data() + m, kd.data() + 2 * m, kd.data() + 3 * m};
     const float* const rf[4] = {kf.data(), kf.data() + m, kf.data() + 2 * m, kf.data() + 3 * m};
+    const float* rf8[R];
+    for (int r = 0; r < R; ++r) rf8[r] = kf.data() + r * m;
     const double u[4] = {0.3, 1.7, 0.01, 2.5};
+    const double u8[R] = {0.3, 1.7, 0.01, 2.5, 0.9, 3.1, 0.2, 1.1};
     const std::vector<double> zero(static_cast<std::size_t>(m), 0.0), junk(static_cast<std::size_t>(m), 7.5);
     auto a = zero, b = junk;
     K::axpy4<false>(rd, u, a.data(), m);
     K::axpy4<true>(rd, u, b.data(), m);  // never reads the junk
     CHECK(a == b);
     a = zero, b = junk;
-    K::axpy4_single<false>(rf, u, a.data(), m);
-    K::axpy4_single<true>(rf, u, b.data(), m);
+    K::axpy_single<false>(rf, u, a.data(), m);
+    K::axpy_single<true>(rf, u, b.data(), m);
+    CHECK(a == b);
+    a = zero, b = junk;
+    K::axpy_single<false>(rf8, u8, a.data(), m);
+    K::axpy_single<true>(rf8, u8, b.data(), m);
     CHECK(a == b);
   }
 }
 
-// The float kernel's float-arithmetic sweep (SimdSweep::dots4_single / axpy4_single) against
+// The float kernel's float-arithmetic sweep (SimdSweep::dots4_single / axpy_single) against
 // double sums of the same float entries: within the rounding of float products and of the
 // float partial sums (all terms positive, so relative to the sum), for u and v of any
 // magnitude (the power-of-two scaling keeps the float copies in range).
@@ -97,13 +105,14 @@ TEST_CASE("sinkhorn sweep: float arithmetic stays within float rounding of the d
   // float partial sums of up to chunk / (2 WF) products per accumulator, then one add of the
   // two accumulators, the product itself and the rounding of v
   const double dots_tol = (static_cast<double>(K::chunk) / (2.0 * K::WF) + 4.0) * unit;
-  const double axpy_tol = 6.0 * unit;  // 4 float products summed, the rounding of u
+  constexpr int R = K::single_rows;  // rows per column update in the sweep
+  const double axpy_tol = (R + 2.0) * unit;  // R float products summed, the rounding of u
   Rng rng(6);
   for (Index m : {1, 5, 31, 32, 33, 255, 256, 257, 1001, 5000}) {
     for (double scale : {1e-200, 1e-30, 1.0, 1e30, 1e200}) {
       CAPTURE(m);
       CAPTURE(scale);
-      std::vector<float> kf(static_cast<std::size_t>(4 * m));
+      std::vector<float> kf(static_cast<std::size_t>(R * m));
       for (auto& x : kf) x = static_cast<float>(rng.uniform(1e-3, 1.0));
       std::vector<double> v(static_cast<std::size_t>(m));
       for (auto& x : v) x = scale * rng.uniform(0.5, 2.0);
@@ -123,12 +132,15 @@ TEST_CASE("sinkhorn sweep: float arithmetic stays within float rounding of the d
         CHECK(std::abs(got[r] - want) <= dots_tol * want);
       }
 
-      const double u[4] = {0.3 * scale, 1.7 * scale, 0.01 * scale, 2.5 * scale};
+      double u[R];
+      for (int r = 0; r < R; ++r) u[r] = scale * (r % 2 ? rng.uniform(0.01, 0.1) : rng.uniform(1.0, 3.0));
+      const float* rows[R];
+      for (int r = 0; r < R; ++r) rows[r] = kf.data() + r * m;
       std::vector<double> acc(static_cast<std::size_t>(m), 0.25 * scale), want = acc;
-      K::axpy4_single<false>(rf, u, acc.data(), m);
+      K::axpy_single<false>(rows, u, acc.data(), m);
       for (Index j = 0; j < m; ++j) {
         double add = 0;
-        for (int r = 0; r < 4; ++r) add += u[r] * static_cast<double>(rf[r][j]);
+        for (int r = 0; r < R; ++r) add += u[r] * static_cast<double>(rows[r][j]);
         const auto jj = static_cast<std::size_t>(j);
         CHECK(std::abs(acc[jj] - (want[jj] + add)) <= axpy_tol * add + 2 * std::abs(want[jj]) * 1.2e-16);
       }

@@ -17,6 +17,7 @@
 //   log:    stabilised log-sum-exp on C̃ blocks (two exp per entry and iteration).
 // Column sums are accumulated per fixed row block and combined in block order, so results do
 // not depend on the thread count.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -229,60 +230,85 @@ class CostBlocks {
   const RowMatrix<S>* stored_;
 };
 
+// Row stride of K in storage type KS: m rounded up to whole 64-byte cache lines, so that every
+// row of a line-aligned buffer starts on a line. Unpadded, a 5000-column float K starts every
+// other row half-way into a line and half of the sweep's 64-byte loads span two lines (the
+// float sweep took 1.2x as long). The padding entries are 0 and never read.
+template <class KS>
+constexpr Index kernel_row_stride(Index m) {
+  constexpr Index per_line = 64 / static_cast<Index>(sizeof(KS));
+  return (m + per_line - 1) / per_line * per_line;
+}
+
 // Blocks of K = exp(−C̃/ε) in storage type KS (the compute type, or float to halve memory
-// and bandwidth): materialised once when n·m·sizeof(KS) fits the budget, else recomputed
-// from C̃ blocks on every call.
+// and bandwidth), rows kernel_row_stride apart: materialised once when n·stride·sizeof(KS)
+// fits the budget, else recomputed from C̃ blocks on every call.
 template <class G, class KS>
 class KernelBlocks {
  public:
   using S = typename G::scalar_type;
-  KernelBlocks(const G& geom, std::size_t budget, int threads, SinkhornWorkspace::Buffer<KS>* reuse)
-      : costs_(geom), inv_eps_(S(1) / geom.epsilon()), kernel_(reuse ? *reuse : own_) {
-    const double bytes = static_cast<double>(geom.n()) * static_cast<double>(geom.m()) * sizeof(KS);
+  using Buffer = SinkhornWorkspace::Buffer<KS>;  // line-aligned (HugePageAllocator)
+  KernelBlocks(const G& geom, std::size_t budget, int threads, Buffer* reuse)
+      : costs_(geom), inv_eps_(S(1) / geom.epsilon()), m_(geom.m()), ld_(kernel_row_stride<KS>(m_)),
+        kernel_(reuse ? *reuse : own_) {
+    const double bytes = static_cast<double>(geom.n()) * static_cast<double>(ld_) * sizeof(KS);
     if (bytes > static_cast<double>(budget)) return;
     stored_ = true;
     // resize keeps the capacity of a reused buffer; every entry is overwritten below
-    kernel_.resize(static_cast<std::size_t>(geom.n() * geom.m()));
-    const Index m = geom.m();
+    kernel_.resize(static_cast<std::size_t>(geom.n() * ld_));
     ThreadScratch<RowMatrix<S>> scratch(threads);
     for_each_block(geom.n(), threads, [&](Index, Index r0, Index rows) {
-      fill(costs_.get(r0, rows, scratch.local()), rows * m, kernel_.data() + r0 * m);
+      fill(costs_.get(r0, rows, scratch.local()), rows, kernel_.data() + r0 * ld_);
     });
   }
   [[nodiscard]] bool stored() const { return stored_; }
-  // Rows r0 .. r0 + rows − 1 of K; cbuf / kbuf are caller scratch buffers.
-  const KS* get(Index r0, Index rows, RowMatrix<S>& cbuf, std::vector<KS>& kbuf) const {
-    const Index m = costs_.geometry().m();
-    if (stored()) return kernel_.data() + r0 * m;
-    kbuf.resize(static_cast<std::size_t>(rows * m));
-    fill(costs_.get(r0, rows, cbuf), rows * m, kbuf.data());
+  // Distance between consecutive rows of what get() returns.
+  [[nodiscard]] Index row_stride() const { return ld_; }
+  // Rows r0 .. r0 + rows − 1 of K, row_stride() apart; cbuf / kbuf are caller scratch buffers.
+  const KS* get(Index r0, Index rows, RowMatrix<S>& cbuf, Buffer& kbuf) const {
+    if (stored()) return kernel_.data() + r0 * ld_;
+    kbuf.resize(static_cast<std::size_t>(rows * ld_));
+    fill(costs_.get(r0, rows, cbuf), rows, kbuf.data());
     return kbuf.data();
   }
 
  private:
-  void fill(const S* c, Index count, KS* k) const {
+  static constexpr Index kLine = 64 / static_cast<Index>(sizeof(S));  // entries of S per cache line
+  // k = exp(−c/ε) for `rows` rows of m costs (contiguous) into rows ld_ apart (line-aligned).
+  // Every entry goes through Eigen's packet exp: whole lines in place (KS = S) or through a
+  // line-aligned buffer, and the last partial line through a zero-padded buffer. So an entry's
+  // bits depend neither on where its row starts nor on m.
+  void fill(const S* c, Index rows, KS* k) const {
     using A = Eigen::Array<S, Eigen::Dynamic, 1>;
-    const Eigen::Map<const A> ca(c, count);
-    Eigen::Map<Eigen::Array<KS, Eigen::Dynamic, 1>> ka(k, count);
-    if constexpr (std::is_same_v<KS, S>) {
-      ka = (ca * (-inv_eps_)).exp();
-    } else {
-      // exp in S through a small buffer, then narrowed: Eigen evaluates exp().cast<float>()
-      // of doubles with scalar std::exp (no packet cast), 10% of a float-kernel solve.
-      constexpr Index step = 1024;
-      alignas(64) S buf[step];
-      for (Index i0 = 0; i0 < count; i0 += step) {
-        const Index len = std::min(step, count - i0);
-        Eigen::Map<A>(buf, len) = (ca.segment(i0, len) * (-inv_eps_)).exp();
-        for (Index i = 0; i < len; ++i) k[i0 + i] = static_cast<KS>(buf[i]);
+    constexpr Index step = 1024;  // a multiple of kLine
+    alignas(64) S buf[step];
+    for (Index i = 0; i < rows; ++i) {
+      const S* ci = c + i * m_;
+      KS* ki = k + i * ld_;
+      Index j = 0;
+      if constexpr (std::is_same_v<KS, S>) {
+        j = m_ - m_ % kLine;
+        Eigen::Map<A>(ki, j) = (Eigen::Map<const A>(ci, j) * (-inv_eps_)).exp();
       }
+      // else exp in S, then narrowed: Eigen evaluates exp().cast<float>() of doubles with scalar
+      // std::exp (no packet cast), 10% of a float-kernel solve.
+      for (; j < m_; j += step) {
+        const Index len = std::min(step, m_ - j), padded = (len + kLine - 1) / kLine * kLine;
+        std::copy_n(ci + j, len, buf);
+        std::fill(buf + len, buf + padded, S(0));
+        Eigen::Map<A>(buf, padded) *= -inv_eps_;
+        Eigen::Map<A>(buf, padded) = Eigen::Map<A>(buf, padded).exp();
+        for (Index q = 0; q < len; ++q) ki[j + q] = static_cast<KS>(buf[q]);
+      }
+      std::fill(ki + m_, ki + ld_, KS(0));
     }
   }
 
   CostBlocks<G> costs_;
   S inv_eps_;
-  SinkhornWorkspace::Buffer<KS> own_;
-  SinkhornWorkspace::Buffer<KS>& kernel_;
+  Index m_, ld_;
+  Buffer own_;
+  Buffer& kernel_;
   bool stored_ = false;
 };
 
@@ -386,7 +412,7 @@ struct SimdSweep {
       a = P::fmadd(u3, P::load(k[3] + j), a);
       P::store(acc + j, a);
     }
-    tail4(k, u, acc, full, m, First);
+    tail(k, u, acc, full, m, First);
   }
 
   // Float kernel in float arithmetic (SinkhornOptions::kernel_precision = single, when
@@ -433,27 +459,29 @@ struct SimdSweep {
       out[r] = t;
     }
   }
-  // acc[j] += Σ_r u[r] k[r][j]: the 4-row sum in float (u scaled by one power of two for the
+  // acc[j] += Σ_r u[r] k[r][j]: the R-row sum in float (u scaled by one power of two for the
   // group), widened and added to the double acc; the columns past the last full WF in double.
-  template <bool First = false>
-  static void axpy4_single(const float* const (&k)[4], const double (&u)[4], double* acc, Index m) {
-    const int e = pow2_exponent(std::max(std::max(u[0], u[1]), std::max(u[2], u[3])));
+  // The sweep uses R = 8 (single_rows): one read-modify-write of the double acc per 8 rows
+  // rather than 4 cut the float sweep by ≈ 6 % (docs/performance.md, eighth round).
+  template <bool First = false, int R>
+  static void axpy_single(const float* const (&k)[R], const double (&u)[R], double* acc, Index m) {
+    const int e = pow2_exponent(*std::max_element(u, u + R));
     const double down = std::ldexp(1.0, -e);
     const V up = P::set1(std::ldexp(1.0, e));
-    VF uf[4];
-    for (int r = 0; r < 4; ++r) uf[r] = PF::set1(static_cast<float>(u[r] * down));
+    VF uf[R];
+    for (int r = 0; r < R; ++r) uf[r] = PF::set1(static_cast<float>(u[r] * down));
     const Index full = m - m % WF;
     for (Index j = 0; j < full; j += WF) {
       VF a = PF::fmadd(uf[0], PF::load(k[0] + j), PF::zero());
-      a = PF::fmadd(uf[1], PF::load(k[1] + j), a);
-      a = PF::fmadd(uf[2], PF::load(k[2] + j), a);
-      a = PF::fmadd(uf[3], PF::load(k[3] + j), a);
+#pragma GCC unroll 8
+      for (int r = 1; r < R; ++r) a = PF::fmadd(uf[r], PF::load(k[r] + j), a);
       const V lo = First ? P::zero() : P::load(acc + j), hi = First ? P::zero() : P::load(acc + j + W);
       P::store(acc + j, P::fmadd(P::widen_lo(a), up, lo));
       P::store(acc + j + W, P::fmadd(P::widen_hi(a), up, hi));
     }
-    tail4(k, u, acc, full, m, First);
+    tail(k, u, acc, full, m, First);
   }
+  static constexpr int single_rows = 8;  // rows per column update of the float-arithmetic sweep
 
   // The sweep's two steps for 4 rows of K stored as KS, in float arithmetic when `single`
   // (float K only; vf = v / vscale, KernelSweep::scale_v), else in double.
@@ -465,22 +493,23 @@ struct SimdSweep {
     }
     dots4(k, v, m, out);
   }
-  // first: the block's first group (its column update stores instead of adding).
-  template <class KS>
-  static void column_update(const KS* const (&k)[4], const double (&u)[4], double* acc, Index m, bool single,
+  // first: the block's first group (its column update stores instead of adding). R rows: 4,
+  // or single_rows in float arithmetic.
+  template <class KS, int R>
+  static void column_update(const KS* const (&k)[R], const double (&u)[R], double* acc, Index m, bool single,
                             bool first) {
     if constexpr (std::is_same_v<KS, float>) {
-      if (single) return first ? axpy4_single<true>(k, u, acc, m) : axpy4_single<false>(k, u, acc, m);
+      if (single) return first ? axpy_single<true>(k, u, acc, m) : axpy_single<false>(k, u, acc, m);
     }
-    first ? axpy4<true>(k, u, acc, m) : axpy4<false>(k, u, acc, m);
+    if constexpr (R == 4) first ? axpy4<true>(k, u, acc, m) : axpy4<false>(k, u, acc, m);
   }
 
  private:
-  template <class KS>
-  static void tail4(const KS* const (&k)[4], const double (&u)[4], double* acc, Index from, Index m, bool first) {
+  template <class KS, int R>
+  static void tail(const KS* const (&k)[R], const double (&u)[R], double* acc, Index from, Index m, bool first) {
     for (Index j = from; j < m; ++j) {
       if (first) acc[j] = 0;
-      for (int r = 0; r < 4; ++r) acc[j] = std::fma(u[r], static_cast<double>(k[r][j]), acc[j]);
+      for (int r = 0; r < R; ++r) acc[j] = std::fma(u[r], static_cast<double>(k[r][j]), acc[j]);
     }
   }
 };
@@ -505,9 +534,13 @@ struct KernelSweep : SweepBase<G> {
   KernelBlocks<G, KS> kernel;
   Vec u, v, v_next, s;
   RowMatrix<S> parts;
-  struct Buffers {  // per-thread scratch for recomputed (not stored) kernel blocks
-    RowMatrix<S> c;
-    std::vector<KS> k;
+  struct Buffers {  // per-thread scratch
+    RowMatrix<S> c;                         // recomputed (not stored) cost blocks
+    typename KernelBlocks<G, KS>::Buffer k;  // ... and their kernel
+    // K log K of 4 rows (row_costs in float). Line-aligned like K: Eigen evaluates the entries
+    // before the first aligned packet with scalar std::log, so an unaligned buffer would make
+    // the bits depend on where the allocator put it.
+    SinkhornWorkspace::Buffer<float> klogk;
   };
   mutable ThreadScratch<Buffers> scratch;
   bool healthy = true;
@@ -525,21 +558,29 @@ struct KernelSweep : SweepBase<G> {
   void sweep(bool update_rows) {
     if (single_arithmetic && update_rows) scale_v();
     for_each_block(n, threads, [&](Index b, Index r0, Index rows) {
-      auto& [cbuf, kbuf] = scratch.local();
-      const KS* kb = kernel.get(r0, rows, cbuf, kbuf);
+      auto& buf = scratch.local();
+      const KS* kb = kernel.get(r0, rows, buf.c, buf.k);
+      const Index ld = kernel.row_stride();
       S* acc = parts.row(b).data();
       if (!simd_sweep || rows < 4) std::fill(acc, acc + m, S(0));  // the ISA path's first group stores
       Index i = 0;
-      for (; i + 4 <= rows; i += 4) rows4(kb + i * m, r0 + i, acc, update_rows, i == 0);
-      for (; i < rows; ++i) row1(kb + i * m, r0 + i, acc, update_rows);
+      if constexpr (simd_sweep && std::is_same_v<KS, float>) {
+        if (single_arithmetic)
+          for (; i + kSingleRows <= rows; i += kSingleRows)
+            rows_simd<kSingleRows>(kb + i * ld, ld, r0 + i, acc, update_rows, i == 0);
+      }
+      for (; i + 4 <= rows; i += 4) rows4(kb + i * ld, ld, r0 + i, acc, update_rows, i == 0);
+      for (; i < rows; ++i) row1(kb + i * ld, r0 + i, acc, update_rows);
     });
   }
   // vf = v / 2^e in float with max v / 2^e in [0.5, 1) (the float-arithmetic sweep's copy).
-  void scale_v() {
-    const int e = pow2_exponent(v.maxCoeff());
-    v_scale = std::ldexp(1.0, e);
+  void scale_v() { v_scale = scale_to_float(v, vf.data()); }
+  // out = x / 2^e in float with max x / 2^e in [0.5, 1); returns 2^e.
+  static double scale_to_float(const Vec& x, float* out) {
+    const int e = pow2_exponent(x.maxCoeff());
     const double down = std::ldexp(1.0, -e);
-    for (Index j = 0; j < m; ++j) vf[static_cast<std::size_t>(j)] = static_cast<float>(v[j] * down);
+    for (Index j = 0; j < x.size(); ++j) out[j] = static_cast<float>(x[j] * down);
+    return std::ldexp(1.0, e);
   }
   S scaling(Index i, S kv) const {
     const S ui = prob.a()[i] / kv;
@@ -548,13 +589,19 @@ struct KernelSweep : SweepBase<G> {
   // The ISA path of the sweep (simd::kernel_isa): the double compute type in avx512 / avx2-fma
   // builds; the plain loops below otherwise.
   static constexpr bool simd_sweep = std::is_same_v<S, double> && simd::packet_bytes > 0;
+#ifdef OTDF_SIMD_KERNELS
+  static constexpr int kSingleRows = SimdSweep<simd::packet_bytes>::single_rows;
+#else
+  static constexpr int kSingleRows = 4;
+#endif
 
-  void rows4(const KS* k0, Index i0, S* acc, bool update_rows, [[maybe_unused]] bool first) {
+  // Rows i0 .. i0 + 3, from k0 on, ld apart.
+  void rows4(const KS* k0, Index ld, Index i0, S* acc, bool update_rows, [[maybe_unused]] bool first) {
     if constexpr (simd_sweep) {
-      rows4_simd(k0, i0, acc, update_rows, first);
+      rows_simd<4>(k0, ld, i0, acc, update_rows, first);
       return;
     }
-    const KS *k1 = k0 + m, *k2 = k1 + m, *k3 = k2 + m;
+    const KS *k1 = k0 + ld, *k2 = k1 + ld, *k3 = k2 + ld;
     if (update_rows) {
       const S* vp = v.data();
 #if defined(OTDF_PORTABLE) && OTDF_PORTABLE
@@ -582,21 +629,29 @@ struct KernelSweep : SweepBase<G> {
       acc[j] += u0 * static_cast<S>(k0[j]) + u1 * static_cast<S>(k1[j]) + u2 * static_cast<S>(k2[j]) +
                 u3 * static_cast<S>(k3[j]);
   }
-  void rows4_simd([[maybe_unused]] const KS* k0, [[maybe_unused]] Index i0, [[maybe_unused]] S* acc,
-                  [[maybe_unused]] bool update_rows, [[maybe_unused]] bool first) {
+  // R rows (a multiple of 4) from k0 on, ld apart: dot products 4 rows at a time, then one
+  // column update of all R.
+  template <int R>
+  void rows_simd([[maybe_unused]] const KS* k0, [[maybe_unused]] Index ld, [[maybe_unused]] Index i0,
+                 [[maybe_unused]] S* acc, [[maybe_unused]] bool update_rows, [[maybe_unused]] bool first) {
 #ifdef OTDF_SIMD_KERNELS
     if constexpr (simd_sweep) {
       using K = SimdSweep<simd::packet_bytes>;
-      const KS* const rows[4] = {k0, k0 + m, k0 + 2 * m, k0 + 3 * m};
+      const KS* rows[R];
+      for (int r = 0; r < R; ++r) rows[r] = k0 + r * ld;
       if (update_rows) {
-        double d[4];
-        K::row_dots(rows, vf.data(), v.data(), v_scale, m, single_arithmetic, d);
-        for (Index q = 0; q < 4; ++q) {
-          s[i0 + q] = d[q];
-          u[i0 + q] = scaling(i0 + q, d[q]);
+        for (int q0 = 0; q0 < R; q0 += 4) {
+          const KS* const four[4] = {rows[q0], rows[q0 + 1], rows[q0 + 2], rows[q0 + 3]};
+          double d[4];
+          K::row_dots(four, vf.data(), v.data(), v_scale, m, single_arithmetic, d);
+          for (Index q = 0; q < 4; ++q) {
+            s[i0 + q0 + q] = d[q];
+            u[i0 + q0 + q] = scaling(i0 + q0 + q, d[q]);
+          }
         }
       }
-      const double ur[4] = {u[i0], u[i0 + 1], u[i0 + 2], u[i0 + 3]};
+      double ur[R];
+      for (int r = 0; r < R; ++r) ur[r] = u[i0 + r];
       K::column_update(rows, ur, acc, m, single_arithmetic, first);
     }
 #endif
@@ -658,18 +713,55 @@ struct KernelSweep : SweepBase<G> {
   [[nodiscard]] Vec row_costs(S inv_scale) const {
     Vec r(n);
     const S to_cost = -eps / inv_scale;
+    const bool single = single_row_costs();
+    std::vector<float> vs(single ? static_cast<std::size_t>(m) : 0);
+    const double vs_scale = single ? scale_to_float(v, vs.data()) : 1.0;
     for_each_block(n, threads, [&](Index, Index r0, Index rows) {
-      auto& [cbuf, kbuf] = scratch.local();
+      auto& [cbuf, kbuf, klogk] = scratch.local();
       const KS* kb = kernel.get(r0, rows, cbuf, kbuf);
+      const Index ld = kernel.row_stride();
+      Index i = 0;
+      if (single) {
+        klogk.resize(static_cast<std::size_t>(4 * ld));
+        for (; i + 4 <= rows; i += 4) {
+          double d[4];
+          klogk_v4(kb + i * ld, ld, vs.data(), vs_scale, klogk.data(), d);
+          for (Index q = 0; q < 4; ++q) r[r0 + i + q] = to_cost * u[r0 + i + q] * d[q];
+        }
+      }
       Eigen::Array<S, 1, Eigen::Dynamic> k(m);
-      for (Index i = 0; i < rows; ++i) {
-        k = Eigen::Map<const Eigen::Array<KS, 1, Eigen::Dynamic>>(kb + i * m, m).template cast<S>();
+      for (; i < rows; ++i) {
+        k = Eigen::Map<const Eigen::Array<KS, 1, Eigen::Dynamic>>(kb + i * ld, m).template cast<S>();
         // max(k, tiny) keeps 0·log 0 = 0 without a (non-vectorising) select
         const S klogk_v = (k * k.max(std::numeric_limits<S>::min()).log() * v.transpose().array()).sum();
         r[r0 + i] = to_cost * u[r0 + i] * klogk_v;
       }
     });
     return r;
+  }
+  // The float-arithmetic sweep's form of the row costs: K log K in float (Eigen's float log:
+  // twice the lanes of the double one, whose logs were 6 % of a float-kernel solve), summed
+  // against v with the sweep's dot products. Only where every K ≤ 1 (C̃ ≥ 0), so that every
+  // term K log K ≤ 0 and float rounding stays relative to the row's sum (no cancellation).
+  [[nodiscard]] bool single_row_costs() const {
+    return simd_sweep && std::is_same_v<KS, float> && single_arithmetic &&
+           this->geom.min_scaled_cost() >= 0;
+  }
+  // d[q] = Σ_j K_qj log(K_qj) v_j for the 4 rows from k0 on (ld apart); buf holds 4 x ld floats.
+  void klogk_v4([[maybe_unused]] const KS* k0, [[maybe_unused]] Index ld, [[maybe_unused]] const float* vs,
+                [[maybe_unused]] double vs_scale, [[maybe_unused]] float* buf, [[maybe_unused]] double (&d)[4]) const {
+#ifdef OTDF_SIMD_KERNELS
+    if constexpr (simd_sweep && std::is_same_v<KS, float>) {
+      using A = Eigen::Array<float, Eigen::Dynamic, 1>;
+      const float* rows[4];
+      for (int r = 0; r < 4; ++r) {
+        const Eigen::Map<const A> k(k0 + r * ld, m);
+        Eigen::Map<A>(buf + r * ld, m) = k * k.max(std::numeric_limits<float>::min()).log();
+        rows[r] = buf + r * ld;
+      }
+      SimdSweep<simd::packet_bytes>::dots4_single(rows, vs, v.data(), vs_scale, m, d);
+    }
+#endif
   }
   [[nodiscard]] Vec f() const { return eps * u.array().log().matrix(); }
   [[nodiscard]] Vec g() const { return eps * v.array().log().matrix(); }
