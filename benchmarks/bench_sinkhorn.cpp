@@ -65,13 +65,15 @@ void score_double(benchmark::State& state, Variant v) { solve_variant<double>(st
 void score_float(benchmark::State& state, Variant v) { solve_variant<float>(state, v); }
 
 // One chunk of `otdf score` (10000 source rows against 5000 target rows), official defaults.
-void otdf_score_chunk(benchmark::State& state, bool cold, KernelPrecision precision) {
+// iterations = 20: the `_20iter` variants, whose difference to the full solve splits it into
+// per-sweep and per-solve time (benchmarks/efficiency.py).
+void otdf_score_chunk(benchmark::State& state, bool cold, KernelPrecision precision, int iterations = 100) {
   const Inputs<double> in(10000, 5000, 40);
   ScoreOptions opt;  // max_cost, ε = 0.05 · mean(C̃)
   opt.chunk = 10000;
   const Cosine cost;
   // 100 iterations (threshold 0 is never reached), otdf score's Sinkhorn otherwise
-  Sinkhorn kept({.threshold = 0.0, .max_iterations = 100, .kernel_precision = precision});
+  Sinkhorn kept({.threshold = 0.0, .max_iterations = iterations, .kernel_precision = precision});
   Eigen::VectorXd score(in.x.rows());
   auto solve = [&] {
     Sinkhorn fresh(kept.options());
@@ -168,6 +170,16 @@ BENCHMARK_CAPTURE(otdf_score_chunk, f32kernel, false, KernelPrecision::single)
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(otdf_score_chunk, cold_f32kernel, true, KernelPrecision::single)
     ->Name("ot/sinkhorn_cold_f32kernel/10000x5000x40")
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+// The same chunks with 20 iterations (21 sweeps): 80 sweeps fewer than the full solve, so the
+// difference gives the time of a steady-state sweep and the rest what a solve costs besides
+// its sweeps (cost passes, kernel fill, row costs). Not 1 iteration: the first sweeps after
+// the fill are slower than the steady state.
+BENCHMARK_CAPTURE(otdf_score_chunk, main_20iter, false, KernelPrecision::scalar, 20)
+    ->Name("ot/sinkhorn_20iter/10000x5000x40")
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(otdf_score_chunk, f32kernel_20iter, false, KernelPrecision::single, 20)
+    ->Name("ot/sinkhorn_f32kernel_20iter/10000x5000x40")
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 // Dense geometry (C̃ stored as well as K).
 BENCHMARK_CAPTURE(score_double, dense, Variant{.storage = Storage::dense})

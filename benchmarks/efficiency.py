@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Issue 15's per-node efficiency ratios from one otdf_bench JSON run (docs/performance.md).
 
-    build/bin/otdf_bench --benchmark_filter='^(core/fma_peak|core/read_bandwidth|nn/gemm_probe|nn/cvae_logprob_grad|ot/sinkhorn(_f32kernel)?/10000|ot/sweep_phase)' \
+    build/bin/otdf_bench --benchmark_filter='^(core/fma_peak|core/read_bandwidth|nn/gemm_probe|nn/cvae_logprob_grad|ot/sinkhorn(_f32kernel)?(_20iter)?/10000|ot/sweep_phase)' \
         --benchmark_format=json > run.json
     /usr/bin/python3 benchmarks/efficiency.py run.json
 
@@ -40,6 +40,13 @@ def ratios(rows, clock):
         out["sinkhorn/roofline"] = SWEEPS * KERNEL_GB / bw / seconds(rows[SK], clock)
     if SK in rows and SK32 in rows:
         out["f32kernel/double"] = seconds(rows[SK32], clock) / seconds(rows[SK], clock)
+    # full (101 sweeps) and 20-iteration (21 sweeps) solves: per sweep and per solve, in ms
+    for name, tag in ((SK, "double"), (SK32, "f32kernel")):
+        short = name.replace("/10000", "_20iter/10000")
+        if name in rows and short in rows:
+            sweep = (seconds(rows[name], clock) - seconds(rows[short], clock)) / (SWEEPS - 21)
+            out[f"{tag}_ms_per_sweep"] = 1e3 * sweep
+            out[f"{tag}_ms_per_solve_besides_sweeps"] = 1e3 * (seconds(rows[short], clock) - 21 * sweep)
     # one sweep against the read roofline (meaningful with OMP_NUM_THREADS=1: the phases run on one thread)
     if BW in rows:
         for phase in PHASES:
