@@ -23,6 +23,8 @@ them into the official optimizers, steps the official LR scheduler S times, and 
 not replayed (P = 0).
 --expect-terminals / --expect-clip fail the check unless the replayed batches hold a row with
 not_done = 0 / an exp-advantage the official clamp(max=100) cuts (so a test knows it covers them).
+The coverage line also counts the raw policy log-stds the official clamp(-20, 2) cuts in the
+constraint's policy sample (docs/reliability.md: why no test asks for them).
 Exit: 0 PASS, 1 FAIL (a quantity out of tolerance or a semantic/format difference),
       2 error (official code missing without --skip-missing, or a crash of the checker).
       --expect-fail swaps 0 and 1 (negative tests); 2 stays 2.
@@ -504,9 +506,18 @@ def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K, args):
     ours = {q: dset(f, f"steps/{q}", (K,)) for q in ("v_loss", "q_loss", "actor_loss", "mean_log_prob")}
     ours_lr = dset(f, "steps/actor_lr", (K,)) if "steps/actor_lr" in f else None
 
-    rec = {"v": [], "q": [], "pi": [], "logp": [], "lr": [], "state": [], "clipped": 0, "terminals": 0}
+    rec = {"v": [], "q": [], "pi": [], "logp": [], "lr": [], "state": [], "clipped": 0, "terminals": 0,
+           "logstd_clamped": 0, "logstd_entries": 0}
     orig_v, orig_q, orig_pi = agent.update_v_function, agent.update_q_functions, agent.update_policy
     orig_dp = agent.vae_policy.dataset_prob
+    orig_policy_forward = agent.policy.forward
+
+    def policy_forward_wrap(x, *a, **kw):  # Policy.forward: the constraint's sample (bc_loss bypasses it)
+        with torch.no_grad():
+            raw = agent.policy.network(x).chunk(2, dim=1)[1]
+            rec["logstd_clamped"] += int(((raw < -20) | (raw > 2)).sum().item())
+            rec["logstd_entries"] += raw.numel()
+        return orig_policy_forward(x, *a, **kw)
 
     def v_wrap(state_batch, action_batch, *a, **kw):
         rec["state"].append(state_batch.detach().clone())
@@ -533,6 +544,7 @@ def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K, args):
 
     agent.update_v_function, agent.update_q_functions = v_wrap, q_wrap
     agent.update_policy, agent.vae_policy.dataset_prob = pi_wrap, dp_wrap
+    agent.policy.forward = policy_forward_wrap
 
     class SrcBuffer:
         def __init__(self):
@@ -577,6 +589,7 @@ def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K, args):
                 fail(f"step {t}: internal error: official batch is not the expected one")
     agent.update_v_function, agent.update_q_functions = orig_v, orig_q
     agent.update_policy, agent.vae_policy.dataset_prob = orig_pi, orig_dp
+    agent.policy.forward = orig_policy_forward
 
     if len(rec["v"]) != K or len(rec["q"]) != K or len(rec["pi"]) != K:
         fail("internal error: wrong number of recorded losses")
@@ -596,12 +609,14 @@ def run_training(f, agent, feeder, rep, config, algo, B, S, A, L, M, K, args):
             # (3.6e-7 at t=20 for T_max=5e4), far below what the parameters can show, but
             # both sides compute the LR in double: compare it at 1e-10.
             rep.exact("actor_lr (optional)", t, ours_lr[t], rec["lr"][t], LR_RTOL)
-    print(f"coverage: {rec['terminals']} rows with not_done = 0 and {rec['clipped']} of {K * N} "
-          f"exp-advantages clipped at 100 in the {K} replayed batches")
+    print(f"coverage: {rec['terminals']} rows with not_done = 0, {rec['clipped']} of {K * N} "
+          f"exp-advantages clipped at 100 and {rec['logstd_clamped']} of {rec['logstd_entries']} "
+          f"policy log-stds clamped to [-20, 2] in the {K} replayed batches")
     if args.expect_terminals and rec["terminals"] == 0:
         fail("--expect-terminals: no replayed batch holds a row with not_done = 0")
     if args.expect_clip and rec["clipped"] == 0:
         fail("--expect-clip: the official clamp(max=100) cut no exp-advantage in the replay")
+
     vae_after = snapshot(agent.vae_policy)
     for n in vae_before:
         if not np.array_equal(vae_before[n], vae_after[n]):
