@@ -92,6 +92,16 @@ TEST_CASE("sinkhorn sweep: the first group's column update stores what an update
     K::axpy_single<false>(rf8, u8, a.data(), m);
     K::axpy_single<true>(rf8, u8, b.data(), m);
     CHECK(a == b);
+    // an 8-row column update in double: the in-order FMA chain of the 8 rows, bit for bit
+    const double* rd8[R];
+    for (int r = 0; r < R; ++r) rd8[r] = kd.data() + r * m;
+    b = junk;
+    K::column_update(rd8, u8, b.data(), m, false, true);
+    for (Index j = 0; j < m; ++j) {
+      double chain = 0;
+      for (int r = 0; r < R; ++r) chain = std::fma(u8[r], rd8[r][j], chain);
+      CHECK(b[static_cast<std::size_t>(j)] == chain);
+    }
   }
 }
 

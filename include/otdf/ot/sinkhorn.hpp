@@ -501,7 +501,12 @@ struct SimdSweep {
     if constexpr (std::is_same_v<KS, float>) {
       if (single) return first ? axpy_single<true>(k, u, acc, m) : axpy_single<false>(k, u, acc, m);
     }
-    if constexpr (R == 4) first ? axpy4<true>(k, u, acc, m) : axpy4<false>(k, u, acc, m);
+    static_assert(R % 4 == 0);
+    for (int q = 0; q < R; q += 4) {  // 4 rows at a time: the same FMA chain per column as R at once
+      const KS* const four[4] = {k[q], k[q + 1], k[q + 2], k[q + 3]};
+      const double u4[4] = {u[q], u[q + 1], u[q + 2], u[q + 3]};
+      first && q == 0 ? axpy4<true>(four, u4, acc, m) : axpy4<false>(four, u4, acc, m);
+    }
   }
 
  private:
