@@ -6,7 +6,7 @@
 
 #include "otdf/behavior/cvae.hpp"
 #include "otdf/core/random.hpp"
-#include "otdf/nn/gemm.hpp"
+#include "otdf/core/gemm.hpp"
 #include "otdf/nn/mlp.hpp"
 #include "otdf/nn/optim.hpp"
 

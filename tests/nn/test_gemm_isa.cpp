@@ -1,7 +1,7 @@
-// The ISA path of nn::gemm (core/simd.hpp) against the portable kernel and a scalar std::fma
-// chain. This file is built twice (tests/CMakeLists.txt): with the build's -march (avx512 on
-// an AVX-512 host) and with -mno-avx512f (avx2-fma), so both vector paths are checked on one
-// machine. The packed kernel sums every C(i, j) over k in order with FMA, so it must equal the
+// The ISA path of linalg::gemm (core/gemm.hpp: the products of nn/ and ot::PointCloud; core/
+// simd.hpp) against the portable kernel and a scalar std::fma chain. This file is built twice
+// (tests/CMakeLists.txt): with the build's -march (avx512 on an AVX-512 host) and with
+// -mno-avx512f (avx2-fma), so both vector paths are checked on one machine. The packed kernel sums every C(i, j) over k in order with FMA, so it must equal the
 // scalar chain bit for bit (any packing, edge-tile or blocking slip breaks that); the portable
 // kernel (separate multiply and add) agrees to rounding.
 #include <doctest/doctest.h>
@@ -13,12 +13,12 @@
 
 #include "otdf/core/random.hpp"
 #include "otdf/core/simd.hpp"
-#include "otdf/nn/gemm.hpp"
+#include "otdf/core/gemm.hpp"
 
 namespace nn_test_gemm_isa {
 
 using namespace otdf;
-using namespace otdf::nn;
+using namespace otdf::linalg;
 
 namespace {
 
@@ -56,7 +56,7 @@ RowMatrix<T> abs_product(const GemmOperand<T>& a, const GemmOperand<T>& b, const
 struct Shape {
   Index m, n, k;
 };
-// (5, 3100, 20) spans two column blocks of B (nc: 3072 floats / 1536 doubles on avx512).
+// (5, 3100, 20) spans two column blocks of B (nc: 3072 floats / 2304 doubles on avx512, 1536 / 1152 on avx2-fma).
 constexpr Shape kShapes[] = {{1, 1, 1},       {5, 7, 3},       {12, 32, 256},  {13, 33, 257},  {37, 70, 530},
                              {130, 45, 17},   {250, 100, 300}, {5, 3100, 20},  {264, 40, 30}};
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "otdf/core/random.hpp"
@@ -71,6 +72,8 @@ static_assert(BlockCostFunction<Cosine, double> && BlockCostFunction<Cosine, flo
 static_assert(BlockCostFunction<SqEuclidean, double> && BlockCostFunction<Euclidean, double>);
 static_assert(CostFunction<Manhattan, double> && !BlockCostFunction<Manhattan, double>);
 static_assert(BlockCostFunction<ShiftedSq, double>);
+static_assert(InnerProductCost<Cosine, double> && InnerProductCost<SqEuclidean, float> && InnerProductCost<Euclidean, double>);
+static_assert(!InnerProductCost<ShiftedSq, double> && !InnerProductCost<Manhattan, double>);
 static_assert(!CostFunction<int, double>);
 
 TEST_CASE("costs: GEMM block forms equal the per-pair formulas") {
@@ -94,6 +97,61 @@ TEST_CASE("costs: GEMM block forms equal the per-pair formulas") {
   // Per-pair operator of the policies agrees too.
   CHECK(Cosine{}(ConstRowRef<double>(x.row(4)), ConstRowRef<double>(y.row(9))) ==
         doctest::Approx(cosine_ref(x, 4, y, 9)).epsilon(1e-14));
+}
+
+namespace {
+// <x_i, y_j> as one std::fma chain over the features, in order (what the packed GEMM of the
+// ISA paths computes for every entry).
+template <class S>
+RowMatrix<S> fma_products(const RowMatrix<S>& x, const RowMatrix<S>& y) {
+  RowMatrix<S> p(x.rows(), y.rows());
+  for (Index i = 0; i < x.rows(); ++i)
+    for (Index j = 0; j < y.rows(); ++j) {
+      S acc = 0;
+      for (Index k = 0; k < x.cols(); ++k) acc = std::fma(x(i, k), y(j, k), acc);
+      p(i, j) = acc;
+    }
+  return p;
+}
+// The geometry's cost matrix (products with the packed Yᵀ, then finish) against the cost's
+// own block() (Eigen's product): equal to rounding, and on the ISA paths equal bit for bit to
+// the fma chain followed by finish().
+template <class S, class Cost>
+void check_packed_products(const RowMatrix<S>& x, const RowMatrix<S>& y, double tol) {
+  const PointCloud<Cost, S> g(x, y, {.scale = CostScale::none(), .threads = 2});
+  const RowMatrix<S> c = cost_matrix(g);
+  const Cost cost;
+  const Vector<S> sx = cost.template row_stats<S>(as_map(x), "source", 0);
+  const Vector<S> sy = cost.template row_stats<S>(as_map(y), "target", 0);
+  RowMatrix<S> blk(x.rows(), y.rows());
+  cost.template block<S>(as_map(x), sx, as_map(y), sy, as_map(blk));
+  const double scale = std::max(1.0, static_cast<double>(blk.cwiseAbs().maxCoeff()));
+  CHECK(static_cast<double>((c - blk).cwiseAbs().maxCoeff()) <= tol * scale);
+#ifdef OTDF_SIMD_KERNELS
+  RowMatrix<S> chain = fma_products(x, y);
+  cost.template finish<S>(sx, sy, as_map(chain));
+  CHECK(c == chain);
+#endif
+}
+}  // namespace
+
+TEST_CASE("geometry: block costs use the packed GEMM with Yᵀ packed once (any shape, both scalars)") {
+  otdf::Rng rng(11);
+  // Rows and columns that are not whole register tiles (12 x 16 doubles, 12 x 32 floats on
+  // AVX-512), one feature, and more features than one k-block of the kernel (256).
+  for (const auto& [n, m, d] : {std::tuple<Index, Index, Index>{1, 1, 1}, {13, 17, 7}, {150, 90, 40},
+                               {70, 33, 300}, {64, 5, 3}}) {
+    CAPTURE(n);
+    CAPTURE(m);
+    CAPTURE(d);
+    const Mat x = gaussian(n, d, rng), y = gaussian(m, d, rng);
+    check_packed_products<double, Cosine>(x, y, 1e-13);
+    check_packed_products<double, SqEuclidean>(x, y, 1e-12);
+    check_packed_products<double, Euclidean>(x, y, 1e-7);  // sqrt of a near-zero squared distance
+    const RowMatrix<float> xf = x.cast<float>(), yf = y.cast<float>();
+    check_packed_products<float, Cosine>(xf, yf, 1e-5);
+    check_packed_products<float, SqEuclidean>(xf, yf, 1e-4);
+  }
 }
 
 TEST_CASE("costs: cosine has ott's ridge and range [0, 2]") {

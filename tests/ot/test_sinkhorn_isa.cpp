@@ -5,7 +5,10 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <cstdio>
 #include <limits>
 #include <string>
@@ -62,6 +65,59 @@ TEST_CASE("sinkhorn sweep: the ISA dot products and column update agree with the
     CHECK(acc_f == acc);
     for (Index j = 0; j < m; ++j) CHECK(std::abs(acc[j] - plain[j]) <= 8 * 1.2e-16 * plain[j]);
   }
+}
+
+// Float ulps between a and b (finite, same sign or zero).
+long float_ulps(float a, float b) {
+  return std::labs(static_cast<long>(std::bit_cast<std::int32_t>(a)) - static_cast<long>(std::bit_cast<std::int32_t>(b)));
+}
+
+TEST_CASE("sinkhorn kernel fill: exp_to_float gives the float nearest exp(scale c), 0 and inf beyond float's range") {
+  Rng rng(8);
+  // Costs and scales as the fill sees them (C̃ in [0, 2], −1/ε up to −200) and arguments across
+  // the whole float range: normal, subnormal (x < −87.3), underflow and overflow.
+  std::vector<double> c, scale;
+  for (int i = 0; i < 200000; ++i) {
+    c.push_back(rng.uniform(0.0, 2.0));
+    scale.push_back(-rng.uniform(0.5, 200.0));
+  }
+  for (int i = 0; i < 200000; ++i) {
+    c.push_back(rng.uniform(-120.0, 100.0));
+    scale.push_back(1.0);
+  }
+  long mismatches = 0, worst = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    float k = 0;
+    ot::detail::exp_to_float(&c[i], scale[i], &k, 1);
+    const float ref = static_cast<float>(std::exp(c[i] * scale[i]));
+    if (k != ref) {
+      ++mismatches;
+      worst = std::max(worst, std::isfinite(ref) ? float_ulps(k, ref) : 1000L);
+    }
+  }
+  CHECK(worst <= 1);
+  CHECK(mismatches <= 4);  // ≈ 1e-11 ulp from the true value: a midpoint case is a rarity
+  // A whole row at once (vector iterations) gives the same bits as one entry at a time.
+  std::vector<float> row(c.size());
+  ot::detail::exp_to_float(c.data() + 1, 1.0, row.data(), static_cast<Index>(c.size() - 1));
+  for (std::size_t i = 1; i < c.size(); i += 997) {
+    float k = 0;
+    ot::detail::exp_to_float(&c[i], 1.0, &k, 1);
+    CHECK(std::bit_cast<std::uint32_t>(row[i - 1]) == std::bit_cast<std::uint32_t>(k));
+  }
+  const auto one = [](double x) {
+    float k = 0;
+    ot::detail::exp_to_float(&x, 1.0, &k, 1);
+    return k;
+  };
+  CHECK(one(0.0) == 1.0f);
+  CHECK(one(-1e-300) == 1.0f);
+  CHECK(one(-103.9) == static_cast<float>(std::exp(-103.9)));  // the smallest subnormal
+  CHECK(one(-104.5) == 0.0f);
+  CHECK(one(-1e6) == 0.0f);
+  CHECK(one(88.7) == static_cast<float>(std::exp(88.7)));
+  CHECK(std::isinf(one(88.8)));
+  CHECK(std::isinf(one(1e6)));
 }
 
 TEST_CASE("sinkhorn sweep: the first group's column update stores what an update of a zeroed acc gives") {

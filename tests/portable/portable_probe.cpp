@@ -10,7 +10,7 @@
 
 #include "otdf/core/build_info.hpp"
 #include "otdf/core/random.hpp"
-#include "otdf/nn/gemm.hpp"
+#include "otdf/core/gemm.hpp"
 #include "otdf/ot/costs.hpp"
 #include "otdf/ot/deviation_scores.hpp"
 #include "otdf/rl/iql.hpp"

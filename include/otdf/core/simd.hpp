@@ -1,5 +1,5 @@
 #pragma once
-// The instruction-set path of otdf's hand-written kernels (the packed GEMM of nn/gemm.hpp, the
+// The instruction-set path of otdf's hand-written kernels (the packed GEMM of core/gemm.hpp, the
 // stored-kernel Sinkhorn sweeps of ot/sinkhorn.hpp), chosen at build time by -march through
 // the compiler's predefined macros:
 //   avx512    __AVX512F__               (32 zmm registers, 16 floats / 8 doubles)

@@ -4,12 +4,20 @@
 #include <cmath>
 
 #include "otdf/core/error.hpp"
+#include "otdf/core/gemm.hpp"
 #include "otdf/core/random.hpp"
-#include "otdf/nn/gemm.hpp"
 #include "otdf/nn/parameter.hpp"
 #include "otdf/core/eigen.hpp"
 
 namespace otdf::nn {
+
+// The layers' products go through core's GEMM (core/gemm.hpp); its vocabulary is nn's too.
+using linalg::gemm;
+using linalg::gemm_threads;
+using linalg::GemmContext;
+using linalg::GemmOperand;
+using linalg::operand;
+using linalg::PackedOperand;
 
 template <class T = float>
 class Linear {

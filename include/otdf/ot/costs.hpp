@@ -5,7 +5,9 @@
 // costs that can be evaluated with one GEMM per block of rows also provide the block form
 // (BlockCostFunction): `row_stats` computes per-row statistics once per cloud (norms,
 // squared norms) and validates the rows, `block` fills a block of the cost matrix. Costs
-// without the block form are evaluated pair by pair (see cost_block below).
+// without the block form are evaluated pair by pair (see cost_block below). A block cost that
+// is a function of <x, y> and the row statistics may also say so (InnerProductCost: `finish`),
+// so that a geometry computes X_b Yᵀ itself, with Y packed once for all blocks.
 #include <algorithm>
 #include <cmath>
 #include <concepts>
@@ -60,6 +62,16 @@ concept BlockCostFunction =
       c.template block<S>(x, s, x, s, out);
     };
 
+// Inner-product form: finish(sx, sy, out) turns out(i, j) = <x_i, y_j> into c(x_i, y_j) in
+// place, given the statistics of the block's rows (sx) and of Y (sy); block() must equal
+// out = X_b Yᵀ followed by finish(). PointCloud then computes the products with the packed
+// GEMM of core/gemm.hpp and Yᵀ packed once (the per-block packing of Y and the zeroing pass of
+// Eigen's product were ≈ 30 % of a cost pass).
+template <class C, class S>
+concept InnerProductCost = BlockCostFunction<C, S> && requires(const C& c, const Vector<S>& s, RowMap<S> out) {
+  c.template finish<S>(s, s, out);
+};
+
 // c(x, y) = 1 − <x, y> / (‖x‖‖y‖ + ridge), ott-jax's Cosine (ridge added to the product of
 // the norms). A zero-norm row is an error rather than a silent c = 1.
 struct Cosine {
@@ -83,6 +95,10 @@ struct Cosine {
   void block(const ConstRowMap<S>& xb, const Vector<S>& nx, const ConstRowMap<S>& y, const Vector<S>& ny,
              RowMap<S> out) const {
     out.noalias() = xb * y.transpose();
+    finish<S>(nx, ny, out);
+  }
+  template <class S>
+  void finish(const Vector<S>& nx, const Vector<S>& ny, RowMap<S> out) const {
     const S r = static_cast<S>(ridge);
     for (Index i = 0; i < out.rows(); ++i)
       out.row(i).array() = S(1) - out.row(i).array() / (nx[i] * ny.transpose().array() + r);
@@ -103,6 +119,10 @@ struct SqEuclidean {
   void block(const ConstRowMap<S>& xb, const Vector<S>& sx, const ConstRowMap<S>& y, const Vector<S>& sy,
              RowMap<S> out) const {
     out.noalias() = xb * y.transpose();
+    finish<S>(sx, sy, out);
+  }
+  template <class S>
+  void finish(const Vector<S>& sx, const Vector<S>& sy, RowMap<S> out) const {
     for (Index i = 0; i < out.rows(); ++i)
       out.row(i).array() = (sx[i] + sy.transpose().array() - S(2) * out.row(i).array()).max(S(0));
   }
@@ -123,6 +143,11 @@ struct Euclidean {
   void block(const ConstRowMap<S>& xb, const Vector<S>& sx, const ConstRowMap<S>& y, const Vector<S>& sy,
              RowMap<S> out) const {
     SqEuclidean{}.block<S>(xb, sx, y, sy, out);
+    out.array() = out.array().sqrt();
+  }
+  template <class S>
+  void finish(const Vector<S>& sx, const Vector<S>& sy, RowMap<S> out) const {
+    SqEuclidean{}.finish<S>(sx, sy, out);
     out.array() = out.array().sqrt();
   }
 };

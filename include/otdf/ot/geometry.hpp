@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "otdf/core/error.hpp"
+#include "otdf/core/gemm.hpp"
 #include "otdf/core/parse_number.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/ot/costs.hpp"
@@ -191,7 +192,15 @@ class PointCloud {
     const ConstMap xb(x_.data() + r0 * x_.outerStride(), out.rows(), x_.cols(),
                       Eigen::OuterStride<>(x_.outerStride()));
     const Vec sxb = sx_.size() ? Vec(sx_.segment(r0, out.rows())) : Vec();
-    cost_block<Scalar>(cost_, xb, sxb, y_, sy_, out);
+    if constexpr (InnerProductCost<Cost, Scalar>) {
+      // X_b Yᵀ on this thread (the blocks are the parallel unit) with the packed Yᵀ: on the ISA
+      // paths every product is the in-order FMA chain over the features.
+      linalg::GemmContext<Scalar> ctx;  // A's partial panel only: a few KB
+      linalg::gemm(ctx, linalg::operand<Scalar>(xb), yt_, out, false, 1);
+      cost_.template finish<Scalar>(sxb, sy_, out);
+    } else {
+      cost_block<Scalar>(cost_, xb, sxb, y_, sy_, out);
+    }
   }
 
   void check_points(const ConstMap& p, const char* cloud, Index offset) const {
@@ -257,6 +266,7 @@ class PointCloud {
     check_points(y_, "target", opt_.target_row_offset);
     sx_ = cost_row_stats<Scalar>(cost_, x_, "source", opt_.source_row_offset);
     sy_ = cost_row_stats<Scalar>(cost_, y_, "target", opt_.target_row_offset);
+    if constexpr (InnerProductCost<Cost, Scalar>) yt_.pack(linalg::operand<Scalar>(y_).transposed());
 
     const double bytes = static_cast<double>(n()) * static_cast<double>(m()) * sizeof(Scalar);
     online_ = opt_.storage == Storage::online ||
@@ -320,6 +330,7 @@ class PointCloud {
   Cost cost_;
   GeometryOptions opt_;
   Vec sx_, sy_;
+  linalg::PackedOperand<Scalar> yt_;  // Yᵀ packed once for the block products (InnerProductCost)
   bool online_ = false;
   Matrix stored_;
   Scalar inv_scale_ = 1, epsilon_ = 1, cmax_ = 0, cmin_ = 0, cmean_ = 0;

@@ -19,8 +19,10 @@
 // not depend on the thread count.
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <optional>
 #include <string>
@@ -240,6 +242,37 @@ constexpr Index kernel_row_stride(Index m) {
   return (m + per_line - 1) / per_line * per_line;
 }
 
+#ifdef OTDF_SIMD_KERNELS
+// out[j] = float(exp(scale · c[j])): a float K's entries in one vectorised pass (scaling, exp,
+// narrowing), 29 ms for 5e7 entries against 37 ms for Eigen's double exp (it divides) and a
+// narrowing loop. exp in double to ≈ 1e-14 relative: x = k ln 2 + r with k = round(x / ln 2)
+// (two-part ln 2), a degree-10 Taylor polynomial in r (|r| ≤ ln 2 / 2: truncation 6e-12,
+// Estrin's scheme), times 2^k built in the exponent bits; the float nearest exp(x) then,
+// unless exp(x) lies within ≈ 1e-11 ulp of a float midpoint (never seen in tests). x beyond
+// [−110, 100] is clamped, where the float result is 0 or ∞ anyway (subnormal results round
+// correctly: the double is normal). Explicit fma throughout: the same bits in vector and
+// scalar iterations, whatever the alignment, vector width or contraction setting.
+inline void exp_to_float(const double* c, double scale, float* out, Index n) {
+  constexpr double log2e = 1.4426950408889634, ln2_hi = 0.6931471805599453, ln2_lo = 2.3190468138462996e-17;
+  constexpr double magic = 0x1.8p52;  // x + magic rounds x to an integer held in the low bits
+#pragma omp simd
+  for (Index j = 0; j < n; ++j) {
+    double x = c[j] * scale;
+    x = x < -110.0 ? -110.0 : x;  // ternaries, not std::min/max: GCC turned those into gathers
+    x = x > 100.0 ? 100.0 : x;
+    const double k = std::fma(x, log2e, magic) - magic;
+    const double r = std::fma(k, -ln2_lo, std::fma(k, -ln2_hi, x));
+    const double r2 = r * r, r4 = r2 * r2;
+    const double a01 = r + 1.0, a23 = std::fma(r, 1.0 / 6, 0.5), a45 = std::fma(r, 1.0 / 120, 1.0 / 24),
+                 a67 = std::fma(r, 1.0 / 5040, 1.0 / 720), a89 = std::fma(r, 1.0 / 362880, 1.0 / 40320);
+    const double b0 = std::fma(r2, a23, a01), b1 = std::fma(r2, a67, a45), b2 = std::fma(r2, 1.0 / 3628800, a89);
+    const double p = std::fma(r4, std::fma(r4, b2, b1), b0);
+    const auto bits = std::bit_cast<std::uint64_t>(k + magic);  // low bits: k (two's complement)
+    out[j] = static_cast<float>(p * std::bit_cast<double>((bits + 1023) << 52));
+  }
+}
+#endif
+
 // Blocks of K = exp(−C̃/ε) in storage type KS (the compute type, or float to halve memory
 // and bandwidth), rows kernel_row_stride apart: materialised once when n·stride·sizeof(KS)
 // fits the budget, else recomputed from C̃ blocks on every call.
@@ -290,14 +323,23 @@ class KernelBlocks {
         j = m_ - m_ % kLine;
         Eigen::Map<A>(ki, j) = (Eigen::Map<const A>(ci, j) * (-inv_eps_)).exp();
       }
-      // else exp in S, then narrowed: Eigen evaluates exp().cast<float>() of doubles with scalar
-      // std::exp (no packet cast), 10% of a float-kernel solve.
+#ifdef OTDF_SIMD_KERNELS
+      if constexpr (std::is_same_v<KS, float> && std::is_same_v<S, double>) {
+        exp_to_float(ci, -inv_eps_, ki, m_);
+        j = m_;
+      }
+#endif
+      // else exp in S into the aligned buffer, then narrowed: Eigen evaluates exp().cast<float>()
+      // of doubles with scalar std::exp (no packet cast), 10% of a float-kernel solve. Whole
+      // lines are read from c directly; only the last partial line is copied and zero-padded.
       for (; j < m_; j += step) {
-        const Index len = std::min(step, m_ - j), padded = (len + kLine - 1) / kLine * kLine;
-        std::copy_n(ci + j, len, buf);
-        std::fill(buf + len, buf + padded, S(0));
-        Eigen::Map<A>(buf, padded) *= -inv_eps_;
-        Eigen::Map<A>(buf, padded) = Eigen::Map<A>(buf, padded).exp();
+        const Index len = std::min(step, m_ - j), whole = len - len % kLine;
+        Eigen::Map<A>(buf, whole) = (Eigen::Map<const A>(ci + j, whole) * (-inv_eps_)).exp();
+        if (whole < len) {
+          std::copy(ci + j + whole, ci + j + len, buf + whole);
+          std::fill(buf + len, buf + whole + kLine, S(0));
+          Eigen::Map<A>(buf + whole, kLine) = (Eigen::Map<A>(buf + whole, kLine) * (-inv_eps_)).exp();
+        }
         for (Index q = 0; q < len; ++q) ki[j + q] = static_cast<KS>(buf[q]);
       }
       std::fill(ki + m_, ki + ld_, KS(0));

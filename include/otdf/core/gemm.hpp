@@ -1,6 +1,6 @@
 #pragma once
 // Matrix products with persistent packing buffers: the hand-written packed GEMM of the
-// avx512 / avx2-fma kernel paths (nn/packed_gemm.hpp, chosen by -march, core/simd.hpp), the
+// avx512 / avx2-fma kernel paths (core/packed_gemm.hpp, chosen by -march, core/simd.hpp), the
 // fixed-order gemm_portable of portable builds, or Eigen's GEMM kernels on other targets.
 //
 // A plain `c.noalias() = a * b` makes Eigen allocate its packing blocks (hundreds of KB) on
@@ -18,9 +18,9 @@
 #include "otdf/core/eigen.hpp"
 #include "otdf/core/parallel.hpp"
 #include "otdf/core/simd.hpp"
-#include "otdf/nn/packed_gemm.hpp"
+#include "otdf/core/packed_gemm.hpp"
 
-namespace otdf::nn {
+namespace otdf::linalg {
 
 // A strided view of a matrix operand: element (i, j) = data[i * row_step + j * col_step],
 // with one of the steps equal to 1.
@@ -319,4 +319,4 @@ void gemm(GemmContext<T>& ctx, const GemmOperand<T>& a, const PackedOperand<T>& 
                            });
 }
 
-}  // namespace otdf::nn
+}  // namespace otdf::linalg

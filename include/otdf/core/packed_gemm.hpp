@@ -10,11 +10,12 @@
 // avx2-fma paths give the same bits (tests/nn/test_gemm_isa.cpp checks both against a scalar
 // std::fma chain).
 #include <algorithm>
+#include <type_traits>
 
 #include "otdf/core/eigen.hpp"
 #include "otdf/core/simd.hpp"
 
-namespace otdf::nn::gemm_impl {
+namespace otdf::linalg::gemm_impl {
 
 // A strided matrix operand (see GemmOperand in gemm.hpp): element (i, j).
 template <class Op>
@@ -179,13 +180,17 @@ struct PackedGemm {
 
 // The tile of each path: 12 x 32 floats in 24 of the 32 zmm registers (AVX-512), 6 x 16 in
 // 12 of the 16 ymm registers (AVX2): enough independent FMA chains to cover latency x 2 ports,
-// with room for the B packets and the broadcast of A.
+// with room for the B packets and the broadcast of A. Doubles: 8 x 24 (AVX-512) and 4 x 12
+// (AVX2), so that the 64-row blocks of ot::PointCloud's cost products are whole panels (with
+// 12-row panels the last 4 rows cost a full panel) and fewer loads of B per FMA: a 10000 x 5000
+// x 40 cost pass took 38 ms instead of 44 (AVX-512) and 70 instead of 79 (AVX2, same Zen 5).
+// The tile does not change a bit of C (every entry is the in-order chain).
 #if defined(OTDF_SIMD_KERNELS) && defined(__AVX512F__)
 template <class T>
-using IsaGemm = PackedGemm<T, 64, 12, 2>;
+using IsaGemm = std::conditional_t<std::is_same_v<T, double>, PackedGemm<double, 64, 8, 3>, PackedGemm<T, 64, 12, 2>>;
 #elif defined(OTDF_SIMD_KERNELS)
 template <class T>
-using IsaGemm = PackedGemm<T, 32, 6, 2>;
+using IsaGemm = std::conditional_t<std::is_same_v<T, double>, PackedGemm<double, 32, 4, 3>, PackedGemm<T, 32, 6, 2>>;
 #endif
 
-}  // namespace otdf::nn::gemm_impl
+}  // namespace otdf::linalg::gemm_impl
