@@ -248,7 +248,7 @@ constexpr Index kernel_row_stride(Index m) {
 // narrowing loop. exp in double to ≈ 1e-14 relative: x = k ln 2 + r with k = round(x / ln 2)
 // (two-part ln 2), a degree-10 Taylor polynomial in r (|r| ≤ ln 2 / 2: truncation 6e-12,
 // Estrin's scheme), times 2^k built in the exponent bits; the float nearest exp(x) then,
-// unless exp(x) lies within ≈ 1e-11 ulp of a float midpoint (never seen in tests). x beyond
+// unless exp(x) lies within ≈ 1e-11 ulp of a float midpoint (none in 2e6 random x). x beyond
 // [−110, 100] is clamped, where the float result is 0 or ∞ anyway (subnormal results round
 // correctly: the double is normal). Explicit fma throughout: the same bits in vector and
 // scalar iterations, whatever the alignment, vector width or contraction setting.
