@@ -193,14 +193,18 @@ class PointCloud {
                       Eigen::OuterStride<>(x_.outerStride()));
     const Vec sxb = sx_.size() ? Vec(sx_.segment(r0, out.rows())) : Vec();
     if constexpr (InnerProductCost<Cost, Scalar>) {
-      // X_b Yᵀ on this thread (the blocks are the parallel unit) with the packed Yᵀ: on the ISA
-      // paths every product is the in-order FMA chain over the features.
-      linalg::GemmContext<Scalar> ctx;  // A's partial panel only: a few KB
-      linalg::gemm(ctx, linalg::operand<Scalar>(xb), yt_, out, false, 1);
-      cost_.template finish<Scalar>(sxb, sy_, out);
-    } else {
-      cost_block<Scalar>(cost_, xb, sxb, y_, sy_, out);
+      if (yt_.panels()) {
+        // X_b Yᵀ on this thread (the blocks are the parallel unit) with the packed Yᵀ: every
+        // product is the in-order FMA chain over the features.
+        linalg::GemmContext<Scalar> ctx;  // A's partial panel only: a few KB
+        linalg::gemm(ctx, linalg::operand<Scalar>(xb), yt_, out, false, 1);
+        cost_.template finish<Scalar>(sxb, sy_, out);
+        return;
+      }
     }
+    // the cost's own block form (builds without the packed kernels: Eigen's product, as the
+    // portable mode's reproducibility needs) or its per-pair form
+    cost_block<Scalar>(cost_, xb, sxb, y_, sy_, out);
   }
 
   void check_points(const ConstMap& p, const char* cloud, Index offset) const {
@@ -330,7 +334,9 @@ class PointCloud {
   Cost cost_;
   GeometryOptions opt_;
   Vec sx_, sy_;
-  linalg::PackedOperand<Scalar> yt_;  // Yᵀ packed once for the block products (InnerProductCost)
+  // Yᵀ packed once for the block products of an InnerProductCost (avx512 / avx2-fma builds; empty
+  // in others, which keep the cost's block())
+  linalg::PackedOperand<Scalar> yt_;
   bool online_ = false;
   Matrix stored_;
   Scalar inv_scale_ = 1, epsilon_ = 1, cmax_ = 0, cmin_ = 0, cmean_ = 0;
