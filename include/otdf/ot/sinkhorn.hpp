@@ -307,42 +307,44 @@ class KernelBlocks {
 
  private:
   static constexpr Index kLine = 64 / static_cast<Index>(sizeof(S));  // entries of S per cache line
-  // k = exp(−c/ε) for `rows` rows of m costs (contiguous) into rows ld_ apart (line-aligned).
-  // Every entry goes through Eigen's packet exp: whole lines in place (KS = S) or through a
-  // line-aligned buffer, and the last partial line through a zero-padded buffer. So an entry's
-  // bits depend neither on where its row starts nor on m.
+  // k = exp(−c/ε) for `rows` rows of m costs (contiguous) into rows ld_ apart (line-aligned),
+  // padding zeroed: a float K of double costs in one pass (exp_to_float, ISA builds), any other
+  // through Eigen's packet exp (fill_row). Either way an entry's bits depend neither on where
+  // its row starts nor on m.
   void fill(const S* c, Index rows, KS* k) const {
+    for (Index i = 0; i < rows; ++i) {
+      KS* ki = k + i * ld_;
+      if constexpr (kOnePassFloat) exp_to_float(c + i * m_, -inv_eps_, ki, m_);
+      else fill_row(c + i * m_, ki);
+      std::fill(ki + m_, ki + ld_, KS(0));
+    }
+  }
+#ifdef OTDF_SIMD_KERNELS
+  static constexpr bool kOnePassFloat = std::is_same_v<KS, float> && std::is_same_v<S, double>;
+#else
+  static constexpr bool kOnePassFloat = false;
+#endif
+  // One row through Eigen's packet exp: whole lines in place (KS = S) or through an aligned
+  // buffer, then narrowed (Eigen evaluates exp().cast<float>() of doubles with scalar std::exp,
+  // no packet cast: 10% of a float-kernel solve); the last partial line zero-padded.
+  void fill_row(const S* ci, KS* ki) const {
     using A = Eigen::Array<S, Eigen::Dynamic, 1>;
     constexpr Index step = 1024;  // a multiple of kLine
     alignas(64) S buf[step];
-    for (Index i = 0; i < rows; ++i) {
-      const S* ci = c + i * m_;
-      KS* ki = k + i * ld_;
-      Index j = 0;
-      if constexpr (std::is_same_v<KS, S>) {
-        j = m_ - m_ % kLine;
-        Eigen::Map<A>(ki, j) = (Eigen::Map<const A>(ci, j) * (-inv_eps_)).exp();
+    Index j = 0;
+    if constexpr (std::is_same_v<KS, S>) {
+      j = m_ - m_ % kLine;
+      Eigen::Map<A>(ki, j) = (Eigen::Map<const A>(ci, j) * (-inv_eps_)).exp();
+    }
+    for (; j < m_; j += step) {
+      const Index len = std::min(step, m_ - j), whole = len - len % kLine;
+      Eigen::Map<A>(buf, whole) = (Eigen::Map<const A>(ci + j, whole) * (-inv_eps_)).exp();
+      if (whole < len) {
+        std::copy(ci + j + whole, ci + j + len, buf + whole);
+        std::fill(buf + len, buf + whole + kLine, S(0));
+        Eigen::Map<A>(buf + whole, kLine) = (Eigen::Map<A>(buf + whole, kLine) * (-inv_eps_)).exp();
       }
-#ifdef OTDF_SIMD_KERNELS
-      if constexpr (std::is_same_v<KS, float> && std::is_same_v<S, double>) {
-        exp_to_float(ci, -inv_eps_, ki, m_);
-        j = m_;
-      }
-#endif
-      // else exp in S into the aligned buffer, then narrowed: Eigen evaluates exp().cast<float>()
-      // of doubles with scalar std::exp (no packet cast), 10% of a float-kernel solve. Whole
-      // lines are read from c directly; only the last partial line is copied and zero-padded.
-      for (; j < m_; j += step) {
-        const Index len = std::min(step, m_ - j), whole = len - len % kLine;
-        Eigen::Map<A>(buf, whole) = (Eigen::Map<const A>(ci + j, whole) * (-inv_eps_)).exp();
-        if (whole < len) {
-          std::copy(ci + j + whole, ci + j + len, buf + whole);
-          std::fill(buf + len, buf + whole + kLine, S(0));
-          Eigen::Map<A>(buf + whole, kLine) = (Eigen::Map<A>(buf + whole, kLine) * (-inv_eps_)).exp();
-        }
-        for (Index q = 0; q < len; ++q) ki[j + q] = static_cast<KS>(buf[q]);
-      }
-      std::fill(ki + m_, ki + ld_, KS(0));
+      for (Index q = 0; q < len; ++q) ki[j + q] = static_cast<KS>(buf[q]);
     }
   }
 
